@@ -1,0 +1,291 @@
+//! The nonlinear 3D crane: eqs. (1)–(5) with the actuators (7)–(9), in force units.
+//!
+//! Derived from the Lagrangian of reading notes §1 (not copied from the printed equations, which
+//! carry misprints). The load, a point mass `m`, hangs at
+//!
+//! ```text
+//! p = ( x + l·sinθx·cosθy ,  y + l·sinθy ,  −l·cosθx·cosθy )
+//! ```
+//!
+//! With `J = ∂p/∂q` (3×5) the Lagrange equations of
+//! `T = ½·Σ M_i·q̇_i² + ½·m·|ṗ|²`, `V = −m·g·l·cosθx·cosθy` are
+//!
+//! ```text
+//! (diag(Mx, My, Ml, 0, 0) + m·JᵀJ)·q̈ = Q − m·Jᵀ·(J̇·q̇) + Jᵀ·(0, 0, −m·g) + Jᵀ·F_wind
+//! ```
+//!
+//! where `M_i = J_ei/(r_gi·R_pi)` and the actuated generalised forces are
+//! `Q_i = K_ei/(r_gi·R_pi)·v_i − B_ei/(r_gi·R_pi)·q̇_i − f_cf,i/(r_gi·R_pi)` (reading notes §2).
+//! The mass matrix is symmetric positive definite for `l > 0`, `|θy| < π/2`; it is solved anew at
+//! every evaluation.
+
+use crate::params::{Axis, CraneParams};
+
+/// Index of `x` in the generalised coordinates.
+pub const X: usize = 0;
+/// Index of `y`.
+pub const Y: usize = 1;
+/// Index of the rope length `l`.
+pub const L: usize = 2;
+/// Index of the swing angle `θx`.
+pub const TX: usize = 3;
+/// Index of the swing angle `θy`.
+pub const TY: usize = 4;
+
+/// Generalised coordinates and their rates: `q = [x, y, l, θx, θy]` [m, m, m, rad, rad] and
+/// `v = q̇` [m/s, m/s, m/s, rad/s, rad/s].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct State {
+    /// `[x, y, l, θx, θy]` [m, m, m, rad, rad].
+    pub q: [f64; 5],
+    /// `[ẋ, ẏ, l̇, θ̇x, θ̇y]` [m/s, m/s, m/s, rad/s, rad/s].
+    pub v: [f64; 5],
+}
+
+impl State {
+    /// At rest at trolley position `(x, y)` with rope length `l`, hanging straight down.
+    pub fn at_rest(x: f64, y: f64, l: f64) -> Self {
+        State { q: [x, y, l, 0.0, 0.0], v: [0.0; 5] }
+    }
+    /// True when every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.q.iter().chain(self.v.iter()).all(|v| v.is_finite())
+    }
+    /// Position of the load in the frame of the rails [m].
+    pub fn load_position(&self) -> [f64; 3] {
+        let [x, y, l, tx, ty] = self.q;
+        let (sx, cx) = libm::sincos(tx);
+        let (sy, cy) = libm::sincos(ty);
+        [x + l * sx * cy, y + l * sy, -l * cx * cy]
+    }
+}
+
+/// The plant's coefficients in force units, derived once from [`CraneParams`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coefficients {
+    /// `J_e/(r_g·R_p)` per axis [kg].
+    pub mass: [f64; 3],
+    /// `B_e/(r_g·R_p)` per axis [N·s/m].
+    pub damping: [f64; 3],
+    /// `K_e/(r_g·R_p)` per axis [N/V].
+    pub force_per_volt: [f64; 3],
+    /// `α1/(r_g·R_p)` per axis: friction for positive motion [N].
+    pub coulomb_pos: [f64; 3],
+    /// `α2/(r_g·R_p)` per axis: friction for negative motion [N].
+    pub coulomb_neg: [f64; 3],
+    /// `m` [kg].
+    pub load_mass: f64,
+    /// `g` [m/s²].
+    pub gravity: f64,
+}
+
+impl Coefficients {
+    /// Force-unit coefficients of Table 1 (reading notes §2).
+    pub fn from_params(p: &CraneParams) -> Self {
+        let f = |g: fn(&crate::params::AxisParams) -> f64| Axis::ALL.map(|a| g(p.axis(a)));
+        Coefficients {
+            mass: f(|a| a.effective_mass()),
+            damping: f(|a| a.effective_damping()),
+            force_per_volt: f(|a| a.force_per_volt()),
+            coulomb_pos: f(|a| a.coulomb_pos_force()),
+            coulomb_neg: f(|a| a.coulomb_neg_force()),
+            load_mass: p.load_mass,
+            gravity: p.gravity,
+        }
+    }
+}
+
+/// Sines and cosines of the swing angles, computed once per evaluation.
+#[derive(Clone, Copy, Debug)]
+struct Trig {
+    sx: f64,
+    cx: f64,
+    sy: f64,
+    cy: f64,
+}
+
+impl Trig {
+    fn of(q: &[f64; 5]) -> Self {
+        let (sx, cx) = libm::sincos(q[TX]);
+        let (sy, cy) = libm::sincos(q[TY]);
+        Trig { sx, cx, sy, cy }
+    }
+}
+
+/// `J = ∂p/∂q`, the load's Jacobian (3×5), rows x, y, z of the load position.
+fn jacobian(l: f64, t: &Trig) -> [[f64; 5]; 3] {
+    let Trig { sx, cx, sy, cy } = *t;
+    [
+        [1.0, 0.0, sx * cy, l * cx * cy, -l * sx * sy],
+        [0.0, 1.0, sy, 0.0, l * cy],
+        [0.0, 0.0, -cx * cy, l * sx * cy, l * cx * sy],
+    ]
+}
+
+/// `J̇·q̇`: the load's acceleration with `q̈ = 0` (centripetal and Coriolis parts) [m/s²].
+fn velocity_acceleration(l: f64, v: &[f64; 5], t: &Trig) -> [f64; 3] {
+    let Trig { sx, cx, sy, cy } = *t;
+    let (dl, wx, wy) = (v[L], v[TX], v[TY]);
+    [
+        2.0 * dl * cx * cy * wx
+            - 2.0 * dl * sx * sy * wy
+            - l * sx * cy * wx * wx
+            - 2.0 * l * cx * sy * wx * wy
+            - l * sx * cy * wy * wy,
+        2.0 * dl * cy * wy - l * sy * wy * wy,
+        2.0 * dl * sx * cy * wx + 2.0 * dl * cx * sy * wy + l * cx * cy * wx * wx
+            - 2.0 * l * sx * sy * wx * wy
+            + l * cx * cy * wy * wy,
+    ]
+}
+
+/// The mass matrix `diag(Mx, My, Ml, 0, 0) + m·JᵀJ` of eqs. (1)–(5).
+pub fn mass_matrix(c: &Coefficients, q: &[f64; 5]) -> [[f64; 5]; 5] {
+    let t = Trig::of(q);
+    mass_matrix_with(c, q[L], &t)
+}
+
+fn mass_matrix_with(c: &Coefficients, l: f64, t: &Trig) -> [[f64; 5]; 5] {
+    let j = jacobian(l, t);
+    let mut m = [[0.0; 5]; 5];
+    for (r, row) in m.iter_mut().enumerate() {
+        for (k, e) in row.iter_mut().enumerate() {
+            *e = c.load_mass * (j[0][r] * j[0][k] + j[1][r] * j[1][k] + j[2][r] * j[2][k]);
+        }
+    }
+    for i in 0..3 {
+        m[i][i] += c.mass[i];
+    }
+    m
+}
+
+/// The generalised forces other than inertia and actuation: `−m·Jᵀ·(J̇q̇) + Jᵀ·(F_wind − m·g·ẑ)`.
+/// `wind` is a force on the load in the rails' frame [N].
+fn load_forces(c: &Coefficients, q: &[f64; 5], v: &[f64; 5], t: &Trig, wind: &[f64; 3]) -> [f64; 5] {
+    let l = q[L];
+    let j = jacobian(l, t);
+    let h = velocity_acceleration(l, v, t);
+    let m = c.load_mass;
+    let f = [wind[0] - m * h[0], wind[1] - m * h[1], wind[2] - m * h[2] - m * c.gravity];
+    let mut out = [0.0; 5];
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = j[0][k] * f[0] + j[1][k] * f[1] + j[2][k] * f[2];
+    }
+    out
+}
+
+/// Everything that acts on the coordinates at one instant, apart from the mass matrix.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Forces {
+    /// Motor voltages `[v_x, v_y, v_l]` [V].
+    pub volts: [f64; 3],
+    /// Coulomb friction on the actuated axes, signed as a force on the axis [N].
+    pub friction: [f64; 3],
+    /// Force of the wind on the load, rails' frame [N].
+    pub wind: [f64; 3],
+}
+
+/// Generalised force vector: right-hand side of `M(q)·q̈ = f(q, q̇, u)`.
+pub fn generalized_forces(c: &Coefficients, s: &State, u: &Forces, damping: bool) -> [f64; 5] {
+    let t = Trig::of(&s.q);
+    generalized_forces_with(c, s, u, damping, &t)
+}
+
+fn generalized_forces_with(c: &Coefficients, s: &State, u: &Forces, damping: bool, t: &Trig) -> [f64; 5] {
+    let mut f = load_forces(c, &s.q, &s.v, t, &u.wind);
+    for i in 0..3 {
+        let d = if damping { c.damping[i] * s.v[i] } else { 0.0 };
+        f[i] += c.force_per_volt[i] * u.volts[i] - d + u.friction[i];
+    }
+    f
+}
+
+/// Solves `M·a = f` for a symmetric positive definite 5×5 `M` with the coordinates in `locked`
+/// held still (`a_j = 0`); returns `a` and, for each locked coordinate, the extra force the lock
+/// supplies (`M_j·a − f_j`) [N]. Cholesky factorisation; `None` when `M` is not positive definite.
+pub fn solve_locked(m: &[[f64; 5]; 5], f: &[f64; 5], locked: [bool; 5]) -> Option<([f64; 5], [f64; 5])> {
+    let mut a = *m;
+    let mut b = *f;
+    for j in 0..5 {
+        if locked[j] {
+            for k in 0..5 {
+                a[j][k] = 0.0;
+                a[k][j] = 0.0;
+            }
+            a[j][j] = 1.0;
+            b[j] = 0.0;
+        }
+    }
+    // In-place Cholesky: a = G·Gᵀ, lower triangle.
+    for i in 0..5 {
+        for k in 0..=i {
+            let mut sum = a[i][k];
+            for p in 0..k {
+                sum -= a[i][p] * a[k][p];
+            }
+            if i == k {
+                if sum.is_nan() || sum <= 0.0 {
+                    return None;
+                }
+                a[i][i] = libm::sqrt(sum);
+            } else {
+                a[i][k] = sum / a[k][k];
+            }
+        }
+    }
+    let mut z = [0.0; 5];
+    for i in 0..5 {
+        let mut sum = b[i];
+        for p in 0..i {
+            sum -= a[i][p] * z[p];
+        }
+        z[i] = sum / a[i][i];
+    }
+    let mut x = [0.0; 5];
+    for i in (0..5).rev() {
+        let mut sum = z[i];
+        for p in i + 1..5 {
+            sum -= a[p][i] * x[p];
+        }
+        x[i] = sum / a[i][i];
+    }
+    let mut reaction = [0.0; 5];
+    for j in 0..5 {
+        if locked[j] {
+            let mut s = -f[j];
+            for k in 0..5 {
+                s += m[j][k] * x[k];
+            }
+            reaction[j] = s;
+        }
+    }
+    Some((x, reaction))
+}
+
+/// Accelerations `q̈` and lock reactions at one instant. Non-finite when the configuration is
+/// singular (`l ≤ 0` or `|θy| = π/2`).
+pub fn accelerations(
+    c: &Coefficients,
+    s: &State,
+    u: &Forces,
+    damping: bool,
+    locked: [bool; 5],
+) -> ([f64; 5], [f64; 5]) {
+    let t = Trig::of(&s.q);
+    let m = mass_matrix_with(c, s.q[L], &t);
+    let f = generalized_forces_with(c, s, u, damping, &t);
+    solve_locked(&m, &f, locked).unwrap_or(([f64::NAN; 5], [f64::NAN; 5]))
+}
+
+/// Mechanical energy `T + V` [J], with `V = −m·g·l·cosθx·cosθy` (zero at the trolley's height).
+pub fn energy(c: &Coefficients, s: &State) -> f64 {
+    let m = mass_matrix(c, &s.q);
+    let mut kinetic = 0.0;
+    for i in 0..5 {
+        for k in 0..5 {
+            kinetic += 0.5 * s.v[i] * m[i][k] * s.v[k];
+        }
+    }
+    let (cx, cy) = (libm::cos(s.q[TX]), libm::cos(s.q[TY]));
+    kinetic - c.load_mass * c.gravity * s.q[L] * cx * cy
+}
