@@ -1,0 +1,524 @@
+//! The discrete-time controller of sections 3 and 4: per-axis state feedback with a state
+//! observer, the reference model, computed-torque feedforward and load-swing control.
+//!
+//! Every sample `k`, with measurement `y[k]` and command `a_ref[k]` from the planner:
+//!
+//! ```text
+//! a_corr[k] = K_θ·H_θ⁻¹(θ[k])·θ̇̂[k]                       (39), where the planner allows it
+//! u_c[k]    = a_ref[k] + a_corr[k]                         (24)
+//! f̂_d[k]    = f_d(u_c[k], θ[k], θ̇̂[k], l[k], v_ref[k])      (12)–(15)
+//! u_ff[k]   = Φ_ff·x_rm[k] + Γ_ff·u_c[k] + Λ_ff·f̂_d[k]     (27)–(28)
+//! u[k]      = sat(K·(x_rm[k] − x̂[k]) + u_ff[k])            (22), ±24 V
+//! x̂[k+1]    = A·x̂[k] + B·u[k] + W_d·f̂_d[k] + L·(y[k] − C·x̂[k])   (23)
+//! x_rm[k+1] = A_m·x_rm[k] + B_m·u_c[k]                     (24)–(25)
+//! x̂θ[k+1]   = A_Oθ·x̂θ[k] + L_Oθ·(θ[k] − C_Oθ·x̂θ[k])        (29)
+//! ```
+//!
+//! The observer is driven by the applied (saturated) voltage. A measurement that is not finite or
+//! is physically absurd is not used: the last valid value stands in and the step is flagged.
+//! No step allocates, panics or returns a non-finite voltage.
+
+use core::fmt;
+
+use crane_model::dynamics::Coefficients;
+use crane_model::{CraneParams, Measurement, ParamError};
+
+use crate::design::{swing_observer_radius, AxisCheck};
+use crate::disturbance::{disturbance, DisturbanceInput};
+use crate::model::AxisModel;
+use crate::swing;
+
+/// The paper's three experiment scenarios (section 6.2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scenario {
+    /// No feedforward, no load-swing control.
+    I,
+    /// Feedforward only.
+    II,
+    /// Feedforward and load-swing control.
+    III,
+}
+
+impl Scenario {
+    /// All three, in order.
+    pub const ALL: [Scenario; 3] = [Scenario::I, Scenario::II, Scenario::III];
+    /// `(feedforward, swing_control)`.
+    pub fn switches(self) -> (bool, bool) {
+        match self {
+            Scenario::I => (false, false),
+            Scenario::II => (true, false),
+            Scenario::III => (true, true),
+        }
+    }
+    /// `"I"`, `"II"` or `"III"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scenario::I => "I",
+            Scenario::II => "II",
+            Scenario::III => "III",
+        }
+    }
+}
+
+/// Gains of one axis, Table 3.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisGains {
+    /// `K_i = [k1, k2]` of (22) [V/m, V/(m/s)].
+    pub feedback: [f64; 2],
+    /// `L_i = [l1, l2]ᵀ` of (23) [-, 1/s].
+    pub observer: [f64; 2],
+}
+
+/// Controller configuration. Defaults: Table 1 as the model, Table 3 as the gains, Scenario III.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerConfig {
+    /// `Ts`, sampling time [s]; default 0.01.
+    pub ts: f64,
+    /// The crane as the controller believes it to be (Table 1).
+    pub params: CraneParams,
+    /// Per-axis gains `[x, y, l]` (Table 3).
+    pub gains: [AxisGains; 3],
+    /// `L_Oθ` of the swing observer (30), the same for both angles (Table 3: `[1, 25]ᵀ`).
+    pub swing_observer: [f64; 2],
+    /// `K_θ = diag(k_θx, k_θy)` of (39) [m/s per rad/s] (Table 3: 0.17).
+    pub swing_gain: [f64; 2],
+    /// Voltage limit per motor [V]; default 24.
+    pub voltage_limit: [f64; 3],
+    /// Computed-torque feedforward (27) on.
+    pub feedforward: bool,
+    /// Load-swing control (39) on (where the planner allows it).
+    pub swing_control: bool,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig {
+            ts: 0.01,
+            params: CraneParams::default(),
+            gains: [
+                AxisGains { feedback: [12.9e2, 1.1e2], observer: [42.9e-2, 26.5e-2] },
+                AxisGains { feedback: [25.9e2, 1.2e2], observer: [41.5e-2, 27.7e-2] },
+                AxisGains { feedback: [38.4e2, 1.2e2], observer: [43.5e-2, 29.7e-2] },
+            ],
+            swing_observer: [1.0, 25.0],
+            swing_gain: [0.17, 0.17],
+            voltage_limit: [24.0; 3],
+            feedforward: true,
+            swing_control: true,
+        }
+    }
+}
+
+impl ControllerConfig {
+    /// The default configuration with a scenario's switches.
+    pub fn for_scenario(scenario: Scenario) -> Self {
+        ControllerConfig::default().with_scenario(scenario)
+    }
+    /// This configuration with a scenario's switches.
+    pub fn with_scenario(mut self, scenario: Scenario) -> Self {
+        (self.feedforward, self.swing_control) = scenario.switches();
+        self
+    }
+}
+
+/// Why a controller configuration was rejected.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ControllerError {
+    /// A parameter out of range.
+    Param(ParamError),
+    /// An error dynamics matrix with an eigenvalue on or outside the unit circle.
+    Unstable {
+        /// `"x"`, `"y"`, `"l"`, `"theta_x"` or `"theta_y"`.
+        axis: &'static str,
+        /// Which matrix: `"A-BK"`, `"A-LC"`, `"A-BK-LC"` or `"A_O-L_O*C_O"`.
+        matrix: &'static str,
+        /// Its spectral radius (must be < 1).
+        radius: f64,
+    },
+    /// The swing gain violates (43) for the planned hoisting speed.
+    SwingGain {
+        /// `"x"` or `"y"`.
+        axis: &'static str,
+        /// `k_θ` [m/s per rad/s].
+        gain: f64,
+        /// `1.5·|l̇|max` [m/s].
+        required: f64,
+    },
+}
+
+impl From<ParamError> for ControllerError {
+    fn from(e: ParamError) -> Self {
+        ControllerError::Param(e)
+    }
+}
+
+impl fmt::Display for ControllerError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ControllerError::Param(e) => e.fmt(f),
+            ControllerError::Unstable { axis, matrix, radius } => write!(
+                f,
+                "axis {axis}: spectral radius of {matrix} is {radius:.4}, must be below 1 (by {:.4})",
+                radius - 1.0
+            ),
+            ControllerError::SwingGain { axis, gain, required } => write!(
+                f,
+                "axis {axis}: swing gain k_theta = {gain} violates (43): needs >= 1.5*|l'|max = {required:.4} \
+                 (short by {:.4})",
+                required - gain
+            ),
+        }
+    }
+}
+
+/// The result of [`check`]: per-axis spectral radii and the swing observer's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DesignReport {
+    /// `[x, y, l]`.
+    pub axes: [AxisCheck; 3],
+    /// `ρ(A_Oθ − L_Oθ·C_Oθ)` of the swing observer.
+    pub swing_observer: f64,
+}
+
+const AXIS_NAMES: [&str; 3] = ["x", "y", "l"];
+
+/// Design checks of section 4 for a configuration: every error dynamics strictly stable.
+pub fn check(config: &ControllerConfig) -> Result<DesignReport, ControllerError> {
+    let models = axis_models(config);
+    let axes: [AxisCheck; 3] = core::array::from_fn(|i| {
+        AxisCheck::of(&models[i], config.gains[i].feedback, config.gains[i].observer)
+    });
+    for (i, a) in axes.iter().enumerate() {
+        for (matrix, radius) in
+            [("A-BK", a.tracking), ("A-LC", a.estimation), ("A-BK-LC", a.controller_error)]
+        {
+            if radius.is_nan() || radius >= 1.0 {
+                return Err(ControllerError::Unstable { axis: AXIS_NAMES[i], matrix, radius });
+            }
+        }
+    }
+    let swing_observer = swing_observer_radius(config.ts, config.swing_observer);
+    if swing_observer.is_nan() || swing_observer >= 1.0 {
+        return Err(ControllerError::Unstable {
+            axis: "theta_x",
+            matrix: "A_O-L_O*C_O",
+            radius: swing_observer,
+        });
+    }
+    Ok(DesignReport { axes, swing_observer })
+}
+
+/// The swing-gain condition (43), `k_θ ≥ 1.5·|l̇|max`, for a planned hoisting speed [m/s].
+pub fn check_swing_gain(config: &ControllerConfig, max_hoist_speed: f64) -> Result<(), ControllerError> {
+    if !config.swing_control {
+        return Ok(());
+    }
+    let required = 1.5 * libm::fabs(max_hoist_speed);
+    for (i, axis) in ["x", "y"].iter().enumerate() {
+        if config.swing_gain[i] < required {
+            return Err(ControllerError::SwingGain { axis, gain: config.swing_gain[i], required });
+        }
+    }
+    Ok(())
+}
+
+fn axis_models(config: &ControllerConfig) -> [AxisModel; 3] {
+    let p = &config.params;
+    [
+        AxisModel::discretize(&p.x, config.ts),
+        AxisModel::discretize(&p.y, config.ts),
+        AxisModel::discretize(&p.l, config.ts),
+    ]
+}
+
+/// Motion zone of the planned trajectory (section 5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Zone {
+    /// No move under way: before the first move or after the last.
+    #[default]
+    Idle = 0,
+    /// Accelerating zone: the load is lifted.
+    Accelerating = 1,
+    /// Constant-velocity zone: no hoisting.
+    ConstantVelocity = 2,
+    /// Decelerating zone: the load is lowered, the reference re-planned.
+    Decelerating = 3,
+    /// Waiting between moves ("load swapping").
+    Dwell = 4,
+}
+
+impl Zone {
+    /// Lower-case name for logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Zone::Idle => "idle",
+            Zone::Accelerating => "accelerating",
+            Zone::ConstantVelocity => "constant_velocity",
+            Zone::Decelerating => "decelerating",
+            Zone::Dwell => "dwell",
+        }
+    }
+}
+
+/// What the reference generator hands the controller each sample.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct ReferenceCommand {
+    /// `a_ref = [a_xref, a_yref, a_lref]` [m/s²].
+    pub accel: [f64; 3],
+    /// The zone of the trajectory.
+    pub zone: Zone,
+    /// Whether load-swing control may correct the accelerations now (accelerating and
+    /// constant-velocity zones).
+    pub swing_control: bool,
+    /// Step 3 of section 5: reset the reference model to `[[x, v_x], [y, v_y], [l, v_l]]` before
+    /// this sample.
+    pub reset: Option<[[f64; 2]; 3]>,
+}
+
+/// Signals of one step, for logs.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Telemetry {
+    /// `x_rm[k]`: reference positions and velocities `[[x, v_x], [y, v_y], [l, v_l]]`.
+    pub reference: [[f64; 2]; 3],
+    /// `a_ref[k]` from the planner [m/s²].
+    pub accel_ref: [f64; 3],
+    /// `a_corr[k]` of (39) [m/s²].
+    pub accel_corr: [f64; 2],
+    /// `u_c[k]` [m/s²].
+    pub command: [f64; 3],
+    /// `x̂[k]` of the state observer.
+    pub estimate: [[f64; 2]; 3],
+    /// `[θ̂, θ̇̂]` of the swing observer per angle, `[[θx, θ̇x], [θy, θ̇y]]`.
+    pub swing_estimate: [[f64; 2]; 2],
+    /// `f̂_d[k]` [N].
+    pub disturbance: [f64; 3],
+    /// `u_fb[k]` [V].
+    pub feedback: [f64; 3],
+    /// `u_ff[k]` [V].
+    pub feedforward: [f64; 3],
+    /// Voltage before saturation [V].
+    pub unsaturated: [f64; 3],
+    /// Zone.
+    pub zone: Zone,
+    /// Bit `i` set: measurement channel `i` (`x, y, l, θx, θy`) was rejected this step.
+    pub rejected: u8,
+}
+
+/// Output of one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Output {
+    /// Applied motor voltages `[v_x, v_y, v_l]`, within the limits [V].
+    pub volts: [f64; 3],
+    /// Internal signals.
+    pub telemetry: Telemetry,
+}
+
+/// Plausibility bounds for measurements: beyond these a value is rejected as a sensor fault.
+const MAX_POSITION: f64 = 100.0;
+const MAX_ANGLE: f64 = 1.2;
+const MIN_ROPE: f64 = 1e-3;
+
+/// The controller's state: a plain value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerState {
+    /// `x̂` of (23).
+    pub estimate: [[f64; 2]; 3],
+    /// `x_rm` of (24).
+    pub reference: [[f64; 2]; 3],
+    /// `x̂θ` of (29).
+    pub swing: [[f64; 2]; 2],
+    /// Last valid measurement `[x, y, l, θx, θy]`.
+    pub last_valid: [f64; 5],
+}
+
+/// The controller: gains and models (immutable), then state.
+#[derive(Clone, Copy, Debug)]
+pub struct Controller {
+    // parameters
+    config: ControllerConfig,
+    models: [AxisModel; 3],
+    coef: Coefficients,
+    // state
+    state: ControllerState,
+}
+
+impl Controller {
+    /// Builds a controller from a validated configuration, at rest at `start = [x, y, l]` [m].
+    pub fn new(config: ControllerConfig, start: [f64; 3]) -> Result<Self, ControllerError> {
+        config.params.validate()?;
+        crane_model::params::require_in("controller.ts", config.ts, 1e-4, 1.0, "in [0.0001, 1] s")?;
+        for (i, g) in config.gains.iter().enumerate() {
+            const K: [&str; 3] = ["controller.x.feedback", "controller.y.feedback", "controller.l.feedback"];
+            const L: [&str; 3] = ["controller.x.observer", "controller.y.observer", "controller.l.observer"];
+            for v in g.feedback {
+                crane_model::params::require_finite(K[i], v)?;
+            }
+            for v in g.observer {
+                crane_model::params::require_finite(L[i], v)?;
+            }
+        }
+        for v in config.swing_observer {
+            crane_model::params::require_finite("controller.swing_observer", v)?;
+        }
+        for v in config.swing_gain {
+            crane_model::params::require_in(
+                "controller.swing_gain",
+                v,
+                0.0,
+                100.0,
+                "in [0, 100] m/s per rad/s",
+            )?;
+        }
+        for v in config.voltage_limit {
+            crane_model::params::require_in("controller.voltage_limit", v, 1e-3, 1e4, "in [0.001, 10000] V")?;
+        }
+        for (i, v) in start.iter().enumerate() {
+            const S: [&str; 3] = ["initial.x", "initial.y", "initial.l"];
+            crane_model::params::require_finite(S[i], *v)?;
+        }
+        check(&config)?;
+        let models = axis_models(&config);
+        let state = ControllerState {
+            estimate: start.map(|p| [p, 0.0]),
+            reference: start.map(|p| [p, 0.0]),
+            swing: [[0.0; 2]; 2],
+            last_valid: [start[0], start[1], start[2], 0.0, 0.0],
+        };
+        Ok(Controller { coef: Coefficients::from_params(&config.params), config, models, state })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+
+    /// The discrete axis models (19)–(21).
+    pub fn models(&self) -> &[AxisModel; 3] {
+        &self.models
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &ControllerState {
+        &self.state
+    }
+
+    /// The reference model's state `x_rm[k]`, `[[x, v_x], [y, v_y], [l, v_l]]`.
+    pub fn reference(&self) -> [[f64; 2]; 3] {
+        self.state.reference
+    }
+
+    /// Replaces the whole state (for tests and a controlled restart).
+    pub fn set_state(&mut self, state: ControllerState) {
+        self.state = state;
+    }
+
+    fn sanitize(&mut self, m: &Measurement) -> ([f64; 5], u8) {
+        let raw = m.to_array();
+        let mut rejected = 0u8;
+        for (i, v) in raw.iter().enumerate() {
+            let ok = v.is_finite()
+                && match i {
+                    0 | 1 => libm::fabs(*v) <= MAX_POSITION,
+                    2 => *v >= MIN_ROPE && *v <= MAX_POSITION,
+                    _ => libm::fabs(*v) <= MAX_ANGLE,
+                };
+            if ok {
+                self.state.last_valid[i] = *v;
+            } else {
+                rejected |= 1 << i;
+            }
+        }
+        (self.state.last_valid, rejected)
+    }
+
+    /// One sample: measurement `y[k]` and the planner's command → voltages `u[k]`.
+    pub fn step(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> Output {
+        let (y, rejected) = self.sanitize(measurement);
+        if let Some(reset) = command.reset {
+            if reset.iter().flatten().all(|v| v.is_finite()) {
+                self.state.reference = reset;
+            }
+        }
+        let cfg = &self.config;
+        let theta = [y[3], y[4]];
+        let omega = [self.state.swing[0][1], self.state.swing[1][1]];
+
+        let accel_corr = if cfg.swing_control && command.swing_control {
+            swing::correction(cfg.swing_gain, theta, omega)
+        } else {
+            [0.0; 2]
+        };
+        let accel_ref = command.accel.map(|a| if a.is_finite() { a } else { 0.0 });
+        let uc = [accel_ref[0] + accel_corr[0], accel_ref[1] + accel_corr[1], accel_ref[2]];
+
+        let xrm = self.state.reference;
+        let fd = disturbance(
+            &self.coef,
+            &DisturbanceInput {
+                accel: uc,
+                velocity: [xrm[0][1], xrm[1][1], xrm[2][1]],
+                rope: y[2],
+                theta,
+                omega,
+            },
+        );
+
+        let mut volts = [0.0; 3];
+        let mut feedback = [0.0; 3];
+        let mut feedforward = [0.0; 3];
+        let mut unsaturated = [0.0; 3];
+        for i in 0..3 {
+            let m = &self.models[i];
+            let k = cfg.gains[i].feedback;
+            let xh = self.state.estimate[i];
+            feedback[i] = k[0] * (xrm[i][0] - xh[0]) + k[1] * (xrm[i][1] - xh[1]);
+            if cfg.feedforward {
+                // (27)–(28): Φ_ff·x_rm + Γ_ff·u_c + Λ_ff·f̂_d.
+                feedforward[i] = (1.0 - m.a1) / m.b1 * xrm[i][1] + m.ts / m.b1 * uc[i] + m.bd1 / m.b1 * fd[i];
+            }
+            unsaturated[i] = feedback[i] + feedforward[i];
+            let lim = cfg.voltage_limit[i];
+            volts[i] = if unsaturated[i].is_finite() { unsaturated[i].clamp(-lim, lim) } else { 0.0 };
+        }
+
+        // Observer (23), reference model (24)–(25), swing observer (29).
+        let estimate = self.state.estimate;
+        for i in 0..3 {
+            let m = &self.models[i];
+            let l = cfg.gains[i].observer;
+            let xh = estimate[i];
+            let innovation = y[i] - xh[0];
+            let next = m.step(xh, volts[i], fd[i]);
+            let next = [next[0] + l[0] * innovation, next[1] + l[1] * innovation];
+            self.state.estimate[i] =
+                if next[0].is_finite() && next[1].is_finite() { next } else { [y[i], 0.0] };
+            let r = xrm[i];
+            let rn = [r[0] + m.ts * r[1], r[1] + m.ts * uc[i]];
+            self.state.reference[i] = if rn[0].is_finite() && rn[1].is_finite() { rn } else { r };
+        }
+        let swing_estimate = self.state.swing;
+        for j in 0..2 {
+            let next = swing::observer_step(self.state.swing[j], y[3 + j], cfg.swing_observer, cfg.ts);
+            self.state.swing[j] =
+                if next[0].is_finite() && next[1].is_finite() { next } else { [y[3 + j], 0.0] };
+        }
+
+        Output {
+            volts,
+            telemetry: Telemetry {
+                reference: xrm,
+                accel_ref,
+                accel_corr,
+                command: uc,
+                estimate,
+                swing_estimate,
+                disturbance: fd,
+                feedback,
+                feedforward,
+                unsaturated,
+                zone: command.zone,
+                rejected,
+            },
+        }
+    }
+}

@@ -1,0 +1,68 @@
+//! The computed load disturbance `f̂_d` of (12)–(15), in force units [N].
+//!
+//! (12)–(14) are the load terms of (1)–(3) with the swing accelerations eliminated by (10)–(11),
+//! divided here by `r_g·R_p` (reading notes §2); (15) is the Coulomb friction, `α1` when moving
+//! forward and `−α2` backward. Only swing angles and rates enter, never swing accelerations,
+//! which is why the controller can compute it from the encoders and the swing observer.
+
+use crane_model::dynamics::Coefficients;
+
+/// Inputs of (12)–(15) at one sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DisturbanceInput {
+    /// Axis accelerations `[ẍ, ÿ, l̈]` [m/s²] (the controller uses the commanded `u_c`).
+    pub accel: [f64; 3],
+    /// Axis velocities used for the sign of friction (15) [m/s].
+    pub velocity: [f64; 3],
+    /// Rope length `l` [m].
+    pub rope: f64,
+    /// Swing angles `[θx, θy]` [rad].
+    pub theta: [f64; 2],
+    /// Swing rates `[θ̇x, θ̇y]` [rad/s].
+    pub omega: [f64; 2],
+}
+
+/// Coulomb friction (15) in force units for velocity `v` on axis `i` [N].
+pub fn coulomb(c: &Coefficients, i: usize, v: f64) -> f64 {
+    if v > 0.0 {
+        c.coulomb_pos[i]
+    } else if v < 0.0 {
+        -c.coulomb_neg[i]
+    } else {
+        0.0
+    }
+}
+
+/// The load terms of (12)–(14) without friction [N].
+pub fn load_terms(c: &Coefficients, d: &DisturbanceInput) -> [f64; 3] {
+    let m = c.load_mass;
+    let g = c.gravity;
+    let l = d.rope;
+    let (sx, cx) = libm::sincos(d.theta[0]);
+    let (sy, cy) = libm::sincos(d.theta[1]);
+    let [ax, ay, al] = d.accel;
+    let (wx2, wy2) = (d.omega[0] * d.omega[0], d.omega[1] * d.omega[1]);
+    [
+        // (12)
+        m * sx * sx * cy * cy * ax + m * sx * sy * cy * ay + m * sx * cy * al
+            - m * l * sx * cy * cy * cy * wx2
+            - m * l * sx * cy * wy2
+            - m * g * sx * cx * cy * cy,
+        // (13)
+        m * sy * sy * ay + m * cy * sx * sy * ax + m * sy * al
+            - m * l * sy * cy * cy * wx2
+            - m * l * sy * wy2
+            - m * g * cy * cx * sy,
+        // (14)
+        m * al + m * sx * cy * ax + m * sy * ay - m * l * cy * cy * wx2 - m * l * wy2 - m * g * cx * cy,
+    ]
+}
+
+/// `f̂_d` of (12)–(15): load terms plus Coulomb friction [N].
+pub fn disturbance(c: &Coefficients, d: &DisturbanceInput) -> [f64; 3] {
+    let mut f = load_terms(c, d);
+    for (i, fi) in f.iter_mut().enumerate() {
+        *fi += coulomb(c, i, d.velocity[i]);
+    }
+    f
+}
