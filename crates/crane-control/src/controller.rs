@@ -114,6 +114,10 @@ impl ControllerConfig {
     pub fn for_scenario(scenario: Scenario) -> Self {
         ControllerConfig::default().with_scenario(scenario)
     }
+    /// `(feedforward, swing_control)` of this configuration.
+    pub fn feedforward_swing(&self) -> (bool, bool) {
+        (self.feedforward, self.swing_control)
+    }
     /// This configuration with a scenario's switches.
     pub fn with_scenario(mut self, scenario: Scenario) -> Self {
         (self.feedforward, self.swing_control) = scenario.switches();

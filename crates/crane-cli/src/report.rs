@@ -1,0 +1,217 @@
+//! Text reports for the terminal: the comparison table, a single run, the design checks.
+
+use std::fmt::Write as _;
+
+use crane_control::{check_swing_gain, Scenario};
+use crane_sim::experiment::{Drive, Experiment};
+use crane_sim::run::RunResult;
+use crane_sim::Metrics;
+
+fn row(s: &mut String, label: &str, values: &[String], paper: &str) {
+    let _ = write!(s, "{label:<34}");
+    for v in values {
+        let _ = write!(s, "{v:>10}");
+    }
+    let _ = writeln!(s, "   {paper}");
+}
+
+/// The table of `crane compare`: one column per scenario, the paper's figures beside.
+pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{}: {} moves, simulated crane (Table 1), controller Table 3", exp.name, m[0].moves);
+    let head: Vec<String> = m.iter().map(|m| format!("Scen. {}", m.scenario)).collect();
+    row(&mut s, "", &head, "paper, experiment (notes §8)");
+    let f = |v: f64, d: usize| format!("{v:.d$}");
+    let paper_fast = exp.name.contains("fast");
+    row(
+        &mut s,
+        "max swing x / y [deg]",
+        &m.iter()
+            .map(|m| format!("{}/{}", f(m.max_swing_deg.x, 2), f(m.max_swing_deg.y, 2)))
+            .collect::<Vec<_>>(),
+        if paper_fast { "~5 / ~5 / ~2 (I / II / III)" } else { "" },
+    );
+    row(
+        &mut s,
+        "residual swing x / y [deg]",
+        &m.iter()
+            .map(|m| format!("{}/{}", f(m.residual_swing_deg.x, 2), f(m.residual_swing_deg.y, 2)))
+            .collect::<Vec<_>>(),
+        "",
+    );
+    for (label, get) in [
+        ("final error x [mm]", (|m: &Metrics| m.final_error_mm.x) as fn(&Metrics) -> f64),
+        ("final error y [mm]", |m| m.final_error_mm.y),
+        ("final error l [mm]", |m| m.final_error_mm.l),
+        ("max tracking error x [mm]", |m| m.max_tracking_error_mm.x),
+        ("max tracking error y [mm]", |m| m.max_tracking_error_mm.y),
+        ("max tracking error l [mm]", |m| m.max_tracking_error_mm.l),
+        ("rms tracking error x [mm]", |m| m.rms_tracking_error_mm.x),
+        ("max |u_x| [V]", |m| m.max_voltage_v.x),
+        ("max |u_y| [V]", |m| m.max_voltage_v.y),
+        ("max |u_l| [V]", |m| m.max_voltage_v.l),
+    ] {
+        let paper = match label {
+            "final error x [mm]" | "final error y [mm]" => "< 1 with feedforward (II, III)",
+            "max |u_x| [V]" => "within ±24",
+            _ => "",
+        };
+        row(&mut s, label, &m.iter().map(|m| f(get(m), 3)).collect::<Vec<_>>(), paper);
+    }
+    row(
+        &mut s,
+        "moves ending within 1 mm (x, y)",
+        &m.iter().map(|m| format!("{}/{}", m.moves_within_1mm, m.moves)).collect::<Vec<_>>(),
+        "",
+    );
+    row(
+        &mut s,
+        "re-plans (extended)",
+        &m.iter().map(|m| format!("{} ({})", m.replans.count, m.replans.extended)).collect::<Vec<_>>(),
+        "",
+    );
+    row(
+        &mut s,
+        "re-plan cycles, most",
+        &m.iter().map(|m| m.replans.max_cycles.to_string()).collect::<Vec<_>>(),
+        "at most 15",
+    );
+    let _ = writeln!(
+        s,
+        "(Simulation of the identified model: the ordering should match the paper, not the absolute numbers.)"
+    );
+    s
+}
+
+/// Summary of one run.
+pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} / scenario {}: {:.2} s simulated, {} moves",
+        exp.name, m.scenario, m.duration_s, m.moves
+    );
+    let _ =
+        writeln!(s, "  max swing          x {:.3} deg, y {:.3} deg", m.max_swing_deg.x, m.max_swing_deg.y);
+    let _ = writeln!(
+        s,
+        "  residual swing     x {:.3} deg, y {:.3} deg",
+        m.residual_swing_deg.x, m.residual_swing_deg.y
+    );
+    let _ = writeln!(
+        s,
+        "  final error        x {:.3} mm, y {:.3} mm, l {:.3} mm",
+        m.final_error_mm.x, m.final_error_mm.y, m.final_error_mm.l
+    );
+    let _ = writeln!(
+        s,
+        "  max tracking error x {:.3} mm, y {:.3} mm, l {:.3} mm",
+        m.max_tracking_error_mm.x, m.max_tracking_error_mm.y, m.max_tracking_error_mm.l
+    );
+    let _ = writeln!(
+        s,
+        "  max voltage        x {:.2} V, y {:.2} V, l {:.2} V",
+        m.max_voltage_v.x, m.max_voltage_v.y, m.max_voltage_v.l
+    );
+    let _ = writeln!(
+        s,
+        "  re-plans           {} ({} extended, largest +{:.2} s)",
+        m.replans.count, m.replans.extended, m.replans.largest_extension_s
+    );
+    for e in &r.events {
+        let _ = writeln!(s, "  event t = {:.2} s  {}: {}", e.t, e.kind, e.detail);
+    }
+    s
+}
+
+/// The design checks and the planned moves.
+pub fn check(exp: &Experiment) -> Result<String, String> {
+    let mut s = String::new();
+    let _ = writeln!(s, "{}: valid", exp.name);
+    let report = crane_control::check(&exp.controller).map_err(|e| e.to_string())?;
+    let _ = writeln!(s, "design checks (section 4), Ts = {} s:", exp.ts);
+    let _ = writeln!(s, "  axis   rho(A-BK)  rho(A-LC)  rho(A-BK-LC)   all must be < 1");
+    for (name, a) in ["x", "y", "l"].iter().zip(report.axes) {
+        let _ = writeln!(
+            s,
+            "  {name:<5} {:>10.4} {:>10.4} {:>13.4}",
+            a.tracking, a.estimation, a.controller_error
+        );
+    }
+    let _ = writeln!(s, "  swing observer rho(A_O - L_O C_O) = {:.4}", report.swing_observer);
+    let (ff, sc) = exp.controller.with_scenario(exp.scenario).feedforward_swing();
+    let _ = writeln!(
+        s,
+        "scenario {}: feedforward {}, load-swing control {}",
+        exp.scenario.name(),
+        on(ff),
+        on(sc)
+    );
+    match &exp.drive {
+        Drive::ClosedLoop(plan) => {
+            let v = plan.max_hoist_speed();
+            let cfg = exp.controller.with_scenario(Scenario::III);
+            let verdict = match check_swing_gain(&cfg, v) {
+                Ok(()) => "holds".to_string(),
+                Err(e) => format!("FAILS: {e}"),
+            };
+            let _ = writeln!(
+                s,
+                "swing-gain condition (43): k_theta = [{}, {}] >= 1.5*|l'|max = {:.4} m/s: {verdict}",
+                exp.controller.swing_gain[0],
+                exp.controller.swing_gain[1],
+                1.5 * v
+            );
+            let lim = plan.limits();
+            let _ = writeln!(
+                s,
+                "limits: v_max {} m/s, a_max {} m/s^2, hoist {} m/s, {} m/s^2",
+                lim.v_max, lim.a_max, lim.v_hoist_max, lim.a_hoist_max
+            );
+            let _ = writeln!(s, "planned moves:");
+            let _ = writeln!(
+                s,
+                "  #   from (x, y) [m]      to (x, y) [m]        rope [m]            t_b [s]  t_f [s]  v [m/s]  a [m/s^2]  dwell [s]"
+            );
+            for (i, m) in plan.moves().iter().enumerate() {
+                let x = m.trolley(0);
+                let y = m.trolley(1);
+                let v = x.velocity_peak().abs().max(y.velocity_peak().abs());
+                let a = x.accel_peak().abs().max(y.accel_peak().abs());
+                let _ = writeln!(
+                    s,
+                    "  {:<3} ({:.3}, {:.3})       ({:.3}, {:.3})       {:.3}->{:.3}->{:.3}   {:>6.2}   {:>6.2}   {:>6.3}   {:>8.4}   {:>7.2}",
+                    i + 1,
+                    m.from[0],
+                    m.from[1],
+                    m.to[0],
+                    m.to[1],
+                    m.rope_start,
+                    m.rope_lift,
+                    m.rope_end,
+                    m.t_b,
+                    m.t_f,
+                    v,
+                    a,
+                    m.dwell
+                );
+            }
+            let _ = writeln!(s, "nominal duration {:.2} s", plan.nominal_duration());
+            if cfg.swing_control && check_swing_gain(&cfg, v).is_err() && exp.scenario == Scenario::III {
+                return Err(format!("{}: the swing-gain condition (43) fails", exp.name));
+            }
+        }
+        Drive::OpenLoop(schedule) => {
+            let _ = writeln!(s, "open loop: {} schedule rows, no controller runs", schedule.len());
+        }
+    }
+    Ok(s)
+}
+
+fn on(b: bool) -> &'static str {
+    if b {
+        "on"
+    } else {
+        "off"
+    }
+}

@@ -1,0 +1,93 @@
+//! The `crane` command end to end: exit codes, JSON on stdout, no partial files.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn crane(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_crane")).args(args).current_dir(cwd).output().unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("crane-cli-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn experiments() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments")
+}
+
+#[test]
+fn run_json_prints_only_the_metrics_and_writes_the_outputs() {
+    let dir = scratch("run");
+    let file = experiments().join("fast.toml");
+    let out = crane(&["run", file.to_str().unwrap(), "--scenario", "II", "--out", "o", "--json"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
+    assert_eq!(v["scenario"], "II");
+    assert!(v["final_error_mm"]["x"].as_f64().unwrap() < 1.0);
+    for f in ["log.csv", "metrics.json", "events.csv", "fig08_trajectories.png", "fig12_reference.png"] {
+        assert!(dir.join("o").join(f).is_file(), "{f}");
+    }
+    let log = std::fs::read_to_string(dir.join("o/log.csv")).unwrap();
+    let header = log.lines().next().unwrap();
+    for col in ["t", "x", "theta_y", "x_meas", "ax_ref", "omega_y_hat", "u_l", "zone"] {
+        assert!(header.split(',').any(|c| c == col), "{col}");
+    }
+    // Nothing temporary is left behind.
+    assert!(std::fs::read_dir(dir.join("o")).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .starts_with('.')));
+}
+
+#[test]
+fn compare_json_is_keyed_by_scenario() {
+    let dir = scratch("compare");
+    let file = experiments().join("fast.toml");
+    let out = crane(&["compare", file.to_str().unwrap(), "--out", "c", "--json"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in ["I", "II", "III"] {
+        assert_eq!(v[k]["scenario"], k);
+    }
+    assert!(dir.join("c/fig11_swing_compare.png").is_file());
+}
+
+#[test]
+fn check_prints_the_design_checks() {
+    let dir = scratch("check");
+    let file = experiments().join("slow.toml");
+    let out = crane(&["check", file.to_str().unwrap()], &dir);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("rho(A-BK)") && text.contains("(43)") && text.contains("planned moves"), "{text}");
+    assert!(std::fs::read_dir(&dir).unwrap().next().is_none(), "check writes nothing");
+}
+
+#[test]
+fn bad_input_exits_2_with_a_message_and_leaves_no_files() {
+    let dir = scratch("bad");
+    std::fs::write(dir.join("bad.toml"), "[trajectory]\npreset = \"fast\"\n[crane]\nload_mass = -1\n")
+        .unwrap();
+    for args in [
+        vec!["run", "bad.toml"],
+        vec!["compare", "bad.toml"],
+        vec!["check", "bad.toml"],
+        vec!["run", "missing.toml"],
+        vec!["run", "bad.toml", "--scenario", "IV"],
+    ] {
+        let out = crane(&args, &dir);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.is_empty(), "{args:?}");
+        assert!(out.stdout.is_empty(), "{args:?}");
+    }
+    let out = crane(&["run", "bad.toml"], &dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.toml:4") && err.contains("crane.load_mass"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(left.len(), 1, "only the input file remains: {left:?}");
+}

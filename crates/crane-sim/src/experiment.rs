@@ -1,0 +1,740 @@
+//! Experiment files: TOML, every section optional but `[trajectory]` or `[open_loop]`.
+//!
+//! ```toml
+//! [crane]        # the crane as the controller knows it (Table 1); [crane.x], [crane.y], [crane.l]
+//! [plant]        # overrides for the simulated crane only (mismatch studies), plus friction, damping
+//! [controller]   # scenario = "I" | "II" | "III", gains (Table 3), swing_gain, voltage_limit
+//! [trajectory]   # preset = "fast" | "slow", repetitions, dwell; or [[trajectory.moves]]
+//! [limits]       # v_max, a_max, v_hoist_max, a_hoist_max
+//! [workspace]    # x, y, l = { min, max } [m]
+//! [sensors]      # ideal, counts_per_rev, position_noise [m], angle_noise [rad], seed
+//! [wind]         # constant [N], [[wind.gusts]] start/duration/force, [wind.random]
+//! [simulation]   # duration [s], substeps
+//! [initial]      # x, y, l, theta_x, theta_y, vx, vy, vl, omega_x, omega_y (SI)
+//! [open_loop]    # schedule = [[t, u_x, u_y, u_l], ...] voltages held from each t; no controller
+//! ```
+//!
+//! Unknown keys, wrong types and out-of-range values are errors that name the file, the line and
+//! the key.
+
+use std::fmt;
+use std::path::Path;
+
+use crane_control::planner::{design_move, Limits, Move, Plan, PlanError, Preset};
+use crane_control::{ControllerConfig, ControllerError, Scenario};
+use crane_model::plant::MAX_GUSTS;
+use crane_model::{
+    AxisParams, CraneParams, Gust, ParamError, PlantConfig, RandomWind, SensorConfig, State, Wind, Workspace,
+};
+use serde::Deserialize;
+
+/// An experiment file that could not be used: where and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExperimentError {
+    /// The file (or `<builtin>`).
+    pub file: String,
+    /// 1-based line, when known.
+    pub line: Option<usize>,
+    /// Dotted key, when known.
+    pub key: Option<String>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl fmt::Display for ExperimentError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file)?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+        }
+        write!(f, ": ")?;
+        if let Some(k) = &self.key {
+            write!(f, "`{k}`: ")?;
+        }
+        write!(f, "{}", self.message)
+    }
+}
+
+impl std::error::Error for ExperimentError {}
+
+/// The sampling time of the experiments, `Ts` [s] (section 6.1).
+pub const TS: f64 = 0.01;
+/// Longest simulated duration [s].
+pub const MAX_DURATION: f64 = 36_000.0;
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AxisSection {
+    inertia: Option<f64>,
+    damping: Option<f64>,
+    gear_ratio: Option<f64>,
+    pulley_radius: Option<f64>,
+    voltage_gain: Option<f64>,
+    coulomb_pos: Option<f64>,
+    coulomb_neg: Option<f64>,
+}
+
+impl AxisSection {
+    fn apply(&self, a: &mut AxisParams) {
+        let set = |d: &mut f64, v: Option<f64>| {
+            if let Some(v) = v {
+                *d = v;
+            }
+        };
+        set(&mut a.inertia, self.inertia);
+        set(&mut a.damping, self.damping);
+        set(&mut a.gear_ratio, self.gear_ratio);
+        set(&mut a.pulley_radius, self.pulley_radius);
+        set(&mut a.voltage_gain, self.voltage_gain);
+        set(&mut a.coulomb_pos, self.coulomb_pos);
+        set(&mut a.coulomb_neg, self.coulomb_neg);
+    }
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CraneSection {
+    load_mass: Option<f64>,
+    gravity: Option<f64>,
+    x: Option<AxisSection>,
+    y: Option<AxisSection>,
+    l: Option<AxisSection>,
+}
+
+impl CraneSection {
+    fn apply(&self, p: &mut CraneParams) {
+        if let Some(m) = self.load_mass {
+            p.load_mass = m;
+        }
+        if let Some(g) = self.gravity {
+            p.gravity = g;
+        }
+        for (s, a) in [(&self.x, &mut p.x), (&self.y, &mut p.y), (&self.l, &mut p.l)] {
+            if let Some(s) = s {
+                s.apply(a);
+            }
+        }
+    }
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlantSection {
+    load_mass: Option<f64>,
+    gravity: Option<f64>,
+    x: Option<AxisSection>,
+    y: Option<AxisSection>,
+    l: Option<AxisSection>,
+    /// Coulomb friction with stiction (default true).
+    friction: Option<bool>,
+    /// Viscous damping (default true).
+    damping: Option<bool>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GainSection {
+    feedback: Option<[f64; 2]>,
+    observer: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ControllerSection {
+    scenario: Option<String>,
+    x: Option<GainSection>,
+    y: Option<GainSection>,
+    l: Option<GainSection>,
+    swing_observer: Option<[f64; 2]>,
+    /// `[ε, δ1, δ2]` of (30), instead of `swing_observer`.
+    high_gain: Option<[f64; 3]>,
+    swing_gain: Option<[f64; 2]>,
+    voltage_limit: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MoveSection {
+    to: [f64; 2],
+    rope_lift: Option<f64>,
+    rope_end: Option<f64>,
+    t_b: Option<f64>,
+    t_f: Option<f64>,
+    hoist_blend: Option<f64>,
+    dwell: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrajectorySection {
+    preset: Option<String>,
+    repetitions: Option<i64>,
+    dwell: Option<f64>,
+    /// Start `[x, y, l]` of explicit moves [m].
+    start: Option<[f64; 3]>,
+    moves: Option<Vec<MoveSection>>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LimitsSection {
+    v_max: Option<f64>,
+    a_max: Option<f64>,
+    v_hoist_max: Option<f64>,
+    a_hoist_max: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SimulationSection {
+    duration: Option<f64>,
+    substeps: Option<i64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InitialSection {
+    x: Option<f64>,
+    y: Option<f64>,
+    l: Option<f64>,
+    theta_x: Option<f64>,
+    theta_y: Option<f64>,
+    vx: Option<f64>,
+    vy: Option<f64>,
+    vl: Option<f64>,
+    omega_x: Option<f64>,
+    omega_y: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OpenLoopSection {
+    schedule: Vec<[f64; 4]>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WindSection {
+    constant: Option<[f64; 3]>,
+    gusts: Option<Vec<Gust>>,
+    random: Option<RandomWind>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ExperimentFile {
+    crane: Option<CraneSection>,
+    plant: Option<PlantSection>,
+    controller: Option<ControllerSection>,
+    trajectory: Option<TrajectorySection>,
+    limits: Option<LimitsSection>,
+    workspace: Option<Workspace>,
+    sensors: Option<SensorConfig>,
+    wind: Option<WindSection>,
+    simulation: Option<SimulationSection>,
+    initial: Option<InitialSection>,
+    open_loop: Option<OpenLoopSection>,
+}
+
+/// What drives the crane.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Drive {
+    /// The paper's controller following a plan.
+    ClosedLoop(Box<Plan>),
+    /// Voltages `[t, u_x, u_y, u_l]` held from each `t` [s, V, V, V]; no controller.
+    OpenLoop(Vec<[f64; 4]>),
+}
+
+/// A validated experiment: everything a run needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Experiment {
+    /// Name (file stem).
+    pub name: String,
+    /// The controller (its `params` are what it believes of the crane).
+    pub controller: ControllerConfig,
+    /// The scenario the file asked for.
+    pub scenario: Scenario,
+    /// The simulated crane.
+    pub plant: PlantConfig,
+    /// Encoders.
+    pub sensors: SensorConfig,
+    /// Trajectory or open-loop schedule.
+    pub drive: Drive,
+    /// Actuator limits of the planner.
+    pub limits: Limits,
+    /// Initial plant state.
+    pub initial: State,
+    /// Simulated time [s]; `None`: until the plan (and its last dwell) is done.
+    pub duration: Option<f64>,
+    /// Sampling time [s].
+    pub ts: f64,
+}
+
+impl Experiment {
+    /// The same experiment under another scenario.
+    pub fn with_scenario(&self, scenario: Scenario) -> Self {
+        let mut e = self.clone();
+        e.scenario = scenario;
+        e.controller = e.controller.with_scenario(scenario);
+        e
+    }
+}
+
+/// 1-based line of byte `offset` in `src`.
+fn line_of(src: &str, offset: usize) -> usize {
+    src[..offset.min(src.len())].bytes().filter(|b| *b == b'\n').count() + 1
+}
+
+/// Finds the line of a dotted key (`crane.x.inertia`) in a TOML source: the line `inertia = …`
+/// under the header `[crane.x]`, or `x.inertia = …` under `[crane]`, and so on. Best effort.
+pub fn locate_key(src: &str, dotted: &str) -> Option<usize> {
+    let parts: Vec<&str> = dotted.split('.').collect();
+    let mut section: Vec<String> = Vec::new();
+    for (i, raw) in src.lines().enumerate() {
+        let line = raw.split('#').next().unwrap_or("").trim();
+        if line.starts_with('[') {
+            let name = line.trim_matches(|c| c == '[' || c == ']').trim();
+            section = name.split('.').map(|s| s.trim().to_string()).collect();
+            if section.iter().map(String::as_str).eq(parts.iter().copied()) {
+                return Some(i + 1);
+            }
+            continue;
+        }
+        if let Some((k, _)) = line.split_once('=') {
+            let mut full: Vec<String> = section.clone();
+            full.extend(k.trim().split('.').map(|s| s.trim().trim_matches('"').to_string()));
+            if full.len() <= parts.len()
+                && full.iter().map(String::as_str).eq(parts[..full.len()].iter().copied())
+            {
+                return Some(i + 1);
+            }
+        }
+    }
+    None
+}
+
+struct Ctx<'a> {
+    file: &'a str,
+    src: &'a str,
+}
+
+impl Ctx<'_> {
+    fn error(&self, key: &str, message: String) -> ExperimentError {
+        ExperimentError {
+            file: self.file.to_string(),
+            line: locate_key(self.src, key),
+            key: Some(key.to_string()),
+            message,
+        }
+    }
+    fn param(&self, prefix: &str, e: ParamError) -> ExperimentError {
+        let key = if prefix.is_empty() || e.key.starts_with(prefix) {
+            e.key.to_string()
+        } else {
+            // The plant's keys are the crane's under [plant].
+            e.key.replacen("crane.", prefix, 1)
+        };
+        self.error(&key, format!("{} is invalid: must be {}", e.value, e.allowed))
+    }
+    fn plan(&self, e: PlanError, from_preset: bool) -> ExperimentError {
+        let key = match (e.move_index, from_preset) {
+            (Some(i), false) => format!("trajectory.moves[{}].{}", i, e.key),
+            _ if e.key.starts_with("limits.") => e.key.to_string(),
+            _ => format!("trajectory.{}", e.key),
+        };
+        let mut err = self.error(&key, e.to_string());
+        if err.line.is_none() {
+            err.line = locate_key(self.src, "trajectory");
+        }
+        err
+    }
+}
+
+/// Reads and validates an experiment file.
+pub fn load(path: &Path) -> Result<Experiment, ExperimentError> {
+    let file = path.display().to_string();
+    let src = std::fs::read_to_string(path).map_err(|e| ExperimentError {
+        file: file.clone(),
+        line: None,
+        key: None,
+        message: format!("cannot read: {e}"),
+    })?;
+    let name =
+        path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into());
+    parse(&src, &file, &name)
+}
+
+/// Parses and validates experiment text; `file` names it in errors.
+pub fn parse(src: &str, file: &str, name: &str) -> Result<Experiment, ExperimentError> {
+    let ctx = Ctx { file, src };
+    let f: ExperimentFile = toml::from_str(src).map_err(|e| ExperimentError {
+        file: file.to_string(),
+        line: e.span().map(|s| line_of(src, s.start)),
+        key: None,
+        message: e.message().trim().to_string(),
+    })?;
+    build(&ctx, f, name)
+}
+
+fn finite(ctx: &Ctx, key: &str, v: f64) -> Result<f64, ExperimentError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(ctx.error(key, format!("{v} is invalid: must be finite")))
+    }
+}
+
+fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, ExperimentError> {
+    // The crane as the controller knows it, and the simulated one.
+    let mut params = CraneParams::default();
+    if let Some(c) = &f.crane {
+        c.apply(&mut params);
+    }
+    params.validate().map_err(|e| ctx.param("", e))?;
+    let mut plant_params = params;
+    let mut plant = PlantConfig::default();
+    if let Some(p) = &f.plant {
+        CraneSection { load_mass: p.load_mass, gravity: p.gravity, x: None, y: None, l: None }
+            .apply(&mut plant_params);
+        for (s, a) in [(&p.x, &mut plant_params.x), (&p.y, &mut plant_params.y), (&p.l, &mut plant_params.l)]
+        {
+            if let Some(s) = s {
+                s.apply(a);
+            }
+        }
+        plant.friction = p.friction.unwrap_or(true);
+        plant.damping = p.damping.unwrap_or(true);
+    }
+    plant_params.validate().map_err(|e| ctx.param("plant.", e))?;
+    plant.params = plant_params;
+    plant.workspace = f.workspace.unwrap_or_default();
+    plant.workspace.validate().map_err(|e| ctx.param("", e))?;
+
+    // Wind.
+    if let Some(w) = &f.wind {
+        let mut wind =
+            Wind { constant: w.constant.unwrap_or([0.0; 3]), random: w.random, ..Default::default() };
+        if let Some(g) = &w.gusts {
+            if g.len() > MAX_GUSTS {
+                return Err(ctx.error("wind.gusts", format!("{} gusts: at most {MAX_GUSTS}", g.len())));
+            }
+            for (i, gust) in g.iter().enumerate() {
+                wind.gusts[i] = Some(*gust);
+            }
+        }
+        wind.validate().map_err(|e| ctx.param("", e))?;
+        plant.wind = wind;
+    }
+
+    // Simulation.
+    let sim = f.simulation.unwrap_or_default();
+    if let Some(n) = sim.substeps {
+        if !(1..=crane_model::plant::MAX_SUBSTEPS as i64).contains(&n) {
+            return Err(
+                ctx.error("simulation.substeps", format!("{n} is invalid: must be an integer in [1, 10000]"))
+            );
+        }
+        plant.substeps = n as u32;
+    }
+    let duration = match sim.duration {
+        Some(d) if d.is_finite() && d > 0.0 && d <= MAX_DURATION => Some(d),
+        Some(d) => {
+            return Err(ctx.error("simulation.duration", format!("{d} is invalid: must be in (0, 36000] s")));
+        }
+        None => None,
+    };
+
+    // Sensors.
+    let sensors = f.sensors.unwrap_or_default();
+    sensors.validate().map_err(|e| ctx.param("", e))?;
+
+    // Limits.
+    let mut limits = Limits::default();
+    if let Some(l) = &f.limits {
+        for (d, v) in [
+            (&mut limits.v_max, l.v_max),
+            (&mut limits.a_max, l.a_max),
+            (&mut limits.v_hoist_max, l.v_hoist_max),
+            (&mut limits.a_hoist_max, l.a_hoist_max),
+        ] {
+            if let Some(v) = v {
+                *d = v;
+            }
+        }
+    }
+
+    // Controller.
+    let mut controller = ControllerConfig { params, ts: TS, ..Default::default() };
+    let mut scenario = Scenario::III;
+    if let Some(c) = &f.controller {
+        if let Some(s) = &c.scenario {
+            scenario = parse_scenario(s).ok_or_else(|| {
+                ctx.error(
+                    "controller.scenario",
+                    format!("\"{s}\" is invalid: must be \"I\", \"II\" or \"III\""),
+                )
+            })?;
+        }
+        for (i, g) in [&c.x, &c.y, &c.l].iter().enumerate() {
+            if let Some(g) = g {
+                if let Some(k) = g.feedback {
+                    controller.gains[i].feedback = k;
+                }
+                if let Some(l) = g.observer {
+                    controller.gains[i].observer = l;
+                }
+            }
+        }
+        if c.swing_observer.is_some() && c.high_gain.is_some() {
+            return Err(
+                ctx.error("controller.high_gain", "give swing_observer or high_gain, not both".into())
+            );
+        }
+        if let Some(l) = c.swing_observer {
+            controller.swing_observer = l;
+        }
+        if let Some([eps, d1, d2]) = c.high_gain {
+            if !(eps.is_finite() && eps > 0.0) {
+                return Err(
+                    ctx.error("controller.high_gain", format!("epsilon = {eps} is invalid: must be > 0"))
+                );
+            }
+            controller.swing_observer = crane_control::swing::high_gain(eps, d1, d2, TS);
+        }
+        if let Some(k) = c.swing_gain {
+            controller.swing_gain = k;
+        }
+        if let Some(v) = c.voltage_limit {
+            controller.voltage_limit = v;
+        }
+    }
+    controller = controller.with_scenario(scenario);
+    crane_control::check(&controller).map_err(|e| controller_error(ctx, e))?;
+
+    // Trajectory or open loop.
+    let drive = match (&f.trajectory, &f.open_loop) {
+        (Some(_), Some(_)) => {
+            return Err(ctx.error("open_loop", "give [trajectory] or [open_loop], not both".into()));
+        }
+        (None, None) => {
+            return Err(ExperimentError {
+                file: ctx.file.to_string(),
+                line: None,
+                key: None,
+                message: "needs a [trajectory] or an [open_loop] section".into(),
+            });
+        }
+        (Some(t), None) => Drive::ClosedLoop(Box::new(build_plan(ctx, t, &limits, &plant.workspace)?)),
+        (None, Some(o)) => Drive::OpenLoop(build_schedule(ctx, o, &controller.voltage_limit)?),
+    };
+
+    // Initial state: at rest at the trajectory's start unless given.
+    let start = match &drive {
+        Drive::ClosedLoop(p) => p.start(),
+        Drive::OpenLoop(_) => [0.05, 0.05, 0.2],
+    };
+    let i = f.initial.unwrap_or_default();
+    let mut initial = State::at_rest(start[0], start[1], start[2]);
+    let given = [i.x, i.y, i.l, i.theta_x, i.theta_y, i.vx, i.vy, i.vl, i.omega_x, i.omega_y];
+    const KEYS: [&str; 10] = [
+        "initial.x",
+        "initial.y",
+        "initial.l",
+        "initial.theta_x",
+        "initial.theta_y",
+        "initial.vx",
+        "initial.vy",
+        "initial.vl",
+        "initial.omega_x",
+        "initial.omega_y",
+    ];
+    for (k, v) in given.iter().enumerate() {
+        if let Some(v) = v {
+            let v = finite(ctx, KEYS[k], *v)?;
+            if k < 5 {
+                initial.q[k] = v;
+            } else {
+                initial.v[k - 5] = v;
+            }
+        }
+    }
+    let p = crane_model::Plant::new(plant).map_err(|e| ctx.param("", e))?;
+    p.initial_state(initial).map_err(|e| ctx.param("", e))?;
+
+    if let Drive::ClosedLoop(plan) = &drive {
+        crane_control::check_swing_gain(&controller, plan.max_hoist_speed())
+            .map_err(|e| controller_error(ctx, e))?;
+        crane_control::Controller::new(controller, plan.start()).map_err(|e| controller_error(ctx, e))?;
+    }
+
+    Ok(Experiment {
+        name: name.to_string(),
+        controller,
+        scenario,
+        plant,
+        sensors,
+        drive,
+        limits,
+        initial,
+        duration,
+        ts: TS,
+    })
+}
+
+/// `"I"`, `"II"`, `"III"` (also `1`, `2`, `3`).
+pub fn parse_scenario(s: &str) -> Option<Scenario> {
+    match s {
+        "I" | "1" => Some(Scenario::I),
+        "II" | "2" => Some(Scenario::II),
+        "III" | "3" => Some(Scenario::III),
+        _ => None,
+    }
+}
+
+fn controller_error(ctx: &Ctx, e: ControllerError) -> ExperimentError {
+    match e {
+        ControllerError::Param(p) => ctx.param("", p),
+        ControllerError::Unstable { axis, .. } => {
+            let key = match axis {
+                "theta_x" | "theta_y" => "controller.swing_observer".to_string(),
+                a => format!("controller.{a}"),
+            };
+            let mut err = ctx.error(&key, e.to_string());
+            if err.line.is_none() {
+                err.line = locate_key(ctx.src, "controller");
+            }
+            err
+        }
+        ControllerError::SwingGain { .. } => {
+            let mut err = ctx.error("controller.swing_gain", e.to_string());
+            if err.line.is_none() {
+                err.line = locate_key(ctx.src, "controller");
+            }
+            err
+        }
+    }
+}
+
+fn build_plan(
+    ctx: &Ctx,
+    t: &TrajectorySection,
+    limits: &Limits,
+    ws: &Workspace,
+) -> Result<Plan, ExperimentError> {
+    let dwell = match t.dwell {
+        Some(d) if d.is_finite() && (0.0..=crane_control::planner::MAX_DWELL).contains(&d) => d,
+        Some(d) => {
+            return Err(ctx.error("trajectory.dwell", format!("{d} is invalid: must be in [0, 3600] s")))
+        }
+        None => 2.0,
+    };
+    match (&t.preset, &t.moves) {
+        (Some(_), Some(_)) => Err(ctx.error("trajectory.moves", "give a preset or moves, not both".into())),
+        (None, None) => Err(ctx.error("trajectory", "needs `preset` or `moves`".into())),
+        (Some(p), None) => {
+            let preset = Preset::from_name(p).ok_or_else(|| {
+                ctx.error("trajectory.preset", format!("\"{p}\" is invalid: must be \"fast\" or \"slow\""))
+            })?;
+            if t.start.is_some() {
+                return Err(ctx.error("trajectory.start", "a preset starts where Table 2 says".into()));
+            }
+            let reps = t.repetitions.unwrap_or(1);
+            if !(1..=32).contains(&reps) {
+                return Err(
+                    ctx.error("trajectory.repetitions", format!("{reps} is invalid: must be in [1, 32]"))
+                );
+            }
+            Plan::round_trip(preset, reps as usize, dwell, *limits, ws, TS).map_err(|e| ctx.plan(e, true))
+        }
+        (None, Some(ms)) => {
+            if t.repetitions.is_some() {
+                return Err(ctx.error("trajectory.repetitions", "repetitions go with a preset".into()));
+            }
+            let start = t.start.unwrap_or([0.05, 0.05, 0.2]);
+            for (k, v) in start.iter().enumerate() {
+                finite(ctx, ["trajectory.start", "trajectory.start", "trajectory.start"][k], *v)?;
+            }
+            if ms.is_empty() || ms.len() > crane_control::planner::MAX_MOVES {
+                return Err(ctx.error("trajectory.moves", format!("{} moves: must be 1 to 64", ms.len())));
+            }
+            let mut moves: Vec<Move> = Vec::with_capacity(ms.len());
+            let (mut from, mut rope) = ([start[0], start[1]], start[2]);
+            for (i, m) in ms.iter().enumerate() {
+                let lift = m.rope_lift.unwrap_or(rope);
+                let end = m.rope_end.unwrap_or(rope);
+                let d = m.dwell.unwrap_or(dwell);
+                let mv = match (m.t_b, m.t_f) {
+                    (Some(tb), Some(tf)) => {
+                        let blend = m.hoist_blend.unwrap_or(tb / 2.0);
+                        Move {
+                            from,
+                            to: m.to,
+                            rope_start: rope,
+                            rope_lift: lift,
+                            rope_end: end,
+                            t_b: tb,
+                            t_f: tf,
+                            hoist_blend: blend,
+                            dwell: d,
+                        }
+                    }
+                    (None, None) => {
+                        let mut mv = design_move(from, m.to, [rope, lift, end], limits, TS, d)
+                            .map_err(|e| ctx.plan(PlanError { move_index: Some(i), ..e }, false))?;
+                        if let Some(b) = m.hoist_blend {
+                            mv.hoist_blend = b;
+                        }
+                        mv
+                    }
+                    _ => {
+                        return Err(ctx.error(
+                            &format!("trajectory.moves[{i}].t_b"),
+                            "give both t_b and t_f, or neither (the shortest move is designed)".into(),
+                        ))
+                    }
+                };
+                from = m.to;
+                rope = end;
+                moves.push(mv);
+            }
+            Plan::new(&moves, *limits, ws, TS).map_err(|e| ctx.plan(e, false))
+        }
+    }
+}
+
+fn build_schedule(
+    ctx: &Ctx,
+    o: &OpenLoopSection,
+    limit: &[f64; 3],
+) -> Result<Vec<[f64; 4]>, ExperimentError> {
+    if o.schedule.is_empty() {
+        return Err(ctx.error("open_loop.schedule", "needs at least one [t, u_x, u_y, u_l] row".into()));
+    }
+    let mut last = -1.0;
+    for (i, row) in o.schedule.iter().enumerate() {
+        if !(row[0].is_finite() && row[0] >= 0.0 && row[0] > last && row[0] <= MAX_DURATION) {
+            return Err(ctx.error(
+                "open_loop.schedule",
+                format!(
+                    "row {}: t = {} is invalid: times must increase from 0 and stay below 36000 s",
+                    i + 1,
+                    row[0]
+                ),
+            ));
+        }
+        for (j, v) in row[1..].iter().enumerate() {
+            if !(v.is_finite() && v.abs() <= limit[j]) {
+                return Err(ctx.error(
+                    "open_loop.schedule",
+                    format!(
+                        "row {}: voltage {v} is invalid: must be within ±{} V (controller.voltage_limit)",
+                        i + 1,
+                        limit[j]
+                    ),
+                ));
+            }
+        }
+        last = row[0];
+    }
+    Ok(o.schedule.clone())
+}

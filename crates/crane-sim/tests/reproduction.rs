@@ -1,0 +1,80 @@
+//! Section 6 on the simulated crane: the fast experiment under Scenarios I, II and III.
+
+use crane_control::Scenario;
+use crane_sim::output::log_csv;
+use crane_sim::{compute, parse, run, Metrics, FAST_TOML, SLOW_TOML};
+
+fn metrics(toml: &str, scenario: Scenario) -> Metrics {
+    let exp = parse(toml, "builtin", "fast").unwrap().with_scenario(scenario);
+    let r = run(&exp).unwrap();
+    compute(&r, "fast", scenario.name(), exp.controller.voltage_limit)
+}
+
+#[test]
+fn fast_experiment_orders_the_scenarios_as_the_paper() {
+    let [i, ii, iii] = Scenario::ALL.map(|s| metrics(FAST_TOML, s));
+    for m in [&i, &ii, &iii] {
+        println!("{}: {}", m.scenario, serde_json::to_string(m).unwrap());
+        assert_eq!(m.moves, 6, "three round trips");
+        // No voltage beyond the motors' 24 V.
+        for v in [m.max_voltage_v.x, m.max_voltage_v.y, m.max_voltage_v.l] {
+            assert!(v <= 24.0 + 1e-12, "{v} V");
+        }
+        // Every move ends at its target (Scenario I without feedforward: within 5 mm).
+        for e in [m.final_error_mm.x, m.final_error_mm.y, m.final_error_mm.l] {
+            assert!(e < 5.0, "final error {e} mm");
+        }
+        assert!(m.move_time_s.iter().all(|t| t.actual.is_some()));
+        assert_eq!(m.end_stops, 0);
+    }
+    // Load-swing control clearly lowers the largest swing: at least 20 % below I and II.
+    for axis in [|m: &Metrics| m.max_swing_deg.x, |m: &Metrics| m.max_swing_deg.y] {
+        let worst_other = axis(&i).min(axis(&ii));
+        assert!(axis(&iii) < 0.8 * worst_other, "III {} vs I/II {}", axis(&iii), worst_other);
+    }
+    // With feedforward every move ends within 1 mm on x and y.
+    for m in [&ii, &iii] {
+        assert_eq!(m.moves_within_1mm, m.moves, "scenario {}", m.scenario);
+        assert!(m.final_error_mm.x < 1.0 && m.final_error_mm.y < 1.0);
+    }
+    // Feedforward is what buys the accuracy: Scenario I tracks worse.
+    assert!(i.max_tracking_error_mm.x > 5.0 * ii.max_tracking_error_mm.x);
+    // The re-planning runs once per move and stays within the paper's bound.
+    assert_eq!(iii.replans.count, 6);
+    assert!(iii.replans.max_cycles <= 15);
+}
+
+#[test]
+fn slow_experiment_runs_within_limits() {
+    let m = metrics(SLOW_TOML, Scenario::III);
+    assert_eq!(m.moves_within_1mm, m.moves);
+    assert!(m.max_voltage_v.x <= 24.0 && m.max_voltage_v.l <= 24.0);
+}
+
+#[test]
+fn same_experiment_and_seed_give_a_bit_identical_log() {
+    let noisy = format!("{FAST_TOML}\nposition_noise = 1e-4\nangle_noise = 1e-3\nseed = 9\n");
+    let exp = parse(&noisy, "noisy", "noisy").unwrap();
+    let a = log_csv(&run(&exp).unwrap());
+    let b = log_csv(&run(&exp).unwrap());
+    assert_eq!(a, b);
+    // A different seed gives a different log: the noise is really there.
+    let other = parse(&noisy.replace("seed = 9", "seed = 10"), "noisy", "noisy").unwrap();
+    assert_ne!(a, log_csv(&run(&other).unwrap()));
+}
+
+#[test]
+fn the_controller_sees_only_sensor_values() {
+    // With a mismatched plant (heavier load than the controller believes), the run still works
+    // and the logged measurements are the quantised true positions.
+    let toml = format!("{FAST_TOML}\n[plant]\nload_mass = 1.0\n");
+    let exp = parse(&toml, "mismatch", "mismatch").unwrap();
+    assert_eq!(exp.plant.params.load_mass, 1.0);
+    assert_eq!(exp.controller.params.load_mass, 0.8);
+    let r = run(&exp).unwrap();
+    let res = 2.0 * std::f64::consts::PI * 0.0375 / 4096.0;
+    for s in r.samples.iter().step_by(97) {
+        let counts = (s.state.q[0] / res).floor();
+        assert!((s.measured[0] - counts * res).abs() < 1e-12);
+    }
+}
