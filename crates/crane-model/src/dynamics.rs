@@ -161,9 +161,15 @@ fn mass_matrix_with(c: &Coefficients, l: f64, t: &Trig) -> [[f64; 5]; 5] {
 
 /// The generalised forces other than inertia and actuation: `−m·Jᵀ·(J̇q̇) + Jᵀ·(F_wind − m·g·ẑ)`.
 /// `wind` is a force on the load in the rails' frame [N].
-fn load_forces(c: &Coefficients, q: &[f64; 5], v: &[f64; 5], t: &Trig, wind: &[f64; 3]) -> [f64; 5] {
+fn load_forces(
+    c: &Coefficients,
+    q: &[f64; 5],
+    v: &[f64; 5],
+    t: &Trig,
+    j: &[[f64; 5]; 3],
+    wind: &[f64; 3],
+) -> [f64; 5] {
     let l = q[L];
-    let j = jacobian(l, t);
     let h = velocity_acceleration(l, v, t);
     let m = c.load_mass;
     let f = [wind[0] - m * h[0], wind[1] - m * h[1], wind[2] - m * h[2] - m * c.gravity];
@@ -188,11 +194,18 @@ pub struct Forces {
 /// Generalised force vector: right-hand side of `M(q)·q̈ = f(q, q̇, u)`.
 pub fn generalized_forces(c: &Coefficients, s: &State, u: &Forces, damping: bool) -> [f64; 5] {
     let t = Trig::of(&s.q);
-    generalized_forces_with(c, s, u, damping, &t)
+    generalized_forces_with(c, s, u, damping, &t, &jacobian(s.q[L], &t))
 }
 
-fn generalized_forces_with(c: &Coefficients, s: &State, u: &Forces, damping: bool, t: &Trig) -> [f64; 5] {
-    let mut f = load_forces(c, &s.q, &s.v, t, &u.wind);
+fn generalized_forces_with(
+    c: &Coefficients,
+    s: &State,
+    u: &Forces,
+    damping: bool,
+    t: &Trig,
+    j: &[[f64; 5]; 3],
+) -> [f64; 5] {
+    let mut f = load_forces(c, &s.q, &s.v, t, j, &u.wind);
     for i in 0..3 {
         let d = if damping { c.damping[i] * s.v[i] } else { 0.0 };
         f[i] += c.force_per_volt[i] * u.volts[i] - d + u.friction[i];
@@ -264,6 +277,12 @@ pub fn solve_locked(m: &[[f64; 5]; 5], f: &[f64; 5], locked: [bool; 5]) -> Optio
 
 /// Accelerations `q̈` and lock reactions at one instant. Non-finite when the configuration is
 /// singular (`l ≤ 0` or `|θy| = π/2`).
+///
+/// Uses the structure of the mass matrix: with `q = (q_a, θ)` it is `[[A, B], [Bᵀ, D]]` with a
+/// diagonal swing block `D = diag(m·l²·cos²θy, m·l²)`, so the Schur complement
+/// `S = A − B·D⁻¹·Bᵀ` (3×3) gives `S·q̈_a = f_a − B·D⁻¹·f_θ` and `θ̈ = D⁻¹·(f_θ − Bᵀ·q̈_a)`; and
+/// `S` itself is diagonal plus rank one. A locked actuated coordinate drops out.
+/// [`accelerations_full`] solves the full 5×5 system and is the reference this is tested against.
 pub fn accelerations(
     c: &Coefficients,
     s: &State,
@@ -272,8 +291,64 @@ pub fn accelerations(
     locked: [bool; 5],
 ) -> ([f64; 5], [f64; 5]) {
     let t = Trig::of(&s.q);
+    let l = s.q[L];
+    let j = jacobian(l, &t);
+    let f = generalized_forces_with(c, s, u, damping, &t, &j);
+    let m = c.load_mass;
+    let Trig { sx, cx, sy, cy } = t;
+    // The Schur complement is diagonal plus rank one: S = diag(Mx, My, Ml) + m·w·wᵀ with
+    // w = (sinθx·cosθy, sinθy, 1), the rope direction seen by the actuated axes. Sherman–Morrison
+    // solves it; a locked coordinate has its w and g entries removed.
+    let il = 1.0 / l;
+    let g = [f[0] - cx / cy * il * f[TX] + sx * sy * il * f[TY], f[1] - cy * il * f[TY], f[2]];
+    let mut w = [sx * cy, sy, 1.0];
+    let mut dg = [0.0; 3];
+    let mut dw = [0.0; 3];
+    for i in 0..3 {
+        if locked[i] {
+            w[i] = 0.0;
+        } else {
+            dg[i] = g[i] / c.mass[i];
+            dw[i] = w[i] / c.mass[i];
+        }
+    }
+    let k = m * (w[0] * dg[0] + w[1] * dg[1] + w[2] * dg[2])
+        / (1.0 + m * (w[0] * dw[0] + w[1] * dw[1] + w[2] * dw[2]));
+    let qa = [dg[0] - k * dw[0], dg[1] - k * dw[1], dg[2] - k * dw[2]];
+    let th = [
+        (f[TX] * il - m * cx * cy * qa[0]) / (m * l * cy * cy),
+        (f[TY] * il + m * sx * sy * qa[0] - m * cy * qa[1]) / (m * l),
+    ];
+    let acc = [qa[0], qa[1], qa[2], th[0], th[1]];
+    let mut reaction = [0.0; 5];
+    if locked[0] || locked[1] || locked[2] {
+        // Rows of the full mass matrix (1)–(3) times q̈, minus f.
+        let mx = m * l * cx * cy;
+        let rows = [
+            (c.mass[0] + m) * qa[0] + m * sx * cy * qa[2] + mx * th[0] - m * l * sx * sy * th[1] - f[0],
+            (c.mass[1] + m) * qa[1] + m * sy * qa[2] + m * l * cy * th[1] - f[1],
+            m * sx * cy * qa[0] + m * sy * qa[1] + (c.mass[2] + m) * qa[2] - f[2],
+        ];
+        for i in 0..3 {
+            if locked[i] {
+                reaction[i] = rows[i];
+            }
+        }
+    }
+    (acc, reaction)
+}
+
+/// The reference solution of `M(q)·q̈ = f` by a full 5×5 Cholesky factorisation, for tests.
+pub fn accelerations_full(
+    c: &Coefficients,
+    s: &State,
+    u: &Forces,
+    damping: bool,
+    locked: [bool; 5],
+) -> ([f64; 5], [f64; 5]) {
+    let t = Trig::of(&s.q);
     let m = mass_matrix_with(c, s.q[L], &t);
-    let f = generalized_forces_with(c, s, u, damping, &t);
+    let f = generalized_forces_with(c, s, u, damping, &t, &jacobian(s.q[L], &t));
     solve_locked(&m, &f, locked).unwrap_or(([f64::NAN; 5], [f64::NAN; 5]))
 }
 

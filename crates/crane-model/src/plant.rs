@@ -73,6 +73,9 @@ impl Wind {
     /// Force of the wind on the load at time `t` [N].
     pub fn force(&self, t: f64) -> [f64; 3] {
         let mut f = self.constant;
+        if self.random.is_none() && self.gusts.iter().all(Option::is_none) {
+            return f;
+        }
         for g in self.gusts.iter().flatten() {
             if t >= g.start && t < g.start + g.duration {
                 for (fi, gi) in f.iter_mut().zip(g.force) {

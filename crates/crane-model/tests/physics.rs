@@ -1,7 +1,9 @@
 //! Physics of the plant: energy, pendulum periods, the printed equations of motion, equilibria,
 //! steady speeds and stiction.
 
-use crane_model::dynamics::{accelerations, energy, Coefficients, Forces, State, L, TX, TY, X, Y};
+use crane_model::dynamics::{
+    accelerations, accelerations_full, energy, Coefficients, Forces, State, L, TX, TY, X, Y,
+};
 use crane_model::rng::Rng;
 use crane_model::{Axis, AxisMode, CraneParams, Plant, PlantConfig, PlantState, Workspace};
 use std::f64::consts::PI;
@@ -359,4 +361,33 @@ fn invalid_parameters_name_the_key_the_value_and_the_range() {
     assert_eq!(e.key, "initial.l");
     let e = Plant::new(PlantConfig { substeps: 0, ..Default::default() }).unwrap_err();
     assert_eq!(e.key, "simulation.substeps");
+}
+
+#[test]
+fn structured_solve_equals_the_full_5x5_solve_with_any_locks() {
+    let c = Coefficients::from_params(&CraneParams::default());
+    let mut rng = Rng::new(55);
+    for n in 0..4000 {
+        let s = State {
+            q: [0.3, 0.3, rng.uniform(0.03, 0.65), rng.uniform(-1.3, 1.3), rng.uniform(-1.3, 1.3)],
+            v: std::array::from_fn(|_| rng.uniform(-1.0, 1.0)),
+        };
+        let u = Forces {
+            volts: std::array::from_fn(|_| rng.uniform(-24.0, 24.0)),
+            friction: std::array::from_fn(|_| rng.uniform(-5.0, 5.0)),
+            wind: std::array::from_fn(|_| rng.uniform(-2.0, 2.0)),
+        };
+        let locked = [n & 1 != 0, n & 2 != 0, n & 4 != 0, false, false];
+        let (a, r) = accelerations(&c, &s, &u, true, locked);
+        let (af, rf) = accelerations_full(&c, &s, &u, true, locked);
+        for i in 0..5 {
+            assert!((a[i] - af[i]).abs() < 1e-9 * (1.0 + af[i].abs()), "acc {i}: {} vs {}", a[i], af[i]);
+            assert!((r[i] - rf[i]).abs() < 1e-9 * (1.0 + rf[i].abs()), "reaction {i}");
+        }
+        for i in 0..3 {
+            if locked[i] {
+                assert_eq!(a[i], 0.0);
+            }
+        }
+    }
 }

@@ -1,0 +1,82 @@
+//! Speed of the real-time parts and of the simulator (issue 7 targets in brackets):
+//! one controller step [≤ 500 ns], the worst-case re-plan [≤ 10 µs], one plant sample of 10 RK4
+//! substeps [≤ 5 µs], a whole closed-loop run of the fast experiment [≥ 2000× real time].
+//!
+//! `cargo bench -p crane-sim --bench realtime`
+
+use std::hint::black_box;
+
+use crane_control::planner::{replan, Limits, Plan, Planner, Preset};
+use crane_control::{Controller, ControllerConfig, ReferenceCommand, Zone};
+use crane_model::{Measurement, Plant, PlantConfig, State, Workspace};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn controller_step(c: &mut Criterion) {
+    let mut ctl = Controller::new(ControllerConfig::default(), [0.05, 0.05, 0.2]).unwrap();
+    let cmd = ReferenceCommand {
+        accel: [0.075, 0.075, -0.1],
+        zone: Zone::Accelerating,
+        swing_control: true,
+        reset: None,
+    };
+    let mut k = 0u32;
+    c.bench_function("controller_step", |b| {
+        b.iter(|| {
+            k = k.wrapping_add(1);
+            let t = k as f64 * 1e-3;
+            let m =
+                Measurement { x: 0.05 + 1e-3 * t, y: 0.05, l: 0.2, theta_x: 0.01 * t.sin(), theta_y: -0.01 };
+            black_box(ctl.step(black_box(&m), black_box(&cmd)))
+        })
+    });
+}
+
+fn planner_step(c: &mut Criterion) {
+    let plan =
+        Plan::round_trip(Preset::Fast, 3, 4.0, Limits::default(), &Workspace::default(), 0.01).unwrap();
+    let mut planner = Planner::new(plan);
+    let x = [[0.05, 0.0], [0.05, 0.0], [0.2, 0.0]];
+    c.bench_function("planner_step", |b| {
+        b.iter(|| {
+            if planner.finished() {
+                planner = Planner::new(plan);
+            }
+            black_box(planner.step(black_box(&x)))
+        })
+    });
+}
+
+fn replan_worst_case(c: &mut Criterion) {
+    // Both extensions and the hoisting re-timing: every block of the flowchart runs.
+    let lim = Limits::default();
+    let r = replan([0.3, 0.35], [0.5, 0.5], 50, [0.18, 0.2], 0.25, &lim, 0.01);
+    assert!(r.velocity_limited && r.accel_limited && r.cycles >= 8, "{r:?}");
+    c.bench_function("replan_worst_case", |b| {
+        b.iter(|| black_box(replan(black_box([0.3, 0.35]), [0.5, 0.5], 50, [0.18, 0.2], 0.25, &lim, 0.01)))
+    });
+}
+
+fn plant_sample(c: &mut Criterion) {
+    let plant = Plant::new(PlantConfig::default()).unwrap();
+    let s0 = State { q: [0.3, 0.3, 0.3, 0.05, -0.03], v: [0.1, -0.1, 0.01, 0.2, 0.1] };
+    let mut ps = plant.initial_state(s0).unwrap();
+    c.bench_function("plant_sample_10_rk4_substeps", |b| {
+        b.iter(|| {
+            if ps.t > 1.0 {
+                ps = plant.initial_state(s0).unwrap();
+            }
+            black_box(plant.step(&mut ps, black_box([3.0, -3.0, -1.0]), 0.01))
+        })
+    });
+}
+
+fn fast_run(c: &mut Criterion) {
+    let exp = crane_sim::parse(crane_sim::FAST_TOML, "fast", "fast").unwrap();
+    let mut g = c.benchmark_group("closed_loop");
+    g.sample_size(20);
+    g.bench_function("fast_experiment_54s", |b| b.iter(|| black_box(crane_sim::run(&exp).unwrap())));
+    g.finish();
+}
+
+criterion_group!(benches, controller_step, planner_step, replan_worst_case, plant_sample, fast_run);
+criterion_main!(benches);
