@@ -91,3 +91,27 @@ fn bad_input_exits_2_with_a_message_and_leaves_no_files() {
     let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(left.len(), 1, "only the input file remains: {left:?}");
 }
+
+#[test]
+fn every_broken_file_exits_2_with_a_message_naming_it_and_writes_nothing() {
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/broken");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&corpus).unwrap() {
+        let file = entry.unwrap().path();
+        let dir = scratch(&format!("broken-{n}"));
+        for cmd in ["run", "compare", "check"] {
+            let out = crane(
+                &[cmd, file.to_str().unwrap(), "--out", "o"][..if cmd == "check" { 2 } else { 4 }],
+                &dir,
+            );
+            assert_eq!(out.status.code(), Some(2), "{cmd} {}", file.display());
+            let err = String::from_utf8_lossy(&out.stderr);
+            let name = file.file_name().unwrap().to_string_lossy();
+            assert!(err.contains(name.as_ref()), "{cmd} {name}: {err}");
+            assert!(out.stdout.is_empty());
+        }
+        assert!(std::fs::read_dir(&dir).unwrap().next().is_none(), "{} left files", file.display());
+        n += 1;
+    }
+    assert!(n >= 15, "the corpus has {n} files");
+}

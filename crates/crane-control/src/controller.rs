@@ -14,8 +14,9 @@
 //! x̂θ[k+1]   = A_Oθ·x̂θ[k] + L_Oθ·(θ[k] − C_Oθ·x̂θ[k])        (29)
 //! ```
 //!
-//! The observer is driven by the applied (saturated) voltage. A measurement that is not finite or
-//! is physically absurd is not used: the last valid value stands in and the step is flagged.
+//! The observer is driven by the applied (saturated) voltage. A measurement that is not finite, is
+//! physically absurd or is flagged stale is not used: the observers predict without it, the last
+//! valid value stands in where a value is needed, and the step is flagged.
 //! No step allocates, panics or returns a non-finite voltage.
 
 use core::fmt;
@@ -249,6 +250,10 @@ pub enum Zone {
     Decelerating = 3,
     /// Waiting between moves ("load swapping").
     Dwell = 4,
+    /// After a fault: the references decelerate to rest.
+    Stopping = 5,
+    /// After a fault: at rest, the load held, until a reset.
+    Halted = 6,
 }
 
 impl Zone {
@@ -260,6 +265,8 @@ impl Zone {
             Zone::ConstantVelocity => "constant_velocity",
             Zone::Decelerating => "decelerating",
             Zone::Dwell => "dwell",
+            Zone::Stopping => "stopping",
+            Zone::Halted => "halted",
         }
     }
 }
@@ -304,7 +311,8 @@ pub struct Telemetry {
     pub unsaturated: [f64; 3],
     /// Zone.
     pub zone: Zone,
-    /// Bit `i` set: measurement channel `i` (`x, y, l, θx, θy`) was rejected this step.
+    /// Bit `i` set: measurement channel `i` (`x, y, l, θx, θy`) was rejected this step
+    /// (non-finite, implausible or stale); the observers did not use it.
     pub rejected: u8,
 }
 
@@ -416,11 +424,14 @@ impl Controller {
         self.state = state;
     }
 
+    /// Valid measurement channels update `last_valid`; the others (non-finite, absurd, or flagged
+    /// stale) keep the last valid value and are reported in the returned mask.
     fn sanitize(&mut self, m: &Measurement) -> ([f64; 5], u8) {
         let raw = m.to_array();
         let mut rejected = 0u8;
         for (i, v) in raw.iter().enumerate() {
-            let ok = v.is_finite()
+            let ok = m.stale & (1 << i) == 0
+                && v.is_finite()
                 && match i {
                     0 | 1 => libm::fabs(*v) <= MAX_POSITION,
                     2 => *v >= MIN_ROPE && *v <= MAX_POSITION,
@@ -491,7 +502,8 @@ impl Controller {
             let m = &self.models[i];
             let l = cfg.gains[i].observer;
             let xh = estimate[i];
-            let innovation = y[i] - xh[0];
+            // A rejected channel brings no information: the observer predicts only.
+            let innovation = if rejected & (1 << i) == 0 { y[i] - xh[0] } else { 0.0 };
             let next = m.step(xh, volts[i], fd[i]);
             let next = [next[0] + l[0] * innovation, next[1] + l[1] * innovation];
             self.state.estimate[i] =
@@ -502,6 +514,10 @@ impl Controller {
         }
         let swing_estimate = self.state.swing;
         for j in 0..2 {
+            if rejected & (1 << (3 + j)) != 0 {
+                // No new angle: hold the estimate rather than integrate a stale rate.
+                continue;
+            }
             let next = swing::observer_step(self.state.swing[j], y[3 + j], cfg.swing_observer, cfg.ts);
             self.state.swing[j] =
                 if next[0].is_finite() && next[1].is_finite() { next } else { [y[3 + j], 0.0] };

@@ -7,6 +7,7 @@
 //! - [`planner`]: LSPB references and the real-time re-planning of the decelerating zone
 //!   (section 5, Steps 1–3, Fig. 6).
 //! - [`design`]: the stability checks of section 4 and pole-placement / LQR gain design.
+//! - [`supervisor`]: fault detection and the controlled stop around planner and controller.
 //!
 //! `no_std`, no heap; every step runs in bounded time.
 #![no_std]
@@ -21,6 +22,7 @@ pub mod disturbance;
 pub mod linalg;
 pub mod model;
 pub mod planner;
+pub mod supervisor;
 pub mod swing;
 
 pub use controller::{

@@ -217,7 +217,7 @@ impl fmt::Display for PlanError {
         if let Some(i) = self.move_index {
             write!(f, "move {}: ", i + 1)?;
         }
-        write!(f, "`{}` = {} is invalid: {}", self.key, self.value, self.allowed)
+        write!(f, "`{}` = {} is invalid: {}", self.key, crane_model::params::Num(self.value), self.allowed)
     }
 }
 

@@ -50,7 +50,8 @@ fn linear_loop(
     let mut last = 0.0;
     for k in 0..1500 {
         let s = *c.state();
-        let meas = Measurement { x: x[0][0], y: x[1][0], l: x[2][0], theta_x: 0.01, theta_y: -0.02 };
+        let meas =
+            Measurement { x: x[0][0], y: x[1][0], l: x[2][0], theta_x: 0.01, theta_y: -0.02, stale: 0 };
         let out = c.step(&meas, &command(k));
         let tel = out.telemetry;
         assert_eq!(tel.unsaturated, out.volts, "the analysis assumes no saturation");
@@ -348,6 +349,7 @@ fn absurd_measurements_never_give_a_non_finite_or_out_of_range_voltage() {
             l: pick(&mut rng),
             theta_x: pick(&mut rng),
             theta_y: pick(&mut rng),
+            stale: (rng.next_u64() % 32) as u8,
         };
         let cmd = ReferenceCommand {
             accel: [pick(&mut rng), pick(&mut rng), pick(&mut rng)],

@@ -44,6 +44,7 @@ fn controller_and_planner_steps_allocate_nothing() {
             l: r[2][0],
             theta_x: 0.03 * (6.0 * t).sin(),
             theta_y: 0.02 * (6.0 * t).cos(),
+            stale: 0,
         };
         let out = controller.step(&m, &p.command);
         assert!(out.volts.iter().all(|v| v.is_finite()));

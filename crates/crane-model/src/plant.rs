@@ -245,8 +245,8 @@ impl Plant {
             }
         }
         let lim = 80f64.to_radians();
-        require_in(KEYS[3], state.q[3], -lim, lim, "in [-80, 80] degrees (as radians)")?;
-        require_in(KEYS[4], state.q[4], -lim, lim, "in [-80, 80] degrees (as radians)")?;
+        require_in(KEYS[3], state.q[3], -lim, lim, "in [-1.396, 1.396] rad (±80°)")?;
+        require_in(KEYS[4], state.q[4], -lim, lim, "in [-1.396, 1.396] rad (±80°)")?;
         let modes = core::array::from_fn(|i| self.mode_for_velocity(state.v[i]));
         Ok(PlantState { state, modes, t: 0.0 })
     }

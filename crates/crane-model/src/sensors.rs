@@ -21,6 +21,9 @@ pub struct Measurement {
     pub theta_x: f64,
     /// Swing angle `θy` [rad].
     pub theta_y: f64,
+    /// Bit `i` set: channel `i` (`x, y, l, θx, θy`) is stale, its sample was lost and the value
+    /// repeats the last one. Consumers should not treat it as new information.
+    pub stale: u8,
 }
 
 impl Measurement {
@@ -30,7 +33,7 @@ impl Measurement {
     }
     /// From `[x, y, l, θx, θy]`.
     pub fn from_array(a: [f64; 5]) -> Self {
-        Measurement { x: a[0], y: a[1], l: a[2], theta_x: a[3], theta_y: a[4] }
+        Measurement { x: a[0], y: a[1], l: a[2], theta_x: a[3], theta_y: a[4], stale: 0 }
     }
 }
 

@@ -24,8 +24,14 @@ fn controller_step(c: &mut Criterion) {
         b.iter(|| {
             k = k.wrapping_add(1);
             let t = k as f64 * 1e-3;
-            let m =
-                Measurement { x: 0.05 + 1e-3 * t, y: 0.05, l: 0.2, theta_x: 0.01 * t.sin(), theta_y: -0.01 };
+            let m = Measurement {
+                x: 0.05 + 1e-3 * t,
+                y: 0.05,
+                l: 0.2,
+                theta_x: 0.01 * t.sin(),
+                theta_y: -0.01,
+                stale: 0,
+            };
             black_box(ctl.step(black_box(&m), black_box(&cmd)))
         })
     });

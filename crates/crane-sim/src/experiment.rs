@@ -9,9 +9,11 @@
 //! [workspace]    # x, y, l = { min, max } [m]
 //! [sensors]      # ideal, counts_per_rev, position_noise [m], angle_noise [rad], seed
 //! [wind]         # constant [N], [[wind.gusts]] start/duration/force, [wind.random]
-//! [simulation]   # duration [s], substeps
+//! [simulation]   # duration [s], substeps, ts [s] (default 0.01)
 //! [initial]      # x, y, l, theta_x, theta_y, vx, vy, vl, omega_x, omega_y (SI)
 //! [open_loop]    # schedule = [[t, u_x, u_y, u_l], ...] voltages held from each t; no controller
+//! [faults]       # [[faults.sensor]] channel/kind/start/duration/amount, [[faults.motor]] motor/kind/start/limit
+//! [supervisor]   # fault-detection thresholds: swing_limit [rad], follow_error [m], ...
 //! ```
 //!
 //! Unknown keys, wrong types and out-of-range values are errors that name the file, the line and
@@ -21,12 +23,16 @@ use std::fmt;
 use std::path::Path;
 
 use crane_control::planner::{design_move, Limits, Move, Plan, PlanError, Preset};
+use crane_control::supervisor::SupervisorConfig;
 use crane_control::{ControllerConfig, ControllerError, Scenario};
+use crane_model::params::Num;
 use crane_model::plant::MAX_GUSTS;
 use crane_model::{
     AxisParams, CraneParams, Gust, ParamError, PlantConfig, RandomWind, SensorConfig, State, Wind, Workspace,
 };
 use serde::Deserialize;
+
+use crate::faults::{Faults, FaultsSection};
 
 /// An experiment file that could not be used: where and why.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,7 +63,7 @@ impl fmt::Display for ExperimentError {
 
 impl std::error::Error for ExperimentError {}
 
-/// The sampling time of the experiments, `Ts` [s] (section 6.1).
+/// The default sampling time, `Ts` [s] (section 6.1).
 pub const TS: f64 = 0.01;
 /// Longest simulated duration [s].
 pub const MAX_DURATION: f64 = 36_000.0;
@@ -188,6 +194,7 @@ struct LimitsSection {
 #[serde(deny_unknown_fields)]
 struct SimulationSection {
     duration: Option<f64>,
+    ts: Option<f64>,
     substeps: Option<i64>,
 }
 
@@ -234,6 +241,22 @@ struct ExperimentFile {
     simulation: Option<SimulationSection>,
     initial: Option<InitialSection>,
     open_loop: Option<OpenLoopSection>,
+    faults: Option<FaultsSection>,
+    supervisor: Option<SupervisorSection>,
+}
+
+/// Thresholds of the fault detection (see `crane_control::supervisor`), SI units.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SupervisorSection {
+    max_speed: Option<[f64; 3]>,
+    max_swing_rate: Option<f64>,
+    swing_limit: Option<f64>,
+    follow_error: Option<[f64; 3]>,
+    follow_time: Option<f64>,
+    frozen_time: Option<[f64; 2]>,
+    lost_time: Option<f64>,
+    margin: Option<f64>,
 }
 
 /// What drives the crane.
@@ -268,6 +291,10 @@ pub struct Experiment {
     pub duration: Option<f64>,
     /// Sampling time [s].
     pub ts: f64,
+    /// Injected sensor and motor faults.
+    pub faults: Faults,
+    /// Fault detection thresholds.
+    pub supervisor: SupervisorConfig,
 }
 
 impl Experiment {
@@ -334,7 +361,7 @@ impl Ctx<'_> {
             // The plant's keys are the crane's under [plant].
             e.key.replacen("crane.", prefix, 1)
         };
-        self.error(&key, format!("{} is invalid: must be {}", e.value, e.allowed))
+        self.error(&key, format!("{} is invalid: must be {}", Num(e.value), e.allowed))
     }
     fn plan(&self, e: PlanError, from_preset: bool) -> ExperimentError {
         let key = match (e.move_index, from_preset) {
@@ -436,10 +463,19 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         }
         plant.substeps = n as u32;
     }
+    let ts = match sim.ts {
+        None => TS,
+        Some(t) if t.is_finite() && (1e-4..=0.1).contains(&t) => t,
+        Some(t) => {
+            return Err(ctx.error("simulation.ts", format!("{t} is invalid: must be in [0.0001, 0.1] s")))
+        }
+    };
     let duration = match sim.duration {
         Some(d) if d.is_finite() && d > 0.0 && d <= MAX_DURATION => Some(d),
         Some(d) => {
-            return Err(ctx.error("simulation.duration", format!("{d} is invalid: must be in (0, 36000] s")));
+            return Err(
+                ctx.error("simulation.duration", format!("{} is invalid: must be in (0, 36000] s", Num(d)))
+            );
         }
         None => None,
     };
@@ -464,7 +500,7 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
     }
 
     // Controller.
-    let mut controller = ControllerConfig { params, ts: TS, ..Default::default() };
+    let mut controller = ControllerConfig { params, ts, ..Default::default() };
     let mut scenario = Scenario::III;
     if let Some(c) = &f.controller {
         if let Some(s) = &c.scenario {
@@ -499,7 +535,7 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
                     ctx.error("controller.high_gain", format!("epsilon = {eps} is invalid: must be > 0"))
                 );
             }
-            controller.swing_observer = crane_control::swing::high_gain(eps, d1, d2, TS);
+            controller.swing_observer = crane_control::swing::high_gain(eps, d1, d2, ts);
         }
         if let Some(k) = c.swing_gain {
             controller.swing_gain = k;
@@ -524,7 +560,7 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
                 message: "needs a [trajectory] or an [open_loop] section".into(),
             });
         }
-        (Some(t), None) => Drive::ClosedLoop(Box::new(build_plan(ctx, t, &limits, &plant.workspace)?)),
+        (Some(t), None) => Drive::ClosedLoop(Box::new(build_plan(ctx, t, &limits, &plant.workspace, ts)?)),
         (None, Some(o)) => Drive::OpenLoop(build_schedule(ctx, o, &controller.voltage_limit)?),
     };
 
@@ -567,6 +603,55 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         crane_control::Controller::new(controller, plan.start()).map_err(|e| controller_error(ctx, e))?;
     }
 
+    let faults = match &f.faults {
+        Some(fs) => Faults::from_section(fs, ts).map_err(|(k, m)| ctx.error(&k, m))?,
+        None => Faults::default(),
+    };
+    let sensors_model = crane_model::Sensors::new(sensors, &plant.params).map_err(|e| ctx.param("", e))?;
+    let mut supervisor = SupervisorConfig::new(plant.workspace, limits, sensors_model.resolution());
+    if let Some(s) = &f.supervisor {
+        let pos = |key: &str, v: f64, hi: f64| -> Result<f64, ExperimentError> {
+            if v.is_finite() && v > 0.0 && v <= hi {
+                Ok(v)
+            } else {
+                Err(ctx.error(key, format!("{v} is invalid: must be in (0, {hi}]")))
+            }
+        };
+        if let Some(v) = s.max_speed {
+            for x in v {
+                pos("supervisor.max_speed", x, 100.0)?;
+            }
+            supervisor.max_speed = v;
+        }
+        if let Some(v) = s.max_swing_rate {
+            supervisor.max_swing_rate = pos("supervisor.max_swing_rate", v, 100.0)?;
+        }
+        if let Some(v) = s.swing_limit {
+            supervisor.swing_limit = pos("supervisor.swing_limit", v, 1.5)?;
+        }
+        if let Some(v) = s.follow_error {
+            for x in v {
+                pos("supervisor.follow_error", x, 10.0)?;
+            }
+            supervisor.follow_error = v;
+        }
+        if let Some(v) = s.follow_time {
+            supervisor.follow_time = pos("supervisor.follow_time", v, 100.0)?;
+        }
+        if let Some(v) = s.frozen_time {
+            for x in v {
+                pos("supervisor.frozen_time", x, 100.0)?;
+            }
+            supervisor.frozen_time = v;
+        }
+        if let Some(v) = s.lost_time {
+            supervisor.lost_time = pos("supervisor.lost_time", v, 100.0)?;
+        }
+        if let Some(v) = s.margin {
+            supervisor.margin = pos("supervisor.margin", v, 1.0)?;
+        }
+    }
+
     Ok(Experiment {
         name: name.to_string(),
         controller,
@@ -577,7 +662,9 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         limits,
         initial,
         duration,
-        ts: TS,
+        ts,
+        faults,
+        supervisor,
     })
 }
 
@@ -620,11 +707,14 @@ fn build_plan(
     t: &TrajectorySection,
     limits: &Limits,
     ws: &Workspace,
+    ts: f64,
 ) -> Result<Plan, ExperimentError> {
     let dwell = match t.dwell {
         Some(d) if d.is_finite() && (0.0..=crane_control::planner::MAX_DWELL).contains(&d) => d,
         Some(d) => {
-            return Err(ctx.error("trajectory.dwell", format!("{d} is invalid: must be in [0, 3600] s")))
+            return Err(
+                ctx.error("trajectory.dwell", format!("{} is invalid: must be in [0, 3600] s", Num(d)))
+            )
         }
         None => 2.0,
     };
@@ -644,7 +734,7 @@ fn build_plan(
                     ctx.error("trajectory.repetitions", format!("{reps} is invalid: must be in [1, 32]"))
                 );
             }
-            Plan::round_trip(preset, reps as usize, dwell, *limits, ws, TS).map_err(|e| ctx.plan(e, true))
+            Plan::round_trip(preset, reps as usize, dwell, *limits, ws, ts).map_err(|e| ctx.plan(e, true))
         }
         (None, Some(ms)) => {
             if t.repetitions.is_some() {
@@ -679,7 +769,7 @@ fn build_plan(
                         }
                     }
                     (None, None) => {
-                        let mut mv = design_move(from, m.to, [rope, lift, end], limits, TS, d)
+                        let mut mv = design_move(from, m.to, [rope, lift, end], limits, ts, d)
                             .map_err(|e| ctx.plan(PlanError { move_index: Some(i), ..e }, false))?;
                         if let Some(b) = m.hoist_blend {
                             mv.hoist_blend = b;
@@ -697,7 +787,7 @@ fn build_plan(
                 rope = end;
                 moves.push(mv);
             }
-            Plan::new(&moves, *limits, ws, TS).map_err(|e| ctx.plan(e, false))
+            Plan::new(&moves, *limits, ws, ts).map_err(|e| ctx.plan(e, false))
         }
     }
 }

@@ -1,12 +1,14 @@
 //! Crane experiments: experiment files, the sampled closed loop of section 6, logs and metrics.
 //!
 //! - [`experiment`]: the TOML experiment format and its validation.
+//! - [`faults`]: injected sensor and motor faults.
 //! - [`run`]: the closed loop (sensors → controller and planner → zero-order hold → plant).
 //! - [`metrics`]: swing, final and tracking errors, voltages, move times, re-plans.
 //! - [`output`]: `log.csv`, `events.csv`, atomic writes.
 #![deny(missing_docs)]
 
 pub mod experiment;
+pub mod faults;
 pub mod metrics;
 pub mod output;
 pub mod run;

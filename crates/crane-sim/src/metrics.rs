@@ -53,6 +53,25 @@ pub struct Replans {
     pub max_cycles: u32,
 }
 
+/// What the fault handling did, in the metrics.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct FaultMetrics {
+    /// Kind of the latched fault (`non_finite`, `jump`, `frozen`, ...).
+    pub kind: String,
+    /// Channel (`x`, `y`, `l`, `theta_x`, `theta_y`).
+    pub channel: String,
+    /// When the first injected fault started [s] (`null` if none was injected).
+    pub injected_at_s: Option<f64>,
+    /// When it was detected [s].
+    pub detected_at_s: f64,
+    /// Detection delay after the injection [s].
+    pub detection_delay_s: Option<f64>,
+    /// When the references were at rest [s].
+    pub stopped_at_s: Option<f64>,
+    /// Largest swing after the detection [deg].
+    pub max_swing_after_deg: f64,
+}
+
 /// The metrics of one run.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Metrics {
@@ -88,6 +107,10 @@ pub struct Metrics {
     pub moves: usize,
     /// End-stop hits.
     pub end_stops: usize,
+    /// Fault handling (`null` when no fault was detected).
+    pub fault: Option<FaultMetrics>,
+    /// Load position at the end [m], rails' frame (z up, 0 at the trolley).
+    pub load_final_m: [f64; 3],
 }
 
 /// Computes the metrics of a run. `voltage_limit` decides what counts as saturated.
@@ -160,5 +183,20 @@ pub fn compute(r: &RunResult, experiment: &str, scenario: &str, voltage_limit: [
     m.final_error_mm = Xyl::from(fin);
     m.settled_error_mm = Xyl::from(set);
     m.end_stops = r.events.iter().filter(|e| e.kind == "end_stop").count();
+    m.load_final_m = r.load_final;
+    m.fault = r.fault.map(|f| FaultMetrics {
+        kind: f.fault.kind.name().into(),
+        channel: crane_control::supervisor::CHANNELS[f.fault.channel].into(),
+        injected_at_s: f.injected_at,
+        detected_at_s: f.detected_at,
+        detection_delay_s: f.injected_at.map(|i| f.detected_at - i),
+        stopped_at_s: f.stopped_at,
+        max_swing_after_deg: r
+            .samples
+            .iter()
+            .filter(|s| s.t >= f.detected_at)
+            .map(|s| s.state.q[3].abs().max(s.state.q[4].abs()).to_degrees())
+            .fold(0.0, f64::max),
+    });
     m
 }

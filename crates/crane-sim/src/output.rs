@@ -112,7 +112,8 @@ pub fn log_csv(r: &RunResult) -> String {
             }
             let _ = write!(s, "{f}");
         }
-        let _ = writeln!(s, ",{},{}", x.zone.name(), x.move_index + 1);
+        let fault = x.fault.map(|f| f.kind.name()).unwrap_or("none");
+        let _ = writeln!(s, ",{},{},{},{}", x.rejected, x.zone.name(), x.move_index + 1, fault);
     }
     s
 }

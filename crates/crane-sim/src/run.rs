@@ -5,10 +5,12 @@
 //! Deterministic: the same experiment and seed give a bit-identical log.
 
 use crane_control::planner::{Planner, Replan};
+use crane_control::supervisor::{Fault, Supervisor};
 use crane_control::{Controller, Zone};
 use crane_model::{Plant, Sensors, State};
 
 use crate::experiment::{Drive, Experiment};
+use crate::faults::FaultInjector;
 
 /// One sample of the log: the true state at `k·Ts` before `u(k)` acts, and what the controller
 /// saw and did.
@@ -46,6 +48,10 @@ pub struct Sample {
     pub zone: Zone,
     /// Index of the current move.
     pub move_index: usize,
+    /// The latched fault, if any.
+    pub fault: Option<Fault>,
+    /// Channels the controller rejected this sample (bit `i`: `x, y, l, θx, θy`).
+    pub rejected: u8,
 }
 
 /// What happened to one move.
@@ -78,6 +84,19 @@ pub struct Event {
     pub detail: String,
 }
 
+/// What the fault handling did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaultRecord {
+    /// The fault as latched.
+    pub fault: Fault,
+    /// When it was detected [s].
+    pub detected_at: f64,
+    /// When the first injected fault started, if any [s].
+    pub injected_at: Option<f64>,
+    /// When the references came to rest [s].
+    pub stopped_at: Option<f64>,
+}
+
 /// Everything a run produced.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunResult {
@@ -87,6 +106,10 @@ pub struct RunResult {
     pub moves: Vec<MoveRecord>,
     /// Events in time order.
     pub events: Vec<Event>,
+    /// The fault handling, if a fault was detected.
+    pub fault: Option<FaultRecord>,
+    /// Load position at the end of the run, rails' frame [m].
+    pub load_final: [f64; 3],
 }
 
 /// Failures of a run that validation could not foresee.
@@ -103,6 +126,8 @@ impl std::error::Error for RunError {}
 
 /// Cap on a run whose length follows its plan, past the plan's nominal end [s].
 const OVERRUN: f64 = 600.0;
+/// How long a run goes on after a controlled stop, to show the load held [s].
+const HOLD_AFTER_STOP: f64 = 3.0;
 
 /// Runs an experiment.
 pub fn run(exp: &Experiment) -> Result<RunResult, RunError> {
@@ -114,6 +139,15 @@ pub fn run(exp: &Experiment) -> Result<RunResult, RunError> {
     let mut samples = Vec::new();
     let mut moves: Vec<MoveRecord> = Vec::new();
     let mut events = Vec::new();
+    let mut injector = FaultInjector::new(exp.faults.clone());
+    let injected_at = exp
+        .faults
+        .sensor
+        .iter()
+        .map(|f| f.start)
+        .chain(exp.faults.motor.iter().map(|f| f.start))
+        .reduce(f64::min);
+    let mut fault_record: Option<FaultRecord> = None;
     let record_end_stops = |report: &crane_model::StepReport, t: f64, events: &mut Vec<Event>| {
         for (i, hit) in report.end_stop.iter().enumerate() {
             if let Some((upper, speed)) = hit {
@@ -164,14 +198,16 @@ pub fn run(exp: &Experiment) -> Result<RunResult, RunError> {
                     volts,
                     zone: Zone::Idle,
                     move_index: 0,
+                    fault: None,
+                    rejected: 0,
                 });
-                let report = plant.step(&mut ps, volts, ts);
+                let report = plant.step(&mut ps, injector.volts(t, volts), ts);
                 record_end_stops(&report, t + ts, &mut events);
             }
         }
         Drive::ClosedLoop(plan) => {
-            let mut controller = Controller::new(exp.controller, plan.start()).map_err(|x| e(&x))?;
-            let mut planner = Planner::new(**plan);
+            let controller = Controller::new(exp.controller, plan.start()).map_err(|x| e(&x))?;
+            let mut sup = Supervisor::new(exp.supervisor, Planner::new(**plan), controller);
             let n_max = match exp.duration {
                 Some(d) => (d / ts).round() as usize,
                 None => ((plan.nominal_duration() + OVERRUN) / ts).round() as usize,
@@ -179,60 +215,84 @@ pub fn run(exp: &Experiment) -> Result<RunResult, RunError> {
             samples.reserve(n_max.min(1 << 22));
             let mut pending_final: Option<usize> = None;
             let mut current = usize::MAX;
+            let mut hold_until: Option<usize> = None;
+            let error_to =
+                |target: [f64; 3], s: &State| [s.q[0] - target[0], s.q[1] - target[1], s.q[2] - target[2]];
             for k in 0..n_max {
                 let t = k as f64 * ts;
-                let error_to = |target: [f64; 3], s: &State| {
-                    [s.q[0] - target[0], s.q[1] - target[1], s.q[2] - target[2]]
-                };
                 if let Some(i) = pending_final.take() {
                     moves[i].final_error = Some(error_to(moves[i].target, &ps.state));
                 }
-                if exp.duration.is_none() && planner.finished() {
+                let done = hold_until.is_some_and(|h| k >= h) || (hold_until.is_none() && sup.finished());
+                if exp.duration.is_none() && done {
                     break;
                 }
-                let m = sensors.read(&ps.state);
-                let p = planner.step(&controller.reference());
-                if p.move_index != current && !planner_finished_before(&p) {
-                    if current != usize::MAX {
-                        moves[current].settled_error = Some(error_to(moves[current].target, &ps.state));
-                    }
-                    current = p.move_index;
-                    let mv = plan.moves()[current];
-                    moves.push(MoveRecord {
-                        target: [mv.to[0], mv.to[1], mv.rope_end],
-                        start: t,
-                        planned: mv.t_f,
-                        actual: None,
-                        replan: None,
-                        final_error: None,
-                        settled_error: None,
-                    });
+                for what in injector.starting(t, ts) {
+                    events.push(Event { t, kind: "fault_injected", detail: what });
                 }
-                if let Some(r) = p.replan {
-                    moves[current].replan = Some(r);
-                    if r.extended() {
-                        events.push(Event {
-                            t,
-                            kind: "replan_extended",
-                            detail: format!(
-                                "move {}: decelerating zone {:.2} s -> {:.2} s ({}{}), {} cycles",
-                                current + 1,
-                                r.nominal_samples as f64 * ts,
-                                r.samples as f64 * ts,
-                                if r.velocity_limited { "v_max" } else { "" },
-                                if r.accel_limited { " a_max" } else { "" },
-                                r.cycles
-                            ),
+                let m = injector.measurement(t, sensors.read(&ps.state));
+                let so = sup.step(&m);
+                if let Some(p) = so.planner {
+                    if p.move_index != current && p.command.zone != Zone::Idle {
+                        if current != usize::MAX {
+                            moves[current].settled_error = Some(error_to(moves[current].target, &ps.state));
+                        }
+                        current = p.move_index;
+                        let mv = plan.moves()[current];
+                        moves.push(MoveRecord {
+                            target: [mv.to[0], mv.to[1], mv.rope_end],
+                            start: t,
+                            planned: mv.t_f,
+                            actual: None,
+                            replan: None,
+                            final_error: None,
+                            settled_error: None,
                         });
                     }
+                    if let Some(r) = p.replan {
+                        moves[current].replan = Some(r);
+                        if r.extended() {
+                            events.push(Event {
+                                t,
+                                kind: "replan_extended",
+                                detail: format!(
+                                    "move {}: decelerating zone {:.2} s -> {:.2} s ({}{}), {} cycles",
+                                    current + 1,
+                                    r.nominal_samples as f64 * ts,
+                                    r.samples as f64 * ts,
+                                    if r.velocity_limited { "v_max" } else { "" },
+                                    if r.accel_limited { " a_max" } else { "" },
+                                    r.cycles
+                                ),
+                            });
+                        }
+                    }
+                    if p.move_done {
+                        let start_k = (moves[current].start / ts).round() as usize;
+                        moves[current].actual = Some((k + 1 - start_k) as f64 * ts);
+                        pending_final = Some(current);
+                    }
                 }
-                if p.move_done {
-                    let start_k = (moves[current].start / ts).round() as usize;
-                    moves[current].actual = Some((k + 1 - start_k) as f64 * ts);
-                    pending_final = Some(current);
+                if so.fault_detected_now {
+                    let f = so.fault.expect("a detected fault is latched");
+                    events.push(Event { t, kind: "fault_detected", detail: f.to_string() });
+                    fault_record =
+                        Some(FaultRecord { fault: f, detected_at: t, injected_at, stopped_at: None });
                 }
-                let out = controller.step(&m, &p.command);
+                if so.stop_complete_now {
+                    if let Some(r) = &mut fault_record {
+                        r.stopped_at = Some(t);
+                    }
+                    events.push(Event {
+                        t,
+                        kind: "stop_complete",
+                        detail: "references at rest, load held".into(),
+                    });
+                    hold_until = Some(k + (HOLD_AFTER_STOP / ts).round() as usize);
+                }
+                let out = so.output;
                 let tel = out.telemetry;
+                let nominal = so.planner.map(|p| p.nominal).unwrap_or([[0.0; 3]; 3]);
                 samples.push(Sample {
                     t,
                     state: ps.state,
@@ -241,7 +301,7 @@ pub fn run(exp: &Experiment) -> Result<RunResult, RunError> {
                     accel_ref: tel.accel_ref,
                     accel_corr: tel.accel_corr,
                     command: tel.command,
-                    nominal: p.nominal,
+                    nominal,
                     swing_estimate: tel.swing_estimate,
                     estimate: tel.estimate,
                     disturbance: tel.disturbance,
@@ -249,9 +309,11 @@ pub fn run(exp: &Experiment) -> Result<RunResult, RunError> {
                     feedforward: tel.feedforward,
                     volts: out.volts,
                     zone: tel.zone,
-                    move_index: p.move_index,
+                    move_index: if current == usize::MAX { 0 } else { current },
+                    fault: so.fault,
+                    rejected: tel.rejected,
                 });
-                let report = plant.step(&mut ps, out.volts, ts);
+                let report = plant.step(&mut ps, injector.volts(t, out.volts), ts);
                 record_end_stops(&report, t + ts, &mut events);
                 if !ps.state.is_finite() {
                     return Err(RunError(format!("the simulated crane diverged at t = {:.2} s", t + ts)));
@@ -261,16 +323,18 @@ pub fn run(exp: &Experiment) -> Result<RunResult, RunError> {
                 && moves[current].settled_error.is_none()
                 && moves[current].actual.is_some()
             {
-                moves[current].settled_error = Some({
-                    let tg = moves[current].target;
-                    [ps.state.q[0] - tg[0], ps.state.q[1] - tg[1], ps.state.q[2] - tg[2]]
-                });
+                moves[current].settled_error = Some(error_to(moves[current].target, &ps.state));
             }
         }
     }
-    Ok(RunResult { samples, moves, events })
-}
-
-fn planner_finished_before(p: &crane_control::planner::PlannerOutput) -> bool {
-    p.command.zone == Zone::Idle
+    let load_final = ps.state.load_position();
+    events.push(Event {
+        t: ps.t,
+        kind: "end",
+        detail: format!(
+            "load at ({:.4}, {:.4}, {:.4}) m, trolley at ({:.4}, {:.4}) m",
+            load_final[0], load_final[1], load_final[2], ps.state.q[0], ps.state.q[1]
+        ),
+    });
+    Ok(RunResult { samples, moves, events, fault: fault_record, load_final })
 }
