@@ -5,6 +5,7 @@
 
 mod plots;
 mod report;
+mod sweep;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -57,6 +58,29 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run the experiment on many cranes drawn from the [sweep] ranges (the controller stays nominal).
+    Sweep {
+        /// Experiment file (TOML).
+        file: PathBuf,
+        /// Number of runs.
+        #[arg(long, default_value_t = 1000)]
+        runs: u64,
+        /// Seed; run i is reproducible alone from (seed, i).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Scenario of the controller [default: the file's].
+        #[arg(long, value_parser = scenario_arg)]
+        scenario: Option<Scenario>,
+        /// Output directory [default: out/<experiment>-sweep-<scenario>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the summary as JSON on stdout (and nothing else).
+        #[arg(long)]
+        json: bool,
+        /// Re-run one run of the sweep alone, with its full log and figures.
+        #[arg(long, value_name = "INDEX")]
+        replay: Option<u64>,
+    },
     /// Validate an experiment: design checks (spectral radii, swing-gain condition) and planned moves.
     Check {
         /// Experiment file (TOML).
@@ -69,7 +93,7 @@ fn scenario_arg(s: &str) -> Result<Scenario, String> {
 }
 
 /// Failure: bad input (exit 2) or anything else (exit 1).
-enum Failure {
+pub(crate) enum Failure {
     BadInput(String),
     Other(String),
 }
@@ -83,6 +107,16 @@ fn main() -> ExitCode {
         }
         Some(Command::Compare { file, out, json }) => load(&file).and_then(|e| compare(&e, out, json)),
         Some(Command::Check { file }) => load(&file).and_then(|e| check(&e)),
+        Some(Command::Sweep { file, runs, seed, scenario, out, json, replay }) => load(&file).and_then(|e| {
+            let e = match scenario {
+                Some(s) => e.with_scenario(s),
+                None => e,
+            };
+            match replay {
+                Some(i) => replay_one(&e, seed, i, out, json),
+                None => sweep::sweep(&e, runs, seed, out, json),
+            }
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -217,4 +251,21 @@ fn check(exp: &Experiment) -> Result<(), Failure> {
     let text = report::check(exp).map_err(Failure::BadInput)?;
     print!("{text}");
     Ok(())
+}
+
+fn replay_one(
+    exp: &Experiment,
+    seed: u64,
+    index: u64,
+    out: Option<PathBuf>,
+    json: bool,
+) -> Result<(), Failure> {
+    exp.sweep.validate(exp).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
+    let draw = exp.sweep.draw(seed, index);
+    let mut e = exp.sweep.apply(exp, &draw, seed).map_err(Failure::Other)?;
+    e.name = format!("{}-sweep-{seed}-{index}", exp.name);
+    if !json {
+        eprintln!("replaying run {index} of seed {seed}: {draw:?}");
+    }
+    run_one(&e, None, out, json)
 }

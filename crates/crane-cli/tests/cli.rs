@@ -115,3 +115,89 @@ fn every_broken_file_exits_2_with_a_message_naming_it_and_writes_nothing() {
     }
     assert!(n >= 15, "the corpus has {n} files");
 }
+
+fn one_trip_file(dir: &Path) -> PathBuf {
+    let src = std::fs::read_to_string(experiments().join("fast.toml"))
+        .unwrap()
+        .replace("repetitions = 3", "repetitions = 1");
+    let p = dir.join("trip.toml");
+    std::fs::write(&p, src).unwrap();
+    p
+}
+
+#[test]
+fn sweep_results_do_not_depend_on_the_number_of_threads() {
+    let dir = scratch("sweep");
+    let file = one_trip_file(&dir);
+    let mut csv = Vec::new();
+    for threads in ["1", "2"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_crane"))
+            .args([
+                "sweep",
+                file.to_str().unwrap(),
+                "--runs",
+                "12",
+                "--seed",
+                "5",
+                "--out",
+                threads,
+                "--json",
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["runs_done"], 12);
+        for f in [
+            "runs.csv",
+            "summary.json",
+            "hist_max_swing.png",
+            "hist_residual_swing.png",
+            "hist_final_error.png",
+        ] {
+            assert!(dir.join(threads).join(f).is_file(), "{f}");
+        }
+        csv.push(std::fs::read_to_string(dir.join(threads).join("runs.csv")).unwrap());
+    }
+    assert_eq!(csv[0], csv[1]);
+    assert_eq!(csv[0].lines().count(), 13);
+    // A replayed run gives the row's numbers.
+    let out = crane(
+        &["sweep", file.to_str().unwrap(), "--seed", "5", "--replay", "7", "--out", "r", "--json"],
+        &dir,
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let m: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let row: Vec<&str> = csv[0].lines().nth(8).unwrap().split(',').collect();
+    assert_eq!(row[0], "7");
+    let swing = m["max_swing_deg"]["x"].as_f64().unwrap().max(m["max_swing_deg"]["y"].as_f64().unwrap());
+    assert_eq!(row[15].parse::<f64>().unwrap(), swing);
+}
+
+#[test]
+fn ctrl_c_stops_a_sweep_and_keeps_the_finished_runs() {
+    let dir = scratch("sigint");
+    let file = one_trip_file(&dir);
+    let child = Command::new(env!("CARGO_BIN_EXE_crane"))
+        .args(["sweep", file.to_str().unwrap(), "--runs", "1000000", "--out", "s"])
+        .current_dir(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    let csv = std::fs::read_to_string(dir.join("s/runs.csv")).unwrap();
+    let rows = csv.lines().count() - 1;
+    assert!(rows > 0 && rows < 1_000_000, "{rows} rows");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("s/summary.json")).unwrap()).unwrap();
+    assert_eq!(v["interrupted"], true);
+    assert_eq!(v["runs_done"].as_u64().unwrap() as usize, rows);
+}

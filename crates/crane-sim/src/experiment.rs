@@ -14,6 +14,7 @@
 //! [open_loop]    # schedule = [[t, u_x, u_y, u_l], ...] voltages held from each t; no controller
 //! [faults]       # [[faults.sensor]] channel/kind/start/duration/amount, [[faults.motor]] motor/kind/start/limit
 //! [supervisor]   # fault-detection thresholds: swing_limit [rad], follow_error [m], ...
+//! [sweep]        # ranges for `crane sweep`: load_mass, rope_offset, friction_scale, ...
 //! ```
 //!
 //! Unknown keys, wrong types and out-of-range values are errors that name the file, the line and
@@ -33,6 +34,7 @@ use crane_model::{
 use serde::Deserialize;
 
 use crate::faults::{Faults, FaultsSection};
+use crate::sweep::SweepConfig;
 
 /// An experiment file that could not be used: where and why.
 #[derive(Clone, Debug, PartialEq)]
@@ -243,6 +245,7 @@ struct ExperimentFile {
     open_loop: Option<OpenLoopSection>,
     faults: Option<FaultsSection>,
     supervisor: Option<SupervisorSection>,
+    sweep: Option<SweepConfig>,
 }
 
 /// Thresholds of the fault detection (see `crane_control::supervisor`), SI units.
@@ -295,6 +298,8 @@ pub struct Experiment {
     pub faults: Faults,
     /// Fault detection thresholds.
     pub supervisor: SupervisorConfig,
+    /// Ranges of a robustness sweep (`crane sweep`); the defaults when the file has none.
+    pub sweep: SweepConfig,
 }
 
 impl Experiment {
@@ -652,7 +657,8 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         }
     }
 
-    Ok(Experiment {
+    let sweep_given = f.sweep.is_some();
+    let exp = Experiment {
         name: name.to_string(),
         controller,
         scenario,
@@ -665,7 +671,12 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         ts,
         faults,
         supervisor,
-    })
+        sweep: f.sweep.unwrap_or_default(),
+    };
+    if sweep_given {
+        exp.sweep.validate(&exp).map_err(|(k, m)| ctx.error(&k, m))?;
+    }
+    Ok(exp)
 }
 
 /// `"I"`, `"II"`, `"III"` (also `1`, `2`, `3`).

@@ -4,6 +4,7 @@
 //! - [`faults`]: injected sensor and motor faults.
 //! - [`run`]: the closed loop (sensors → controller and planner → zero-order hold → plant).
 //! - [`metrics`]: swing, final and tracking errors, voltages, move times, re-plans.
+//! - [`sweep`]: robustness sweeps over randomly drawn cranes.
 //! - [`output`]: `log.csv`, `events.csv`, atomic writes.
 #![deny(missing_docs)]
 
@@ -12,6 +13,7 @@ pub mod faults;
 pub mod metrics;
 pub mod output;
 pub mod run;
+pub mod sweep;
 
 pub use experiment::{load, parse, Drive, Experiment, ExperimentError};
 pub use metrics::{compute, Metrics};

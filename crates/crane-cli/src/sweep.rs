@@ -1,0 +1,126 @@
+//! `crane sweep`: many runs in parallel on all cores, a progress bar on stderr, Ctrl-C keeps what
+//! is done.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use crane_sim::experiment::Experiment;
+use crane_sim::output::write_atomic;
+use crane_sim::sweep::{csv_row, key_figures, run_one, summarize, SweepRow, CSV_HEADER};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::{plots, Failure};
+
+/// Largest sweep.
+const MAX_RUNS: u64 = 10_000_000;
+
+pub fn sweep(
+    exp: &Experiment,
+    runs: u64,
+    seed: u64,
+    out: Option<PathBuf>,
+    json: bool,
+) -> Result<(), Failure> {
+    if runs == 0 || runs > MAX_RUNS {
+        return Err(Failure::BadInput(format!("--runs {runs}: must be in [1, {MAX_RUNS}]")));
+    }
+    exp.sweep.validate(exp).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        // A second Ctrl-C (or a handler already set) falls back to the default behaviour.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    }
+    let bar = ProgressBar::new(runs);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs  {per_sec}  elapsed {elapsed_precise}  left {eta_precise}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let started = std::time::Instant::now();
+    let rows: Vec<SweepRow> = (0..runs)
+        .into_par_iter()
+        .filter_map(|i| {
+            if stop.load(Ordering::Relaxed) {
+                return None;
+            }
+            let r = run_one(exp, &exp.sweep, seed, i);
+            bar.inc(1);
+            Some(r)
+        })
+        .collect();
+    bar.finish_and_clear();
+    let elapsed = started.elapsed().as_secs_f64();
+    let interrupted = stop.load(Ordering::SeqCst) && (rows.len() as u64) < runs;
+    let scenario = exp.scenario.name();
+    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep-{}", exp.name, scenario)));
+    let summary = summarize(&rows, runs, seed, scenario);
+
+    let mut csv = String::with_capacity(rows.len() * 200);
+    csv.push_str(CSV_HEADER);
+    csv.push('\n');
+    for r in &rows {
+        csv.push_str(&csv_row(r, exp.plant.params.load_mass));
+        csv.push('\n');
+    }
+    let io = |p: &std::path::Path, e: std::io::Error| Failure::Other(format!("{}: {e}", p.display()));
+    let p = dir.join("runs.csv");
+    write_atomic(&p, csv.as_bytes()).map_err(|e| io(&p, e))?;
+    let mut value = serde_json::to_value(&summary).map_err(|e| Failure::Other(e.to_string()))?;
+    value["elapsed_s"] = serde_json::json!(elapsed);
+    value["interrupted"] = serde_json::json!(interrupted);
+    let text = serde_json::to_string_pretty(&value).map_err(|e| Failure::Other(e.to_string()))?;
+    let p = dir.join("summary.json");
+    write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))?;
+    let figures: Vec<[f64; 4]> =
+        rows.iter().filter_map(|r| r.result.as_ref().ok().map(key_figures)).collect();
+    for (i, (file, title, label)) in [
+        ("hist_max_swing.png", "largest swing per run", "max swing [deg]"),
+        ("hist_residual_swing.png", "residual swing per run (dwells)", "residual swing [deg]"),
+        ("hist_final_error.png", "final positioning error per run (x, y)", "final error [mm]"),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let v: Vec<f64> = figures.iter().map(|f| f[i]).collect();
+        let t = format!("{}: {title}, {} runs, Scenario {scenario}", exp.name, v.len());
+        plots::histogram(&dir.join(file), &t, label, &v, 40).map_err(Failure::Other)?;
+    }
+    if json {
+        println!("{text}");
+    } else {
+        println!(
+            "{}: {} of {} runs in {:.1} s ({:.0} runs/s), seed {seed}, Scenario {scenario}",
+            exp.name,
+            summary.runs_done,
+            runs,
+            elapsed,
+            summary.runs_done as f64 / elapsed.max(1e-9)
+        );
+        println!("{:<28}{:>10}{:>10}{:>10}{:>10}", "", "median", "p95", "p99", "worst");
+        for (label, s) in [
+            ("max swing [deg]", summary.max_swing_deg),
+            ("residual swing [deg]", summary.residual_swing_deg),
+            ("final error x/y [mm]", summary.final_error_mm),
+            ("max voltage [V]", summary.max_voltage_v),
+        ] {
+            println!("{label:<28}{:>10.3}{:>10.3}{:>10.3}{:>10.3}", s.median, s.p95, s.p99, s.worst);
+        }
+        println!(
+            "limits violated: final error > 1 mm in {}, voltage saturation in {}, a fault in {}, failed runs {}",
+            summary.violations_final_error, summary.violations_saturation, summary.violations_fault, summary.runs_failed
+        );
+        println!("outputs in {}: runs.csv, summary.json, hist_max_swing.png, hist_residual_swing.png, hist_final_error.png", dir.display());
+    }
+    if interrupted {
+        return Err(Failure::Other(format!(
+            "interrupted: {} of {runs} runs done; their results are in {}",
+            rows.len(),
+            dir.display()
+        )));
+    }
+    Ok(())
+}

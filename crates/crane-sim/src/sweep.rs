@@ -1,0 +1,383 @@
+//! Robustness sweeps: the same experiment on many simulated cranes drawn at random from ranges,
+//! while the controller keeps the nominal model.
+//!
+//! Run `i` of a sweep with seed `s` draws its crane from `Rng::for_stream(s, i)` alone, so it can
+//! be reproduced by itself whatever the number of threads or runs.
+
+use crane_control::planner::{Move, Plan};
+use crane_model::rng::Rng;
+use crane_model::Gust;
+use serde::{Deserialize, Serialize};
+
+use crate::experiment::{Drive, Experiment};
+use crate::metrics::{compute, Metrics};
+use crate::run::run;
+
+/// A closed interval `[lo, hi]` to draw from uniformly.
+pub type Span = [f64; 2];
+
+/// The `[sweep]` section: what varies, and over which ranges. Missing keys keep the nominal
+/// value; without a `[sweep]` section the defaults below apply.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SweepConfig {
+    /// Load mass [kg]; default `[0.6, 1.0]` (0.8 ± 25 %).
+    pub load_mass: Option<Span>,
+    /// Offset added to every rope length of the moves [m]; default `[0, 0.2]`.
+    pub rope_offset: Option<Span>,
+    /// Scale of the Coulomb friction per axis `[x, y, l]`; default `[0.5, 1.5]` each.
+    pub friction_scale: Option<[Span; 3]>,
+    /// Scale of the viscous damping of all axes; default `[0.8, 1.2]`.
+    pub damping_scale: Option<Span>,
+    /// Peak force of one horizontal wind gust in a random direction [N]; default `[0, 0.5]`.
+    pub gust_force: Option<Span>,
+    /// Start of the gust [s]; default `[0, 5]`.
+    pub gust_start: Option<Span>,
+    /// Duration of the gust [s]; default `[0.1, 0.5]`.
+    pub gust_duration: Option<Span>,
+    /// Encoder noise on positions [m]; default `[0, 5e-5]`.
+    pub position_noise: Option<Span>,
+    /// Encoder noise on angles [rad]; default `[0, 1e-3]`.
+    pub angle_noise: Option<Span>,
+    /// Initial swing amplitude in a random direction [rad]; default `[0, 0.035]` (2°).
+    pub initial_swing: Option<Span>,
+}
+
+impl Default for SweepConfig {
+    fn default() -> Self {
+        SweepConfig {
+            load_mass: Some([0.6, 1.0]),
+            rope_offset: Some([0.0, 0.2]),
+            friction_scale: Some([[0.5, 1.5]; 3]),
+            damping_scale: Some([0.8, 1.2]),
+            gust_force: Some([0.0, 0.5]),
+            gust_start: Some([0.0, 5.0]),
+            gust_duration: Some([0.1, 0.5]),
+            position_noise: Some([0.0, 5e-5]),
+            angle_noise: Some([0.0, 1e-3]),
+            initial_swing: Some([0.0, 0.035]),
+        }
+    }
+}
+
+/// One drawn crane.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Draw {
+    /// Run index.
+    pub index: u64,
+    /// Load mass [kg].
+    pub load_mass: f64,
+    /// Rope offset [m].
+    pub rope_offset: f64,
+    /// Friction scales `[x, y, l]`.
+    pub friction_scale: [f64; 3],
+    /// Damping scale.
+    pub damping_scale: f64,
+    /// Gust force `[F_x, F_y]` [N].
+    pub gust_force: [f64; 2],
+    /// Gust start [s].
+    pub gust_start: f64,
+    /// Gust duration [s].
+    pub gust_duration: f64,
+    /// Position noise [m].
+    pub position_noise: f64,
+    /// Angle noise [rad].
+    pub angle_noise: f64,
+    /// Initial swing `[θx, θy]` [rad].
+    pub initial_swing: [f64; 2],
+}
+
+/// One run of a sweep: what was drawn and what came out.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepRow {
+    /// The crane.
+    pub draw: Draw,
+    /// Its metrics, or why the run failed.
+    pub result: Result<Metrics, String>,
+}
+
+fn check_span(key: &str, s: Option<Span>, lo: f64, hi: f64) -> Result<(), (String, String)> {
+    if let Some([a, b]) = s {
+        if !(a.is_finite() && b.is_finite() && a <= b && a >= lo && b <= hi) {
+            return Err((
+                format!("sweep.{key}"),
+                format!("[{a}, {b}] is invalid: must be an ordered range inside [{lo}, {hi}]"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl SweepConfig {
+    /// Validates the ranges against the experiment (the rope offsets must keep the plan valid).
+    pub fn validate(&self, exp: &Experiment) -> Result<(), (String, String)> {
+        check_span("load_mass", self.load_mass, 1e-3, 1e3)?;
+        check_span("rope_offset", self.rope_offset, -1.0, 1.0)?;
+        if let Some(f) = self.friction_scale {
+            for s in f {
+                check_span("friction_scale", Some(s), 0.0, 100.0)?;
+            }
+        }
+        check_span("damping_scale", self.damping_scale, 1e-3, 100.0)?;
+        check_span("gust_force", self.gust_force, 0.0, 1e3)?;
+        check_span("gust_start", self.gust_start, 0.0, 1e5)?;
+        check_span("gust_duration", self.gust_duration, 0.0, 1e5)?;
+        check_span("position_noise", self.position_noise, 0.0, 0.1)?;
+        check_span("angle_noise", self.angle_noise, 0.0, 0.1)?;
+        check_span("initial_swing", self.initial_swing, 0.0, 1.0)?;
+        if let (Some([a, b]), Drive::ClosedLoop(plan)) = (self.rope_offset, &exp.drive) {
+            for off in [a, b] {
+                shifted(plan, off, exp)
+                    .map_err(|e| ("sweep.rope_offset".into(), format!("offset {off} m: {e}")))?;
+            }
+        }
+        if let Drive::OpenLoop(_) = exp.drive {
+            return Err(("sweep".into(), "a sweep needs a [trajectory]: it tests the controller".into()));
+        }
+        Ok(())
+    }
+
+    /// The crane of run `index`.
+    pub fn draw(&self, seed: u64, index: u64) -> Draw {
+        let mut rng = Rng::for_stream(seed, index);
+        let mut u = |s: Option<Span>, nominal: f64| match s {
+            Some([a, b]) => rng.uniform(a, b),
+            None => nominal,
+        };
+        let load_mass = u(self.load_mass, f64::NAN);
+        let rope_offset = u(self.rope_offset, 0.0);
+        let fs = self.friction_scale.map(|f| f.map(Some));
+        let friction_scale = [
+            u(fs.map(|f| f[0]).unwrap_or(None), 1.0),
+            u(fs.map(|f| f[1]).unwrap_or(None), 1.0),
+            u(fs.map(|f| f[2]).unwrap_or(None), 1.0),
+        ];
+        let damping_scale = u(self.damping_scale, 1.0);
+        let force = u(self.gust_force, 0.0);
+        let direction = u(Some([0.0, core::f64::consts::TAU]), 0.0);
+        let gust_start = u(self.gust_start, 0.0);
+        let gust_duration = u(self.gust_duration, 0.0);
+        let position_noise = u(self.position_noise, f64::NAN);
+        let angle_noise = u(self.angle_noise, f64::NAN);
+        let swing = u(self.initial_swing, 0.0);
+        let swing_direction = u(Some([0.0, core::f64::consts::TAU]), 0.0);
+        Draw {
+            index,
+            load_mass,
+            rope_offset,
+            friction_scale,
+            damping_scale,
+            gust_force: [force * direction.cos(), force * direction.sin()],
+            gust_start,
+            gust_duration,
+            position_noise,
+            angle_noise,
+            initial_swing: [swing * swing_direction.cos(), swing * swing_direction.sin()],
+        }
+    }
+
+    /// The experiment of a draw: the simulated crane changed, the controller nominal.
+    pub fn apply(&self, exp: &Experiment, d: &Draw, seed: u64) -> Result<Experiment, String> {
+        let mut e = exp.clone();
+        let p = &mut e.plant.params;
+        if d.load_mass.is_finite() {
+            p.load_mass = d.load_mass;
+        }
+        for (i, a) in [&mut p.x, &mut p.y, &mut p.l].into_iter().enumerate() {
+            a.coulomb_pos *= d.friction_scale[i];
+            a.coulomb_neg *= d.friction_scale[i];
+            a.damping *= d.damping_scale;
+        }
+        if d.gust_duration > 0.0 && (d.gust_force[0] != 0.0 || d.gust_force[1] != 0.0) {
+            let mut wind = e.plant.wind;
+            if let Some(slot) = wind.gusts.iter_mut().find(|g| g.is_none()) {
+                *slot = Some(Gust {
+                    start: d.gust_start,
+                    duration: d.gust_duration,
+                    force: [d.gust_force[0], d.gust_force[1], 0.0],
+                });
+            }
+            e.plant.wind = wind;
+        }
+        if d.position_noise.is_finite() {
+            e.sensors.position_noise = d.position_noise;
+        }
+        if d.angle_noise.is_finite() {
+            e.sensors.angle_noise = d.angle_noise;
+        }
+        e.sensors.seed = crane_model::rng::splitmix64(seed ^ d.index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        if let Drive::ClosedLoop(plan) = &exp.drive {
+            let shifted = shifted(plan, d.rope_offset, exp)?;
+            e.initial.q[2] = shifted.start()[2];
+            e.drive = Drive::ClosedLoop(Box::new(shifted));
+        }
+        e.initial.q[3] += d.initial_swing[0];
+        e.initial.q[4] += d.initial_swing[1];
+        Ok(e)
+    }
+}
+
+/// The plan with every rope length shifted by `offset` [m].
+fn shifted(plan: &Plan, offset: f64, exp: &Experiment) -> Result<Plan, String> {
+    let moves: Vec<Move> = plan
+        .moves()
+        .iter()
+        .map(|m| Move {
+            rope_start: m.rope_start + offset,
+            rope_lift: m.rope_lift + offset,
+            rope_end: m.rope_end + offset,
+            ..*m
+        })
+        .collect();
+    Plan::new(&moves, *plan.limits(), &exp.plant.workspace, plan.ts()).map_err(|e| e.to_string())
+}
+
+/// Runs sweep run `index`.
+pub fn run_one(exp: &Experiment, cfg: &SweepConfig, seed: u64, index: u64) -> SweepRow {
+    let draw = cfg.draw(seed, index);
+    let result = cfg.apply(exp, &draw, seed).and_then(|e| {
+        let r = run(&e).map_err(|x| x.to_string())?;
+        Ok(compute(&r, &e.name, e.scenario.name(), e.controller.voltage_limit))
+    });
+    SweepRow { draw, result }
+}
+
+/// Median, 95th and 99th percentiles and the worst of a sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Stats {
+    /// Median.
+    pub median: f64,
+    /// 95th percentile.
+    pub p95: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest.
+    pub worst: f64,
+}
+
+impl Stats {
+    /// Of `values` (nearest-rank percentiles).
+    pub fn of(values: &mut [f64]) -> Self {
+        if values.is_empty() {
+            return Stats::default();
+        }
+        values.sort_by(|a, b| a.total_cmp(b));
+        let rank = |p: f64| values[((p * values.len() as f64).ceil() as usize).clamp(1, values.len()) - 1];
+        Stats { median: rank(0.5), p95: rank(0.95), p99: rank(0.99), worst: values[values.len() - 1] }
+    }
+}
+
+/// The summary of a sweep.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Summary {
+    /// Runs asked for.
+    pub runs_requested: u64,
+    /// Runs done.
+    pub runs_done: u64,
+    /// Runs that failed to simulate.
+    pub runs_failed: u64,
+    /// Seed.
+    pub seed: u64,
+    /// Scenario.
+    pub scenario: String,
+    /// Largest swing over both angles [deg].
+    pub max_swing_deg: Stats,
+    /// Residual swing over both angles [deg].
+    pub residual_swing_deg: Stats,
+    /// Final error, larger of x and y [mm].
+    pub final_error_mm: Stats,
+    /// Largest voltage over the axes [V].
+    pub max_voltage_v: Stats,
+    /// Runs whose final error exceeds 1 mm on x or y.
+    pub violations_final_error: u64,
+    /// Runs that hit a voltage limit.
+    pub violations_saturation: u64,
+    /// Runs in which a fault was detected.
+    pub violations_fault: u64,
+}
+
+/// Per-run numbers the summary and histograms use: `(max swing, residual swing, final error,
+/// max voltage)`.
+pub fn key_figures(m: &Metrics) -> [f64; 4] {
+    [
+        m.max_swing_deg.x.max(m.max_swing_deg.y),
+        m.residual_swing_deg.x.max(m.residual_swing_deg.y),
+        m.final_error_mm.x.max(m.final_error_mm.y),
+        m.max_voltage_v.x.max(m.max_voltage_v.y).max(m.max_voltage_v.l),
+    ]
+}
+
+/// Summarises the rows.
+pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, scenario: &str) -> Summary {
+    let mut cols: [Vec<f64>; 4] = Default::default();
+    let mut s = Summary { runs_requested: requested, seed, scenario: scenario.into(), ..Default::default() };
+    for r in rows {
+        s.runs_done += 1;
+        match &r.result {
+            Ok(m) => {
+                for (c, v) in cols.iter_mut().zip(key_figures(m)) {
+                    c.push(v);
+                }
+                if m.final_error_mm.x > 1.0 || m.final_error_mm.y > 1.0 || m.moves_within_1mm < m.moves {
+                    s.violations_final_error += 1;
+                }
+                if m.saturated_fraction.x > 0.0
+                    || m.saturated_fraction.y > 0.0
+                    || m.saturated_fraction.l > 0.0
+                {
+                    s.violations_saturation += 1;
+                }
+                if m.fault.is_some() {
+                    s.violations_fault += 1;
+                }
+            }
+            Err(_) => s.runs_failed += 1,
+        }
+    }
+    let [a, b, c, d] = &mut cols;
+    s.max_swing_deg = Stats::of(a);
+    s.residual_swing_deg = Stats::of(b);
+    s.final_error_mm = Stats::of(c);
+    s.max_voltage_v = Stats::of(d);
+    s
+}
+
+/// Header of `runs.csv`.
+pub const CSV_HEADER: &str = "index,load_mass,rope_offset,friction_x,friction_y,friction_l,damping_scale,gust_fx,gust_fy,\
+gust_start,gust_duration,position_noise,angle_noise,swing0_x,swing0_y,max_swing_deg,residual_swing_deg,final_error_mm,\
+max_voltage_v,saturated,fault,error";
+
+/// One row of `runs.csv`.
+pub fn csv_row(r: &SweepRow, nominal_mass: f64) -> String {
+    let d = &r.draw;
+    let mass = if d.load_mass.is_finite() { d.load_mass } else { nominal_mass };
+    let mut s = format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        d.index,
+        mass,
+        d.rope_offset,
+        d.friction_scale[0],
+        d.friction_scale[1],
+        d.friction_scale[2],
+        d.damping_scale,
+        d.gust_force[0],
+        d.gust_force[1],
+        d.gust_start,
+        d.gust_duration,
+        if d.position_noise.is_finite() { d.position_noise } else { 0.0 },
+        if d.angle_noise.is_finite() { d.angle_noise } else { 0.0 },
+        d.initial_swing[0],
+        d.initial_swing[1]
+    );
+    match &r.result {
+        Ok(m) => {
+            let k = key_figures(m);
+            let sat =
+                m.saturated_fraction.x > 0.0 || m.saturated_fraction.y > 0.0 || m.saturated_fraction.l > 0.0;
+            let fault = m.fault.as_ref().map(|f| format!("{}:{}", f.kind, f.channel)).unwrap_or_default();
+            s.push_str(&format!(",{},{},{},{},{},{},", k[0], k[1], k[2], k[3], sat, fault));
+        }
+        Err(e) => s.push_str(&format!(",,,,,,,\"{}\"", e.replace('"', "'"))),
+    }
+    s
+}

@@ -1,0 +1,59 @@
+//! Robustness sweeps: draws are reproducible alone, the controller stays nominal, statistics.
+
+use crane_sim::sweep::{run_one, Stats, SweepConfig};
+use crane_sim::{parse, Drive, FAST_TOML};
+
+fn one_trip() -> crane_sim::Experiment {
+    parse(&FAST_TOML.replace("repetitions = 3", "repetitions = 1"), "fast.toml", "fast").unwrap()
+}
+
+#[test]
+fn a_run_is_reproducible_alone_from_seed_and_index() {
+    let exp = one_trip();
+    let cfg = SweepConfig::default();
+    let a = run_one(&exp, &cfg, 7, 42);
+    // Other runs in between change nothing.
+    let _ = run_one(&exp, &cfg, 7, 41);
+    let b = run_one(&exp, &cfg, 7, 42);
+    assert_eq!(a, b);
+    assert_ne!(a.draw, run_one(&exp, &cfg, 7, 43).draw);
+    assert_ne!(a.draw, run_one(&exp, &cfg, 8, 42).draw);
+}
+
+#[test]
+fn draws_stay_in_their_ranges_and_only_the_plant_changes() {
+    let exp = one_trip();
+    let cfg = SweepConfig::default();
+    for i in 0..500 {
+        let d = cfg.draw(3, i);
+        assert!((0.6..=1.0).contains(&d.load_mass));
+        assert!((0.0..=0.2).contains(&d.rope_offset));
+        assert!(d.friction_scale.iter().all(|s| (0.5..=1.5).contains(s)));
+        assert!(d.gust_force[0].hypot(d.gust_force[1]) <= 0.5 + 1e-12);
+        assert!(d.initial_swing[0].hypot(d.initial_swing[1]) <= 0.035 + 1e-12);
+        let e = cfg.apply(&exp, &d, 3).unwrap();
+        assert_eq!(e.plant.params.load_mass, d.load_mass);
+        assert_eq!(e.controller, exp.controller, "the controller keeps the nominal model");
+        if let (Drive::ClosedLoop(p), Drive::ClosedLoop(q)) = (&e.drive, &exp.drive) {
+            assert!((p.moves()[0].rope_lift - q.moves()[0].rope_lift - d.rope_offset).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn percentiles_use_nearest_rank() {
+    let mut v: Vec<f64> = (1..=100).rev().map(f64::from).collect();
+    let s = Stats::of(&mut v);
+    assert_eq!((s.median, s.p95, s.p99, s.worst), (50.0, 95.0, 99.0, 100.0));
+}
+
+#[test]
+fn sweep_ranges_are_validated_against_the_plan() {
+    let src = format!("{FAST_TOML}\n[sweep]\nrope_offset = [-0.2, 0.0]\n");
+    let e = parse(&src, "s.toml", "s").unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("sweep.rope_offset"), "{e}");
+    let src = format!("{FAST_TOML}\n[sweep]\nload_mass = [1.0, 0.5]\n");
+    assert_eq!(parse(&src, "s.toml", "s").unwrap_err().key.as_deref(), Some("sweep.load_mass"));
+    let src = format!("{FAST_TOML}\n[sweep]\nload_mass = [0.7, 0.9]\nbogus = 1\n");
+    assert!(parse(&src, "s.toml", "s").unwrap_err().message.contains("bogus"));
+}
