@@ -391,3 +391,29 @@ fn structured_solve_equals_the_full_5x5_solve_with_any_locks() {
         }
     }
 }
+
+#[test]
+fn a_steady_wind_tilts_the_hanging_load_to_atan_f_over_mg() {
+    // Trolley and hoist held, damping on the swing only through the trolley: none, so compare the
+    // mean angle of the oscillation about the tilted equilibrium.
+    let params = held(&[Axis::X, Axis::Y, Axis::L]);
+    let f = 0.5;
+    let plant = Plant::new(PlantConfig {
+        params,
+        workspace: Workspace::UNBOUNDED,
+        friction: false,
+        damping: false,
+        wind: crane_model::Wind { constant: [f, 0.0, 0.0], ..Default::default() },
+        ..Default::default()
+    })
+    .unwrap();
+    let mut ps = plant.initial_state(State::at_rest(0.3, 0.3, 0.3)).unwrap();
+    let mut samples = Vec::new();
+    run(&plant, &mut ps, [0.0; 3], 20.0, |ps| samples.push(ps.state.q[TX]));
+    // Starting at rest at 0, the swing oscillates between 0 and twice the equilibrium.
+    let max = samples.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let expected = (f / (0.8 * 9.81)).atan();
+    assert!((max / 2.0 - expected).abs() < 0.01 * expected, "{} vs {expected}", max / 2.0);
+    let min = samples.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(min > -1e-6);
+}

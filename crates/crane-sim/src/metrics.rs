@@ -89,7 +89,7 @@ pub struct Metrics {
     pub final_error_mm: Xyl,
     /// Largest `|true − target|` at the end of each dwell [mm].
     pub settled_error_mm: Xyl,
-    /// Largest `|x_ref − x|` [mm].
+    /// Largest `|x_ref − x|` [mm] (`null` in an open-loop run).
     pub max_tracking_error_mm: Xyl,
     /// RMS of `x_ref − x` [mm].
     pub rms_tracking_error_mm: Xyl,
@@ -148,8 +148,14 @@ pub fn compute(r: &RunResult, experiment: &str, scenario: &str, voltage_limit: [
     m.duration_s = r.samples.last().map(|s| s.t).unwrap_or(0.0);
     m.max_swing_deg = Xy { x: sw[0], y: sw[1] };
     m.residual_swing_deg = Xy { x: res[0], y: res[1] };
-    m.max_tracking_error_mm = Xyl::from(max_err.map(|v| v * 1e3));
-    m.rms_tracking_error_mm = Xyl::from(sq.map(|v| (v / n).sqrt() * 1e3));
+    if r.samples.iter().any(|s| s.reference[0][0].is_finite()) {
+        m.max_tracking_error_mm = Xyl::from(max_err.map(|v| v * 1e3));
+        m.rms_tracking_error_mm = Xyl::from(sq.map(|v| (v / n).sqrt() * 1e3));
+    } else {
+        // Open loop: there is no reference to track (`null` in JSON).
+        m.max_tracking_error_mm = Xyl::from([f64::NAN; 3]);
+        m.rms_tracking_error_mm = Xyl::from([f64::NAN; 3]);
+    }
     m.max_voltage_v = Xyl::from(max_u);
     m.saturated_fraction = Xyl::from(sat.map(|c| c as f64 / n));
     let mut fin = [0.0f64; 3];

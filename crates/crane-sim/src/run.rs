@@ -185,7 +185,8 @@ pub fn run(exp: &Experiment) -> Result<RunResult, RunError> {
                     t,
                     state: ps.state,
                     measured: m.to_array(),
-                    reference: [[0.0; 2]; 3],
+                    // No controller, no reference.
+                    reference: [[f64::NAN; 2]; 3],
                     accel_ref: [0.0; 3],
                     accel_corr: [0.0; 2],
                     command: [0.0; 3],

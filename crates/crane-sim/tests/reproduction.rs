@@ -78,3 +78,20 @@ fn the_controller_sees_only_sensor_values() {
         assert!((s.measured[0] - counts * res).abs() < 1e-12);
     }
 }
+
+#[test]
+fn an_open_loop_schedule_drives_the_plant_with_no_controller() {
+    // 10 V on x with the hoist held: the trolley reaches (K_e·v − α1)/B_e; then 0 V and it stops.
+    let src = "[open_loop]\nschedule = [[0, 10, 0, -0.984], [3, 0, 0, -0.984]]\n[simulation]\nduration = 5\n[initial]\nx = 0.1\ny = 0.3\nl = 0.3\n";
+    let exp = parse(src, "ol.toml", "ol").unwrap();
+    let r = run(&exp).unwrap();
+    let p = crane_model::CraneParams::default();
+    let expected = (p.x.voltage_gain * 10.0 - p.x.coulomb_pos) / p.x.damping;
+    let at = |t: f64| r.samples.iter().find(|s| (s.t - t).abs() < 1e-9).unwrap();
+    let mean = (at(2.9).state.q[0] - at(1.9).state.q[0]) / 1.0;
+    assert!((mean - expected).abs() < 0.01 * expected, "{mean} vs {expected}");
+    assert_eq!(at(2.5).volts, [10.0, 0.0, -0.984]);
+    assert!(at(4.9).state.v[0].abs() < 1e-9, "stopped by friction");
+    let m = compute(&r, "ol", "open_loop", [24.0; 3]);
+    assert!(m.max_tracking_error_mm.x.is_nan());
+}
