@@ -186,6 +186,20 @@ pub struct Plant {
     coef: Coefficients,
 }
 
+/// Keys of the initial state in experiment files, in the order `q` then `v` of [`State`].
+pub const INITIAL_KEYS: [&str; 10] = [
+    "initial.x",
+    "initial.y",
+    "initial.l",
+    "initial.theta_x",
+    "initial.theta_y",
+    "initial.vx",
+    "initial.vy",
+    "initial.vl",
+    "initial.omega_x",
+    "initial.omega_y",
+];
+
 /// Largest number of RK4 substeps per sample.
 pub const MAX_SUBSTEPS: u32 = 10_000;
 
@@ -218,18 +232,7 @@ impl Plant {
     /// A plant state at `state`, time zero, with modes chosen from the velocities. Errors when the
     /// state is not finite, lies outside the workspace, or swings to `|θ| ≥ 80°`.
     pub fn initial_state(&self, state: State) -> Result<PlantState, ParamError> {
-        const KEYS: [&str; 10] = [
-            "initial.x",
-            "initial.y",
-            "initial.l",
-            "initial.theta_x",
-            "initial.theta_y",
-            "initial.vx",
-            "initial.vy",
-            "initial.vl",
-            "initial.omega_x",
-            "initial.omega_y",
-        ];
+        const KEYS: [&str; 10] = INITIAL_KEYS;
         for (i, v) in state.q.iter().chain(state.v.iter()).enumerate() {
             crate::params::require_finite(KEYS[i], *v)?;
         }

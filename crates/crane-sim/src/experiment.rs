@@ -577,18 +577,7 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
     let i = f.initial.unwrap_or_default();
     let mut initial = State::at_rest(start[0], start[1], start[2]);
     let given = [i.x, i.y, i.l, i.theta_x, i.theta_y, i.vx, i.vy, i.vl, i.omega_x, i.omega_y];
-    const KEYS: [&str; 10] = [
-        "initial.x",
-        "initial.y",
-        "initial.l",
-        "initial.theta_x",
-        "initial.theta_y",
-        "initial.vx",
-        "initial.vy",
-        "initial.vl",
-        "initial.omega_x",
-        "initial.omega_y",
-    ];
+    const KEYS: [&str; 10] = crane_model::plant::INITIAL_KEYS;
     for (k, v) in given.iter().enumerate() {
         if let Some(v) = v {
             let v = finite(ctx, KEYS[k], *v)?;
