@@ -325,12 +325,12 @@ pub fn compare_figures(dir: &Path, name: &str, runs: &[(&str, &RunResult)]) -> R
     }
     let p1 = dir.join("fig11_swing_compare.png");
     figure(&p1, &format!("{name}: load swing under Scenarios I, II, III (Fig. 11)"), runs.len(), 1, &swing)?;
-    let mut err: Vec<Panel> =
-        runs.iter().zip(&samples).map(|((n, _), s)| error_panel(&format!("Scenario {n}"), s)).collect();
-    let common = range(&err.iter().collect::<Vec<_>>());
-    for p in &mut err {
-        p.y_range = Some(common);
-    }
+    // Each scenario on its own scale: with feedforward the errors are a hundred times smaller.
+    let err: Vec<Panel> = runs
+        .iter()
+        .zip(&samples)
+        .map(|((n, _), s)| error_panel(&format!("Scenario {n} (own scale)"), s))
+        .collect();
     let p2 = dir.join("fig13_tracking_error_compare.png");
     figure(
         &p2,
