@@ -18,6 +18,13 @@
 //! physically absurd or is flagged stale is not used: the observers predict without it, the last
 //! valid value stands in where a value is needed, and the step is flagged.
 //! No step allocates, panics or returns a non-finite voltage.
+//!
+//! The scenarios of section 6.2 switch the feedforward (27) and the swing correction (39); the
+//! observer (23) uses `f̂_d` in every scenario, since it is part of the state estimate, not of the
+//! compensation. `f̂_d` takes the commanded accelerations `u_c` for `ẍ, ÿ, l̈` (computed torque
+//! from the reference, section 3.3), the measured angles and rope length, the swing observer's
+//! rates, and the sign of the reference velocity for the friction (15), so friction is not
+//! compensated while the reference is at rest.
 
 use core::fmt;
 
