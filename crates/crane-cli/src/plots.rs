@@ -71,13 +71,19 @@ fn range(panels: &[&Panel]) -> (f64, f64) {
 
 /// Draws panels on a `rows × cols` grid into `path` (through a temporary file and a rename).
 pub fn figure(path: &Path, title: &str, rows: usize, cols: usize, panels: &[Panel]) -> Result<(), String> {
+    png_atomic(path, |tmp| draw(tmp, title, rows, cols, panels))
+}
+
+/// Draws a PNG to a temporary file beside `path` (its name ends in `.png`, so the encoder picks
+/// PNG) and renames it into place; on failure nothing is left behind.
+fn png_atomic(path: &Path, draw: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
     init_fonts();
     let dir = path.parent().unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp: PathBuf = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
-    let result = draw(&tmp, title, rows, cols, panels)
-        .and_then(|_| std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display())));
+    let result =
+        draw(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display())));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
@@ -344,17 +350,7 @@ pub fn compare_figures(dir: &Path, name: &str, runs: &[(&str, &RunResult)]) -> R
 
 /// A histogram of `values` with `bins` bins, `x_label` with units.
 pub fn histogram(path: &Path, title: &str, x_label: &str, values: &[f64], bins: usize) -> Result<(), String> {
-    init_fonts();
-    let dir = path.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp: PathBuf = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
-    let result = draw_histogram(&tmp, title, x_label, values, bins)
-        .and_then(|_| std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display())));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    png_atomic(path, |tmp| draw_histogram(tmp, title, x_label, values, bins))
 }
 
 fn draw_histogram(

@@ -279,10 +279,14 @@ impl Plant {
         [l(modes[0]), l(modes[1]), l(modes[2]), false, false]
     }
 
+    /// Voltages, the friction of the modes and the wind at time `t`.
+    fn forces(&self, modes: &[AxisMode; 3], volts: [f64; 3], t: f64) -> Forces {
+        Forces { volts, friction: self.friction_forces(modes), wind: self.config.wind.force(t) }
+    }
+
     /// `ẋ = f(x, u)` at time `t` in the current modes: `(q̇, q̈)`.
     pub fn derivative(&self, ps: &PlantState, volts: [f64; 3]) -> ([f64; 5], [f64; 5]) {
-        let forces =
-            Forces { volts, friction: self.friction_forces(&ps.modes), wind: self.config.wind.force(ps.t) };
+        let forces = self.forces(&ps.modes, volts, ps.t);
         let (a, _) =
             accelerations(&self.coef, &ps.state, &forces, self.config.damping, Self::locks(&ps.modes));
         (ps.state.v, a)
@@ -296,11 +300,7 @@ impl Plant {
             if !locks.iter().any(|l| *l) {
                 return;
             }
-            let forces = Forces {
-                volts,
-                friction: self.friction_forces(&ps.modes),
-                wind: self.config.wind.force(ps.t),
-            };
+            let forces = self.forces(&ps.modes, volts, ps.t);
             let (_, reaction) = accelerations(&self.coef, &ps.state, &forces, self.config.damping, locks);
             let mut changed = false;
             for i in 0..3 {
@@ -338,11 +338,9 @@ impl Plant {
     }
 
     fn rk4(&self, ps: &PlantState, volts: [f64; 3], h: f64) -> State {
-        let forces_at = |t: f64| Forces {
-            volts,
-            friction: self.friction_forces(&ps.modes),
-            wind: self.config.wind.force(t),
-        };
+        // Modes, hence friction and locks, are fixed over the substep; only the wind depends on t.
+        let base = self.forces(&ps.modes, volts, ps.t);
+        let forces_at = |t: f64| Forces { wind: self.config.wind.force(t), ..base };
         let locks = Self::locks(&ps.modes);
         let damping = self.config.damping;
         let eval = |s: &State, t: f64| -> ([f64; 5], [f64; 5]) {
