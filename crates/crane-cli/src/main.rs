@@ -11,9 +11,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use crane_control::Scenario;
 use crane_sim::experiment::{parse_scenario, Drive, Experiment};
-use crane_sim::output::{events_csv, log_csv, write_atomic};
+use crane_sim::methods::{self, MethodSpec};
+use crane_sim::output::{events_csv, write_atomic, LOG_FORMATS};
+use crane_sim::sweep::SweepConfig;
 use crane_sim::{Metrics, RunResult};
 
 #[derive(Parser)]
@@ -37,24 +38,30 @@ enum Command {
     Run {
         /// Experiment file (TOML).
         file: PathBuf,
-        /// Scenario: I (feedback only), II (+ feedforward), III (+ load-swing control).
+        /// Control method [default: the file's]: I, II, III (the paper's scenarios), zero.
+        #[arg(long, value_parser = method_arg, conflicts_with = "scenario")]
+        method: Option<&'static MethodSpec>,
+        /// The paper's scenario, an alias of --method: I, II or III.
         #[arg(long, value_parser = scenario_arg)]
-        scenario: Option<Scenario>,
-        /// Output directory [default: out/<experiment>-<scenario>].
+        scenario: Option<&'static MethodSpec>,
+        /// Output directory [default: out/<experiment>-<method>].
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print the metrics as JSON on stdout (and nothing else).
         #[arg(long)]
         json: bool,
     },
-    /// Run an experiment under Scenarios I, II and III side by side.
+    /// Run an experiment under several methods side by side (default: the paper's I, II, III).
     Compare {
         /// Experiment file (TOML).
         file: PathBuf,
+        /// Methods to compare, comma separated.
+        #[arg(long, value_delimiter = ',', value_parser = method_arg)]
+        methods: Vec<&'static MethodSpec>,
         /// Output directory [default: out/<experiment>].
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Print the metrics as JSON on stdout, an object keyed I, II, III.
+        /// Print the metrics as JSON on stdout, an object keyed by method.
         #[arg(long)]
         json: bool,
     },
@@ -68,10 +75,13 @@ enum Command {
         /// Seed; run i is reproducible alone from (seed, i).
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Scenario of the controller [default: the file's].
+        /// Control method [default: the file's].
+        #[arg(long, value_parser = method_arg, conflicts_with = "scenario")]
+        method: Option<&'static MethodSpec>,
+        /// The paper's scenario, an alias of --method.
         #[arg(long, value_parser = scenario_arg)]
-        scenario: Option<Scenario>,
-        /// Output directory [default: out/<experiment>-sweep-<scenario>].
+        scenario: Option<&'static MethodSpec>,
+        /// Output directory [default: out/<experiment>-sweep-<method>].
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print the summary as JSON on stdout (and nothing else).
@@ -88,8 +98,12 @@ enum Command {
     },
 }
 
-fn scenario_arg(s: &str) -> Result<Scenario, String> {
+fn scenario_arg(s: &str) -> Result<&'static MethodSpec, String> {
     parse_scenario(s).ok_or_else(|| format!("`{s}`: must be I, II or III"))
+}
+
+fn method_arg(s: &str) -> Result<&'static MethodSpec, String> {
+    methods::find(s).ok_or_else(|| format!("`{s}`: must be one of {}", methods::names()))
 }
 
 /// Failure: bad input (exit 2) or anything else (exit 1).
@@ -102,21 +116,25 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         None => default_job(),
-        Some(Command::Run { file, scenario, out, json }) => {
-            load(&file).and_then(|e| run_one(&e, scenario, out, json))
+        Some(Command::Run { file, method, scenario, out, json }) => {
+            load(&file).and_then(|e| with_method(e, method.or(scenario))).and_then(|e| run_one(&e, out, json))
         }
-        Some(Command::Compare { file, out, json }) => load(&file).and_then(|e| compare(&e, out, json)),
+        Some(Command::Compare { file, methods, out, json }) => {
+            load(&file).and_then(|e| compare(&e, &methods, out, json))
+        }
         Some(Command::Check { file }) => load(&file).and_then(|e| check(&e)),
-        Some(Command::Sweep { file, runs, seed, scenario, out, json, replay }) => load(&file).and_then(|e| {
-            let e = match scenario {
-                Some(s) => e.with_scenario(s),
-                None => e,
-            };
-            match replay {
-                Some(i) => replay_one(&e, seed, i, out, json),
-                None => sweep::sweep(&e, runs, seed, out, json),
-            }
-        }),
+        Some(Command::Sweep { file, runs, seed, method, scenario, out, json, replay }) => {
+            crane_sim::sweep::load(&file).map_err(|e| Failure::BadInput(e.to_string())).and_then(
+                |(e, cfg)| {
+                    let cfg = cfg.unwrap_or_default();
+                    let e = with_method(e, method.or(scenario))?;
+                    match replay {
+                        Some(i) => replay_one(&e, &cfg, seed, i, out, json),
+                        None => sweep::sweep(&e, &cfg, runs, seed, out, json),
+                    }
+                },
+            )
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -135,58 +153,55 @@ fn load(path: &Path) -> Result<Experiment, Failure> {
     crane_sim::load(path).map_err(|e| Failure::BadInput(e.to_string()))
 }
 
+fn with_method(exp: Experiment, method: Option<&'static MethodSpec>) -> Result<Experiment, Failure> {
+    match method {
+        Some(m) => exp.with_method(m.name).map_err(|e| Failure::BadInput(format!("{}: {e}", exp.name))),
+        None => Ok(exp),
+    }
+}
+
 fn default_job() -> Result<(), Failure> {
     let exp = crane_sim::parse(crane_sim::FAST_TOML, "experiments/fast.toml (built in)", "fast")
         .map_err(|e| Failure::Other(format!("the built-in experiment is invalid: {e}")))?;
-    compare(&exp, Some(PathBuf::from("out").join("fast")), false)
+    compare(&exp, &[], Some(PathBuf::from("out").join("fast")), false)
 }
 
 fn simulate(exp: &Experiment) -> Result<(RunResult, Metrics), Failure> {
     let r = crane_sim::run(exp).map_err(|e| Failure::Other(e.to_string()))?;
-    let scenario = match exp.drive {
-        Drive::ClosedLoop(_) => exp.scenario.name(),
-        Drive::OpenLoop(_) => "open_loop",
-    };
-    let m = crane_sim::compute(&r, &exp.name, scenario, exp.controller.voltage_limit);
+    let m = r.metrics.clone();
     Ok((r, m))
 }
 
 fn write_run(dir: &Path, exp: &Experiment, r: &RunResult, m: &Metrics) -> Result<Vec<PathBuf>, Failure> {
-    let io = |p: &Path, e: std::io::Error| Failure::Other(format!("{}: {e}", p.display()));
+    let other = |e: String| Failure::Other(e);
+    let mut outputs: Vec<(&str, Vec<u8>)> = Vec::new();
+    for f in LOG_FORMATS {
+        outputs.push((f.file_name(), f.render(&r.log).map_err(other)?));
+    }
+    outputs.push(("events.csv", events_csv(&r.events).map_err(other)?));
+    outputs.push(("metrics.json", serde_json::to_vec_pretty(m).map_err(|e| Failure::Other(e.to_string()))?));
     let mut files = Vec::new();
-    for (name, bytes) in [
-        ("log.csv", log_csv(r).into_bytes()),
-        ("events.csv", events_csv(r).into_bytes()),
-        ("metrics.json", serde_json::to_vec_pretty(m).map_err(|e| Failure::Other(e.to_string()))?),
-    ] {
+    for (name, bytes) in outputs {
         let p = dir.join(name);
-        write_atomic(&p, &bytes).map_err(|e| io(&p, e))?;
+        write_atomic(&p, &bytes).map_err(|e| Failure::Other(format!("{}: {e}", p.display())))?;
         files.push(p);
     }
     if let Drive::ClosedLoop(_) = exp.drive {
-        let title = format!("{} / Scenario {}", exp.name, exp.scenario.name());
-        files.extend(plots::run_figures(dir, &title, r).map_err(Failure::Other)?);
+        let title = format!("{} / method {}", exp.name, exp.method.name);
+        let limit = exp.controller.voltage_limit.iter().copied().fold(0.0, f64::max);
+        files.extend(plots::run_figures(dir, &title, r, limit).map_err(Failure::Other)?);
     }
     Ok(files)
 }
 
-fn run_one(
-    exp: &Experiment,
-    scenario: Option<Scenario>,
-    out: Option<PathBuf>,
-    json: bool,
-) -> Result<(), Failure> {
-    let exp = match scenario {
-        Some(s) => exp.with_scenario(s),
-        None => exp.clone(),
-    };
-    let (r, m) = simulate(&exp)?;
-    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", exp.name, m.scenario)));
-    let files = write_run(&dir, &exp, &r, &m)?;
+fn run_one(exp: &Experiment, out: Option<PathBuf>, json: bool) -> Result<(), Failure> {
+    let (r, m) = simulate(exp)?;
+    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", exp.name, m.method)));
+    let files = write_run(&dir, exp, &r, &m)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&m).map_err(|e| Failure::Other(e.to_string()))?);
     } else {
-        print!("{}", report::single(&exp, &m, &r));
+        print!("{}", report::single(exp, &m, &r));
         println!("outputs in {}: {}", dir.display(), file_names(&files));
     }
     Ok(())
@@ -201,29 +216,39 @@ fn file_names(files: &[PathBuf]) -> String {
         .join(", ")
 }
 
-fn compare(exp: &Experiment, out: Option<PathBuf>, json: bool) -> Result<(), Failure> {
+fn compare(
+    exp: &Experiment,
+    chosen: &[&'static MethodSpec],
+    out: Option<PathBuf>,
+    json: bool,
+) -> Result<(), Failure> {
     if let Drive::OpenLoop(_) = exp.drive {
         return Err(Failure::BadInput(format!(
-            "{}: an [open_loop] experiment runs no controller, so there are no scenarios to compare",
+            "{}: an [open_loop] experiment runs no controller, so there are no methods to compare",
             exp.name
         )));
     }
+    let chosen: Vec<&MethodSpec> = if chosen.is_empty() {
+        methods::METHODS.iter().filter(|m| m.compared).collect()
+    } else {
+        chosen.to_vec()
+    };
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&exp.name));
     let mut runs = Vec::new();
-    for s in Scenario::ALL {
-        let e = exp.with_scenario(s);
+    for spec in chosen {
+        let e = with_method(exp.clone(), Some(spec))?;
         let (r, m) = simulate(&e)?;
         if !json {
-            eprintln!("scenario {:>3}: simulated {:.1} s", s.name(), m.duration_s);
+            eprintln!("method {:>5}: simulated {:.1} s", spec.name, m.duration_s);
         }
-        write_run(&dir.join(s.name()), &e, &r, &m)?;
-        runs.push((s, r, m));
+        write_run(&dir.join(spec.name), &e, &r, &m)?;
+        runs.push((spec.name, r, m));
     }
-    let named: Vec<(&str, &RunResult)> = runs.iter().map(|(s, r, _)| (s.name(), r)).collect();
+    let named: Vec<(&str, &RunResult)> = runs.iter().map(|(s, r, _)| (*s, r)).collect();
     let figs = plots::compare_figures(&dir, &exp.name, &named).map_err(Failure::Other)?;
     let mut obj = serde_json::Map::new();
     for (s, _, m) in &runs {
-        obj.insert(s.name().to_string(), serde_json::to_value(m).map_err(|e| Failure::Other(e.to_string()))?);
+        obj.insert(s.to_string(), serde_json::to_value(m).map_err(|e| Failure::Other(e.to_string()))?);
     }
     let json_text = serde_json::to_string_pretty(&serde_json::Value::Object(obj))
         .map_err(|e| Failure::Other(e.to_string()))?;
@@ -237,9 +262,11 @@ fn compare(exp: &Experiment, out: Option<PathBuf>, json: bool) -> Result<(), Fai
         println!("{json_text}");
     } else {
         print!("{table}");
+        let subdirs: Vec<String> = runs.iter().map(|(s, _, _)| format!("{s}/")).collect();
         println!(
-            "outputs in {}: I/, II/, III/ (log.csv, metrics.json, figures), {}, compare.json, comparison.txt",
+            "outputs in {}: {} (log.csv, log.json, metrics.json, figures), {}, compare.json, comparison.txt",
             dir.display(),
+            subdirs.join(", "),
             file_names(&figs)
         );
     }
@@ -255,17 +282,18 @@ fn check(exp: &Experiment) -> Result<(), Failure> {
 
 fn replay_one(
     exp: &Experiment,
+    cfg: &SweepConfig,
     seed: u64,
     index: u64,
     out: Option<PathBuf>,
     json: bool,
 ) -> Result<(), Failure> {
-    exp.sweep.validate(exp).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
-    let draw = exp.sweep.draw(seed, index);
-    let mut e = exp.sweep.apply(exp, &draw, seed).map_err(Failure::Other)?;
+    cfg.validate(exp).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
+    let draw = cfg.draw(seed, index);
+    let mut e = cfg.apply(exp, &draw, seed).map_err(Failure::Other)?;
     e.name = format!("{}-sweep-{seed}-{index}", exp.name);
     if !json {
         eprintln!("replaying run {index} of seed {seed}: {draw:?}");
     }
-    run_one(&e, None, out, json)
+    run_one(&e, out, json)
 }

@@ -4,7 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use crane_sim::run::{RunResult, Sample};
+use crane_control::signals::Value;
+use crane_sim::observe::Log;
+use crane_sim::run::RunResult;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -28,13 +30,64 @@ pub struct Curve<'a> {
     dashed: bool,
 }
 
-fn curve<'a>(label: &'a str, samples: &[&Sample], f: impl Fn(&Sample) -> f64) -> Curve<'a> {
-    Curve { label, points: samples.iter().map(|s| (s.t, f(s))).collect(), dashed: false }
+/// The samples of a run (or a window of it) and the columns they are read from, by name.
+#[derive(Clone, Copy)]
+struct View<'a> {
+    log: &'a Log,
+    rows: (usize, usize),
 }
 
-fn dashed(mut c: Curve<'_>) -> Curve<'_> {
-    c.dashed = true;
-    c
+impl<'a> View<'a> {
+    fn all(log: &'a Log) -> Self {
+        View { log, rows: (0, log.rows()) }
+    }
+    /// Rows with `t0 ≤ t ≤ t1`.
+    fn window(log: &'a Log, t0: f64, t1: f64) -> Self {
+        let t = log.real("t").unwrap_or_default();
+        let a = t.iter().position(|&x| x >= t0 - 1e-9).unwrap_or(t.len());
+        let b = t.iter().rposition(|&x| x <= t1 + 1e-9).map_or(a, |i| i + 1);
+        View { log, rows: (a, b.max(a)) }
+    }
+    /// `(t, f(columns))` for every row, `None` when a column is missing (a method without it).
+    fn points(&self, names: &[&str], f: impl Fn(&[f64]) -> f64) -> Option<Vec<(f64, f64)>> {
+        let cols: Option<Vec<usize>> = names.iter().map(|n| self.log.index(n)).collect();
+        let cols = cols?;
+        let t = self.log.index("t")?;
+        let num = |v: Value| match v {
+            Value::Real(x) => x,
+            Value::Int(n) => n as f64,
+            Value::Text(_) => f64::NAN,
+        };
+        let mut vals = vec![0.0; cols.len()];
+        Some(
+            (self.rows.0..self.rows.1)
+                .map(|i| {
+                    let row = self.log.row(i);
+                    for (v, &j) in vals.iter_mut().zip(&cols) {
+                        *v = num(row[j]);
+                    }
+                    (num(row[t]), f(&vals))
+                })
+                .collect(),
+        )
+    }
+}
+
+/// A curve of `f` over `columns`, or nothing when the run has no such column.
+fn curve<'a>(label: &'a str, v: &View, columns: &[&str], f: impl Fn(&[f64]) -> f64) -> Option<Curve<'a>> {
+    v.points(columns, f).map(|points| Curve { label, points, dashed: false })
+}
+
+/// The column itself.
+fn col<'a>(label: &'a str, v: &View, column: &str) -> Option<Curve<'a>> {
+    curve(label, v, &[column], |x| x[0])
+}
+
+fn dashed(c: Option<Curve<'_>>) -> Option<Curve<'_>> {
+    c.map(|mut c| {
+        c.dashed = true;
+        c
+    })
 }
 
 /// One panel: title, axis labels, curves; `y_range` fixed or from the data.
@@ -45,8 +98,8 @@ pub struct Panel<'a> {
     y_range: Option<(f64, f64)>,
 }
 
-fn panel<'a>(title: impl Into<String>, y_label: &'a str, curves: Vec<Curve<'a>>) -> Panel<'a> {
-    Panel { title: title.into(), y_label, curves, y_range: None }
+fn panel<'a>(title: impl Into<String>, y_label: &'a str, curves: Vec<Option<Curve<'a>>>) -> Panel<'a> {
+    Panel { title: title.into(), y_label, curves: curves.into_iter().flatten().collect(), y_range: None }
 }
 
 fn range(panels: &[&Panel]) -> (f64, f64) {
@@ -147,17 +200,9 @@ fn draw(path: &Path, title: &str, rows: usize, cols: usize, panels: &[Panel]) ->
     Ok(())
 }
 
-fn window(r: &RunResult, t0: f64, t1: f64) -> Vec<&Sample> {
-    r.samples.iter().filter(|s| s.t >= t0 - 1e-9 && s.t <= t1 + 1e-9).collect()
-}
-
-fn all(r: &RunResult) -> Vec<&Sample> {
-    r.samples.iter().collect()
-}
-
 /// Time window of move `index` and its dwell, or the whole run.
 fn move_window(r: &RunResult, index: usize) -> (f64, f64) {
-    let end = r.samples.last().map(|s| s.t).unwrap_or(0.0);
+    let end = r.log.real("t").and_then(|t| t.last().copied()).unwrap_or(0.0);
     match (r.moves.get(index), r.moves.get(index + 1)) {
         (Some(m), Some(n)) => (m.start, n.start),
         (Some(m), None) => (m.start, end),
@@ -167,9 +212,15 @@ fn move_window(r: &RunResult, index: usize) -> (f64, f64) {
 
 const MM: f64 = 1e3;
 
-/// Writes the figures of one closed-loop run into `dir`; returns their paths.
-pub fn run_figures(dir: &Path, name: &str, r: &RunResult) -> Result<Vec<PathBuf>, String> {
-    let s = all(r);
+/// Writes the figures of one closed-loop run into `dir`; returns their paths. Curves of signals a
+/// method does not have are left out.
+pub fn run_figures(
+    dir: &Path,
+    name: &str,
+    r: &RunResult,
+    voltage_limit: f64,
+) -> Result<Vec<PathBuf>, String> {
+    let s = View::all(&r.log);
     let mut out = Vec::new();
     let p = dir.join("fig08_trajectories.png");
     figure(
@@ -178,26 +229,14 @@ pub fn run_figures(dir: &Path, name: &str, r: &RunResult) -> Result<Vec<PathBuf>
         3,
         1,
         &[
-            panel(
-                "travelling",
-                "x [m]",
-                vec![curve("x", &s, |s| s.state.q[0]), dashed(curve("x_ref", &s, |s| s.reference[0][0]))],
-            ),
-            panel(
-                "traversing",
-                "y [m]",
-                vec![curve("y", &s, |s| s.state.q[1]), dashed(curve("y_ref", &s, |s| s.reference[1][0]))],
-            ),
-            panel(
-                "hoisting",
-                "l [m]",
-                vec![curve("l", &s, |s| s.state.q[2]), dashed(curve("l_ref", &s, |s| s.reference[2][0]))],
-            ),
+            panel("travelling", "x [m]", vec![col("x", &s, "x"), dashed(col("x_ref", &s, "x_ref"))]),
+            panel("traversing", "y [m]", vec![col("y", &s, "y"), dashed(col("y_ref", &s, "y_ref"))]),
+            panel("hoisting", "l [m]", vec![col("l", &s, "l"), dashed(col("l_ref", &s, "l_ref"))]),
         ],
     )?;
     out.push(p);
     let p = dir.join("fig09_voltages.png");
-    let limit = 24.0;
+    let limit = voltage_limit;
     figure(
         &p,
         &format!("{name}: control input voltages (Fig. 9)"),
@@ -206,20 +245,18 @@ pub fn run_figures(dir: &Path, name: &str, r: &RunResult) -> Result<Vec<PathBuf>
         &[Panel {
             y_range: Some((-limit * 1.08, limit * 1.08)),
             ..panel(
-                "motor voltages, limits ±24 V",
+                format!("motor voltages, limits ±{limit} V"),
                 "u [V]",
-                vec![
-                    curve("u_x", &s, |s| s.volts[0]),
-                    curve("u_y", &s, |s| s.volts[1]),
-                    curve("u_l", &s, |s| s.volts[2]),
-                ],
+                vec![col("u_x", &s, "u_x"), col("u_y", &s, "u_y"), col("u_l", &s, "u_l")],
             )
         }],
     )?;
     out.push(p);
     let (t0, t1) = move_window(r, 0);
-    let w = window(r, t0, t1);
+    let w = View::window(&r.log, t0, t1);
     let p = dir.join("fig10_swing_observer.png");
+    let deg = |x: &[f64]| x[0].to_degrees();
+    let err_deg = |x: &[f64]| (x[0] - x[1]).to_degrees();
     figure(
         &p,
         &format!("{name}: swing observer, first move (Fig. 10)"),
@@ -230,17 +267,17 @@ pub fn run_figures(dir: &Path, name: &str, r: &RunResult) -> Result<Vec<PathBuf>
                 "estimation error θ̂ − θ",
                 "error [deg]",
                 vec![
-                    curve("θx", &w, |s| (s.swing_estimate[0][0] - s.state.q[3]).to_degrees()),
-                    curve("θy", &w, |s| (s.swing_estimate[1][0] - s.state.q[4]).to_degrees()),
+                    curve("θx", &w, &["theta_x_hat", "theta_x"], err_deg),
+                    curve("θy", &w, &["theta_y_hat", "theta_y"], err_deg),
                 ],
             ),
             panel(
                 "swing rates: estimate and true",
                 "rate [deg/s]",
                 vec![
-                    curve("θ̇x estimate", &w, |s| s.swing_estimate[0][1].to_degrees()),
-                    curve("θ̇y estimate", &w, |s| s.swing_estimate[1][1].to_degrees()),
-                    dashed(curve("θ̇x true", &w, |s| s.state.v[3].to_degrees())),
+                    curve("θ̇x estimate", &w, &["omega_x_hat"], deg),
+                    curve("θ̇y estimate", &w, &["omega_y_hat"], deg),
+                    dashed(curve("θ̇x true", &w, &["omega_x"], deg)),
                 ],
             ),
         ],
@@ -251,33 +288,27 @@ pub fn run_figures(dir: &Path, name: &str, r: &RunResult) -> Result<Vec<PathBuf>
     out.push(p);
     let idx = if r.moves.len() >= 5 { 4 } else { 0 };
     let (t0, t1) = move_window(r, idx);
-    let w = window(r, t0, t1);
+    let w = View::window(&r.log, t0, t1);
     let p = dir.join("fig12_reference.png");
     let mut panels = Vec::new();
-    for (i, axis) in ["x", "y"].iter().enumerate() {
+    for axis in ["x", "y"] {
+        let (nom, rf) = (format!("{axis}_nom"), format!("{axis}_ref"));
+        let (vnom, vrf) = (format!("v{axis}_nom"), format!("v{axis}_ref"));
+        let (anom, acmd) = (format!("a{axis}_nom"), format!("a{axis}_cmd"));
         panels.push(panel(
             format!("{axis}: position"),
             "position [m]",
-            vec![
-                curve("original", &w, move |s| s.nominal[i][0]),
-                dashed(curve("modified", &w, move |s| s.reference[i][0])),
-            ],
+            vec![col("original", &w, &nom), dashed(col("modified", &w, &rf))],
         ));
         panels.push(panel(
             format!("{axis}: velocity"),
             "velocity [m/s]",
-            vec![
-                curve("original", &w, move |s| s.nominal[i][1]),
-                dashed(curve("modified", &w, move |s| s.reference[i][1])),
-            ],
+            vec![col("original", &w, &vnom), dashed(col("modified", &w, &vrf))],
         ));
         panels.push(panel(
             format!("{axis}: acceleration"),
             "acceleration [m/s²]",
-            vec![
-                curve("original", &w, move |s| s.nominal[i][2]),
-                curve("modified u_c", &w, move |s| s.command[i]),
-            ],
+            vec![col("original", &w, &anom), col("modified u_c", &w, &acmd)],
         ));
     }
     figure(
@@ -300,51 +331,48 @@ pub fn run_figures(dir: &Path, name: &str, r: &RunResult) -> Result<Vec<PathBuf>
     Ok(out)
 }
 
-fn swing_panel<'a>(title: &str, s: &[&Sample]) -> Panel<'a> {
+fn swing_panel<'a>(title: &str, s: &View) -> Panel<'a> {
+    let deg = |x: &[f64]| x[0].to_degrees();
     panel(
         title.to_string(),
         "swing [deg]",
-        vec![curve("θx", s, |s| s.state.q[3].to_degrees()), curve("θy", s, |s| s.state.q[4].to_degrees())],
+        vec![curve("θx", s, &["theta_x"], deg), curve("θy", s, &["theta_y"], deg)],
     )
 }
 
-fn error_panel<'a>(title: &str, s: &[&Sample]) -> Panel<'a> {
+fn error_panel<'a>(title: &str, s: &View) -> Panel<'a> {
+    let mm = |x: &[f64]| (x[0] - x[1]) * MM;
     panel(
         title.to_string(),
         "error [mm]",
         vec![
-            curve("x", s, |s| (s.reference[0][0] - s.state.q[0]) * MM),
-            curve("y", s, |s| (s.reference[1][0] - s.state.q[1]) * MM),
-            curve("l", s, |s| (s.reference[2][0] - s.state.q[2]) * MM),
+            curve("x", s, &["x_ref", "x"], mm),
+            curve("y", s, &["y_ref", "y"], mm),
+            curve("l", s, &["l_ref", "l"], mm),
         ],
     )
 }
 
-/// Fig. 11 and Fig. 13 with the three scenarios on one figure each.
+/// Fig. 11 and Fig. 13 with every method of a comparison on one figure each.
 pub fn compare_figures(dir: &Path, name: &str, runs: &[(&str, &RunResult)]) -> Result<Vec<PathBuf>, String> {
-    let samples: Vec<Vec<&Sample>> = runs.iter().map(|(_, r)| all(r)).collect();
+    let views: Vec<View> = runs.iter().map(|(_, r)| View::all(&r.log)).collect();
+    let names = runs.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ");
     let mut swing: Vec<Panel> =
-        runs.iter().zip(&samples).map(|((n, _), s)| swing_panel(&format!("Scenario {n}"), s)).collect();
+        runs.iter().zip(&views).map(|((n, _), s)| swing_panel(&format!("method {n}"), s)).collect();
     let common = range(&swing.iter().collect::<Vec<_>>());
     for p in &mut swing {
         p.y_range = Some(common);
     }
     let p1 = dir.join("fig11_swing_compare.png");
-    figure(&p1, &format!("{name}: load swing under Scenarios I, II, III (Fig. 11)"), runs.len(), 1, &swing)?;
-    // Each scenario on its own scale: with feedforward the errors are a hundred times smaller.
+    figure(&p1, &format!("{name}: load swing under {names} (Fig. 11)"), runs.len(), 1, &swing)?;
+    // Each method on its own scale: with feedforward the errors are a hundred times smaller.
     let err: Vec<Panel> = runs
         .iter()
-        .zip(&samples)
-        .map(|((n, _), s)| error_panel(&format!("Scenario {n} (own scale)"), s))
+        .zip(&views)
+        .map(|((n, _), s)| error_panel(&format!("method {n} (own scale)"), s))
         .collect();
     let p2 = dir.join("fig13_tracking_error_compare.png");
-    figure(
-        &p2,
-        &format!("{name}: tracking error under Scenarios I, II, III (Fig. 13)"),
-        runs.len(),
-        1,
-        &err,
-    )?;
+    figure(&p2, &format!("{name}: tracking error under {names} (Fig. 13)"), runs.len(), 1, &err)?;
     Ok(vec![p1, p2])
 }
 

@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use crane_control::{check_swing_gain, Scenario};
+use crane_control::check_swing_gain;
 use crane_sim::experiment::{Drive, Experiment};
 use crane_sim::run::RunResult;
 use crane_sim::Metrics;
@@ -19,7 +19,7 @@ fn row(s: &mut String, label: &str, values: &[String], paper: &str) {
 pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "{}: {} moves, simulated crane (Table 1), controller Table 3", exp.name, m[0].moves);
-    let head: Vec<String> = m.iter().map(|m| format!("Scen. {}", m.scenario)).collect();
+    let head: Vec<String> = m.iter().map(|m| format!("{:>9}", m.method)).collect();
     row(&mut s, "", &head, "paper, experiment (notes §8)");
     let f = |v: f64, d: usize| format!("{v:.d$}");
     let paper_fast = exp.name.contains("fast");
@@ -86,11 +86,8 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
 /// Summary of one run.
 pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "{} / scenario {}: {:.2} s simulated, {} moves",
-        exp.name, m.scenario, m.duration_s, m.moves
-    );
+    let _ =
+        writeln!(s, "{} / method {}: {:.2} s simulated, {} moves", exp.name, m.method, m.duration_s, m.moves);
     let _ =
         writeln!(s, "  max swing          x {:.3} deg, y {:.3} deg", m.max_swing_deg.x, m.max_swing_deg.y);
     let _ = writeln!(
@@ -119,7 +116,7 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
         m.replans.count, m.replans.extended, m.replans.largest_extension_s
     );
     for e in &r.events {
-        let _ = writeln!(s, "  event t = {:.2} s  {}: {}", e.t, e.kind, e.detail);
+        let _ = writeln!(s, "  event t = {:.2} s  {}: {}", e.t, e.kind.name(), e.kind);
     }
     s
 }
@@ -139,18 +136,11 @@ pub fn check(exp: &Experiment) -> Result<String, String> {
         );
     }
     let _ = writeln!(s, "  swing observer rho(A_O - L_O C_O) = {:.4}", report.swing_observer);
-    let (ff, sc) = exp.controller.with_scenario(exp.scenario).feedforward_swing();
-    let _ = writeln!(
-        s,
-        "scenario {}: feedforward {}, load-swing control {}",
-        exp.scenario.name(),
-        on(ff),
-        on(sc)
-    );
+    let _ = writeln!(s, "method {}: {}", exp.method.name, exp.method.summary);
     match &exp.drive {
         Drive::ClosedLoop(plan) => {
             let v = plan.max_hoist_speed();
-            let cfg = exp.controller.with_scenario(Scenario::III);
+            let cfg = exp.controller.with_switches(true, true);
             let verdict = match check_swing_gain(&cfg, v) {
                 Ok(()) => "holds".to_string(),
                 Err(e) => format!("FAILS: {e}"),
@@ -197,21 +187,10 @@ pub fn check(exp: &Experiment) -> Result<String, String> {
                 );
             }
             let _ = writeln!(s, "nominal duration {:.2} s", plan.nominal_duration());
-            if cfg.swing_control && check_swing_gain(&cfg, v).is_err() && exp.scenario == Scenario::III {
-                return Err(format!("{}: the swing-gain condition (43) fails", exp.name));
-            }
         }
         Drive::OpenLoop(schedule) => {
             let _ = writeln!(s, "open loop: {} schedule rows, no controller runs", schedule.len());
         }
     }
     Ok(s)
-}
-
-fn on(b: bool) -> &'static str {
-    if b {
-        "on"
-    } else {
-        "off"
-    }
 }

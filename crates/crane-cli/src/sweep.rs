@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use crane_sim::experiment::Experiment;
 use crane_sim::output::write_atomic;
-use crane_sim::sweep::{csv_row, key_figures, run_one, summarize, SweepRow, CSV_HEADER};
+use crane_sim::sweep::{csv_row, key_figures, run_one, summarize, SweepConfig, SweepRow, CSV_HEADER};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
@@ -18,6 +18,7 @@ const MAX_RUNS: u64 = 10_000_000;
 
 pub fn sweep(
     exp: &Experiment,
+    cfg: &SweepConfig,
     runs: u64,
     seed: u64,
     out: Option<PathBuf>,
@@ -26,7 +27,7 @@ pub fn sweep(
     if runs == 0 || runs > MAX_RUNS {
         return Err(Failure::BadInput(format!("--runs {runs}: must be in [1, {MAX_RUNS}]")));
     }
-    exp.sweep.validate(exp).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
+    cfg.validate(exp).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = Arc::clone(&stop);
@@ -47,7 +48,7 @@ pub fn sweep(
             if stop.load(Ordering::Relaxed) {
                 return None;
             }
-            let r = run_one(exp, &exp.sweep, seed, i);
+            let r = run_one(exp, cfg, seed, i);
             bar.inc(1);
             Some(r)
         })
@@ -55,7 +56,7 @@ pub fn sweep(
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
     let interrupted = stop.load(Ordering::SeqCst) && (rows.len() as u64) < runs;
-    let scenario = exp.scenario.name();
+    let scenario = exp.method.name;
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep-{}", exp.name, scenario)));
     let summary = summarize(&rows, runs, seed, scenario);
 
@@ -86,14 +87,14 @@ pub fn sweep(
     .enumerate()
     {
         let v: Vec<f64> = figures.iter().map(|f| f[i]).collect();
-        let t = format!("{}: {title}, {} runs, Scenario {scenario}", exp.name, v.len());
+        let t = format!("{}: {title}, {} runs, method {scenario}", exp.name, v.len());
         plots::histogram(&dir.join(file), &t, label, &v, 40).map_err(Failure::Other)?;
     }
     if json {
         println!("{text}");
     } else {
         println!(
-            "{}: {} of {} runs in {:.1} s ({:.0} runs/s), seed {seed}, Scenario {scenario}",
+            "{}: {} of {} runs in {:.1} s ({:.0} runs/s), seed {seed}, method {scenario}",
             exp.name,
             summary.runs_done,
             runs,

@@ -19,9 +19,9 @@
 //! valid value stands in where a value is needed, and the step is flagged.
 //! No step allocates, panics or returns a non-finite voltage.
 //!
-//! The scenarios of section 6.2 switch the feedforward (27) and the swing correction (39); the
-//! observer (23) uses `f̂_d` in every scenario, since it is part of the state estimate, not of the
-//! compensation. `f̂_d` takes the commanded accelerations `u_c` for `ẍ, ÿ, l̈` (computed torque
+//! The scenarios of section 6.2 switch the feedforward (27) and the swing correction (39)
+//! ([`ControllerConfig::with_switches`]); the observer (23) uses `f̂_d` in every scenario, since it
+//! is part of the state estimate, not of the compensation. `f̂_d` takes the commanded accelerations `u_c` for `ẍ, ÿ, l̈` (computed torque
 //! from the reference, section 3.3), the measured angles and rope length, the swing observer's
 //! rates, and the sign of the reference velocity for the friction (15), so friction is not
 //! compensated while the reference is at rest.
@@ -33,40 +33,11 @@ use crane_model::{CraneParams, Measurement, ParamError};
 
 use crate::design::{swing_observer_radius, AxisCheck};
 use crate::disturbance::{disturbance, DisturbanceInput};
+use crate::method::ControlMethod;
 use crate::model::AxisModel;
+use crate::reference::{Reference, ReferenceCommand, ReferenceModel, Zone};
+use crate::signals::{visit2, visit3, Signal, Signals, Value};
 use crate::swing;
-
-/// The paper's three experiment scenarios (section 6.2).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Scenario {
-    /// No feedforward, no load-swing control.
-    I,
-    /// Feedforward only.
-    II,
-    /// Feedforward and load-swing control.
-    III,
-}
-
-impl Scenario {
-    /// All three, in order.
-    pub const ALL: [Scenario; 3] = [Scenario::I, Scenario::II, Scenario::III];
-    /// `(feedforward, swing_control)`.
-    pub fn switches(self) -> (bool, bool) {
-        match self {
-            Scenario::I => (false, false),
-            Scenario::II => (true, false),
-            Scenario::III => (true, true),
-        }
-    }
-    /// `"I"`, `"II"` or `"III"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Scenario::I => "I",
-            Scenario::II => "II",
-            Scenario::III => "III",
-        }
-    }
-}
 
 /// Gains of one axis, Table 3.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -77,7 +48,8 @@ pub struct AxisGains {
     pub observer: [f64; 2],
 }
 
-/// Controller configuration. Defaults: Table 1 as the model, Table 3 as the gains, Scenario III.
+/// Controller configuration. Defaults: Table 1 as the model, Table 3 as the gains, feedforward and
+/// swing control on (Scenario III).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControllerConfig {
     /// `Ts`, sampling time [s]; default 0.01.
@@ -118,17 +90,9 @@ impl Default for ControllerConfig {
 }
 
 impl ControllerConfig {
-    /// The default configuration with a scenario's switches.
-    pub fn for_scenario(scenario: Scenario) -> Self {
-        ControllerConfig::default().with_scenario(scenario)
-    }
-    /// `(feedforward, swing_control)` of this configuration.
-    pub fn feedforward_swing(&self) -> (bool, bool) {
-        (self.feedforward, self.swing_control)
-    }
-    /// This configuration with a scenario's switches.
-    pub fn with_scenario(mut self, scenario: Scenario) -> Self {
-        (self.feedforward, self.swing_control) = scenario.switches();
+    /// This configuration with the feedforward (27) and the swing correction (39) switched.
+    pub fn with_switches(mut self, feedforward: bool, swing_control: bool) -> Self {
+        (self.feedforward, self.swing_control) = (feedforward, swing_control);
         self
     }
 }
@@ -243,56 +207,6 @@ fn axis_models(config: &ControllerConfig) -> [AxisModel; 3] {
     ]
 }
 
-/// Motion zone of the planned trajectory (section 5).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum Zone {
-    /// No move under way: before the first move or after the last.
-    #[default]
-    Idle = 0,
-    /// Accelerating zone: the load is lifted.
-    Accelerating = 1,
-    /// Constant-velocity zone: no hoisting.
-    ConstantVelocity = 2,
-    /// Decelerating zone: the load is lowered, the reference re-planned.
-    Decelerating = 3,
-    /// Waiting between moves ("load swapping").
-    Dwell = 4,
-    /// After a fault: the references decelerate to rest.
-    Stopping = 5,
-    /// After a fault: at rest, the load held, until a reset.
-    Halted = 6,
-}
-
-impl Zone {
-    /// Lower-case name for logs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Zone::Idle => "idle",
-            Zone::Accelerating => "accelerating",
-            Zone::ConstantVelocity => "constant_velocity",
-            Zone::Decelerating => "decelerating",
-            Zone::Dwell => "dwell",
-            Zone::Stopping => "stopping",
-            Zone::Halted => "halted",
-        }
-    }
-}
-
-/// What the reference generator hands the controller each sample.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct ReferenceCommand {
-    /// `a_ref = [a_xref, a_yref, a_lref]` [m/s²].
-    pub accel: [f64; 3],
-    /// The zone of the trajectory.
-    pub zone: Zone,
-    /// Whether load-swing control may correct the accelerations now (accelerating and
-    /// constant-velocity zones).
-    pub swing_control: bool,
-    /// Step 3 of section 5: reset the reference model to `[[x, v_x], [y, v_y], [l, v_l]]` before
-    /// this sample.
-    pub reset: Option<[[f64; 2]; 3]>,
-}
-
 /// Signals of one step, for logs.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Telemetry {
@@ -343,7 +257,7 @@ pub struct ControllerState {
     /// `x̂` of (23).
     pub estimate: [[f64; 2]; 3],
     /// `x_rm` of (24).
-    pub reference: [[f64; 2]; 3],
+    pub reference: ReferenceModel,
     /// `x̂θ` of (29).
     pub swing: [[f64; 2]; 2],
     /// Last valid measurement `[x, y, l, θx, θy]`.
@@ -359,13 +273,20 @@ pub struct Controller {
     coef: Coefficients,
     // state
     state: ControllerState,
+    last: Telemetry,
 }
 
 impl Controller {
     /// Builds a controller from a validated configuration, at rest at `start = [x, y, l]` [m].
     pub fn new(config: ControllerConfig, start: [f64; 3]) -> Result<Self, ControllerError> {
         config.params.validate()?;
-        crane_model::params::require_in("controller.ts", config.ts, 1e-4, 1.0, "in [0.0001, 1] s")?;
+        crane_model::params::require_in(
+            "simulation.ts",
+            config.ts,
+            crate::TS_MIN,
+            crate::TS_MAX,
+            crate::TS_ALLOWED,
+        )?;
         for (i, g) in config.gains.iter().enumerate() {
             const K: [&str; 3] = ["controller.x.feedback", "controller.y.feedback", "controller.l.feedback"];
             const L: [&str; 3] = ["controller.x.observer", "controller.y.observer", "controller.l.observer"];
@@ -399,11 +320,17 @@ impl Controller {
         let models = axis_models(&config);
         let state = ControllerState {
             estimate: start.map(|p| [p, 0.0]),
-            reference: start.map(|p| [p, 0.0]),
+            reference: ReferenceModel::at_rest(start, config.ts),
             swing: [[0.0; 2]; 2],
             last_valid: [start[0], start[1], start[2], 0.0, 0.0],
         };
-        Ok(Controller { coef: Coefficients::from_params(&config.params), config, models, state })
+        Ok(Controller {
+            coef: Coefficients::from_params(&config.params),
+            config,
+            models,
+            state,
+            last: Telemetry::default(),
+        })
     }
 
     /// The configuration.
@@ -422,8 +349,8 @@ impl Controller {
     }
 
     /// The reference model's state `x_rm[k]`, `[[x, v_x], [y, v_y], [l, v_l]]`.
-    pub fn reference(&self) -> [[f64; 2]; 3] {
-        self.state.reference
+    pub fn reference(&self) -> Reference {
+        self.state.reference.state()
     }
 
     /// Replaces the whole state (for tests and a controlled restart).
@@ -457,9 +384,7 @@ impl Controller {
     pub fn step(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> Output {
         let (y, rejected) = self.sanitize(measurement);
         if let Some(reset) = command.reset {
-            if reset.iter().flatten().all(|v| v.is_finite()) {
-                self.state.reference = reset;
-            }
+            self.state.reference.reset(reset);
         }
         let cfg = &self.config;
         let theta = [y[3], y[4]];
@@ -473,7 +398,7 @@ impl Controller {
         let accel_ref = command.accel.map(|a| if a.is_finite() { a } else { 0.0 });
         let uc = [accel_ref[0] + accel_corr[0], accel_ref[1] + accel_corr[1], accel_ref[2]];
 
-        let xrm = self.state.reference;
+        let xrm = self.state.reference.state();
         let fd = disturbance(
             &self.coef,
             &DisturbanceInput {
@@ -515,10 +440,8 @@ impl Controller {
             let next = [next[0] + l[0] * innovation, next[1] + l[1] * innovation];
             self.state.estimate[i] =
                 if next[0].is_finite() && next[1].is_finite() { next } else { [y[i], 0.0] };
-            let r = xrm[i];
-            let rn = [r[0] + m.ts * r[1], r[1] + m.ts * uc[i]];
-            self.state.reference[i] = if rn[0].is_finite() && rn[1].is_finite() { rn } else { r };
         }
+        self.state.reference.step(uc);
         let swing_estimate = self.state.swing;
         for j in 0..2 {
             if rejected & (1 << (3 + j)) != 0 {
@@ -530,22 +453,142 @@ impl Controller {
                 if next[0].is_finite() && next[1].is_finite() { next } else { [y[3 + j], 0.0] };
         }
 
-        Output {
-            volts,
-            telemetry: Telemetry {
-                reference: xrm,
-                accel_ref,
-                accel_corr,
-                command: uc,
-                estimate,
-                swing_estimate,
-                disturbance: fd,
-                feedback,
-                feedforward,
-                unsaturated,
-                zone: command.zone,
-                rejected,
-            },
+        self.last = Telemetry {
+            reference: xrm,
+            accel_ref,
+            accel_corr,
+            command: uc,
+            estimate,
+            swing_estimate,
+            disturbance: fd,
+            feedback,
+            feedforward,
+            unsaturated,
+            zone: command.zone,
+            rejected,
+        };
+        Output { volts, telemetry: self.last }
+    }
+
+    /// The signals of the last step.
+    pub fn telemetry(&self) -> &Telemetry {
+        &self.last
+    }
+}
+
+impl ControlMethod for Controller {
+    fn step(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> [f64; 3] {
+        Controller::step(self, measurement, command).volts
+    }
+    fn reference(&self) -> Reference {
+        Controller::reference(self)
+    }
+    fn reset(&mut self, at: [f64; 3]) {
+        self.state = ControllerState {
+            estimate: at.map(|p| [p, 0.0]),
+            reference: ReferenceModel::at_rest(at, self.config.ts),
+            swing: [[0.0; 2]; 2],
+            last_valid: [at[0], at[1], at[2], 0.0, 0.0],
+        };
+        self.last = Telemetry::default();
+    }
+}
+
+impl Signals for Controller {
+    fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
+        self.last.visit(f)
+    }
+}
+
+const REFERENCE: [[Signal; 3]; 2] = [
+    [
+        Signal::new("x_ref", "m", "reference position x_rm (24)"),
+        Signal::new("y_ref", "m", "reference position y_rm (24)"),
+        Signal::new("l_ref", "m", "reference rope length l_rm (24)"),
+    ],
+    [
+        Signal::new("vx_ref", "m/s", "reference velocity (24)"),
+        Signal::new("vy_ref", "m/s", "reference velocity (24)"),
+        Signal::new("vl_ref", "m/s", "reference hoisting velocity (24)"),
+    ],
+];
+const ACCEL_REF: [Signal; 3] = [
+    Signal::new("ax_ref", "m/s^2", "planned acceleration a_ref"),
+    Signal::new("ay_ref", "m/s^2", "planned acceleration a_ref"),
+    Signal::new("al_ref", "m/s^2", "planned hoisting acceleration a_ref"),
+];
+const ACCEL_CORR: [Signal; 2] = [
+    Signal::new("ax_corr", "m/s^2", "swing-control correction a_corr (39)"),
+    Signal::new("ay_corr", "m/s^2", "swing-control correction a_corr (39)"),
+];
+const COMMAND: [Signal; 3] = [
+    Signal::new("ax_cmd", "m/s^2", "reference-model command u_c = a_ref + a_corr (24)"),
+    Signal::new("ay_cmd", "m/s^2", "reference-model command u_c = a_ref + a_corr (24)"),
+    Signal::new("al_cmd", "m/s^2", "reference-model command u_c (24)"),
+];
+const SWING_ESTIMATE: [[Signal; 2]; 2] = [
+    [
+        Signal::new("theta_x_hat", "rad", "swing observer estimate (29)"),
+        Signal::new("theta_y_hat", "rad", "swing observer estimate (29)"),
+    ],
+    [
+        Signal::new("omega_x_hat", "rad/s", "swing-rate estimate (29)"),
+        Signal::new("omega_y_hat", "rad/s", "swing-rate estimate (29)"),
+    ],
+];
+const ESTIMATE: [[Signal; 3]; 2] = [
+    [
+        Signal::new("x_hat", "m", "state observer estimate (23)"),
+        Signal::new("y_hat", "m", "state observer estimate (23)"),
+        Signal::new("l_hat", "m", "state observer estimate (23)"),
+    ],
+    [
+        Signal::new("vx_hat", "m/s", "state observer estimate (23)"),
+        Signal::new("vy_hat", "m/s", "state observer estimate (23)"),
+        Signal::new("vl_hat", "m/s", "state observer estimate (23)"),
+    ],
+];
+const DISTURBANCE: [Signal; 3] = [
+    Signal::new("fd_x", "N", "computed load disturbance f_d (12)-(15), Table 1 units"),
+    Signal::new("fd_y", "N", "computed load disturbance f_d (12)-(15), Table 1 units"),
+    Signal::new("fd_l", "N", "computed load disturbance f_d (12)-(15), Table 1 units"),
+];
+const FEEDBACK: [Signal; 3] = [
+    Signal::new("u_fb_x", "V", "state feedback K(x_rm - x_hat) (22)"),
+    Signal::new("u_fb_y", "V", "state feedback K(x_rm - x_hat) (22)"),
+    Signal::new("u_fb_l", "V", "state feedback K(x_rm - x_hat) (22)"),
+];
+const FEEDFORWARD: [Signal; 3] = [
+    Signal::new("u_ff_x", "V", "computed-torque feedforward (27)"),
+    Signal::new("u_ff_y", "V", "computed-torque feedforward (27)"),
+    Signal::new("u_ff_l", "V", "computed-torque feedforward (27)"),
+];
+const UNSATURATED: [Signal; 3] = [
+    Signal::new("u_unsat_x", "V", "voltage before the limit (22)"),
+    Signal::new("u_unsat_y", "V", "voltage before the limit (22)"),
+    Signal::new("u_unsat_l", "V", "voltage before the limit (22)"),
+];
+const REJECTED: Signal =
+    Signal::new("rejected", "-", "bit mask of channels x, y, l, theta_x, theta_y the observers did not use");
+
+impl Signals for Telemetry {
+    fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
+        for (j, s) in REFERENCE.iter().enumerate() {
+            visit3(f, s, self.reference.map(|r| r[j]));
         }
+        visit3(f, &ACCEL_REF, self.accel_ref);
+        visit2(f, &ACCEL_CORR, self.accel_corr);
+        visit3(f, &COMMAND, self.command);
+        for (j, s) in SWING_ESTIMATE.iter().enumerate() {
+            visit2(f, s, self.swing_estimate.map(|r| r[j]));
+        }
+        for (j, s) in ESTIMATE.iter().enumerate() {
+            visit3(f, s, self.estimate.map(|r| r[j]));
+        }
+        visit3(f, &DISTURBANCE, self.disturbance);
+        visit3(f, &FEEDBACK, self.feedback);
+        visit3(f, &FEEDFORWARD, self.feedforward);
+        visit3(f, &UNSATURATED, self.unsaturated);
+        f(&REJECTED, Value::Int(self.rejected as i64));
     }
 }

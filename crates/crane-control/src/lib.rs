@@ -1,13 +1,23 @@
 //! The real-time control system of Khatamianfar & Savkin, *Real-Time Robust and Optimized Control
 //! of a 3D Overhead Crane System*, Sensors 2019, 19, 3429, sections 2.4–5.
 //!
+//! The seams (what an embedder or a new method needs):
+//!
+//! - [`method`]: the [`ControlMethod`] trait a control method implements, and [`Control`], the
+//!   object-safe stack a loop drives.
+//! - [`reference`]: the reference model (24)–(25), the [`ReferenceCommand`] and the
+//!   [`ReferenceSource`] seam.
+//! - [`signals`]: one schema for every block's internal signals.
+//! - [`supervisor`]: fault detection and the controlled stop around any method and source.
+//!
+//! The paper's system:
+//!
 //! - [`model`]: the discrete independent joint model (16)–(21).
-//! - [`controller`]: state feedback (22), observer (23), reference model (24)–(25), feedforward
-//!   (26)–(28), swing observer (29)–(30) and load-swing control (39)–(40).
+//! - [`controller`]: state feedback (22), observer (23), feedforward (26)–(28), swing observer
+//!   (29)–(30) and load-swing control (39)–(40).
 //! - [`planner`]: LSPB references and the real-time re-planning of the decelerating zone
 //!   (section 5, Steps 1–3, Fig. 6).
 //! - [`design`]: the stability checks of section 4 and pole-placement / LQR gain design.
-//! - [`supervisor`]: fault detection and the controlled stop around planner and controller.
 //!
 //! `no_std`, no heap; every step runs in bounded time.
 #![no_std]
@@ -20,13 +30,26 @@ pub mod controller;
 pub mod design;
 pub mod disturbance;
 pub mod linalg;
+pub mod method;
 pub mod model;
 pub mod planner;
+pub mod reference;
+pub mod signals;
 pub mod supervisor;
 pub mod swing;
 
 pub use controller::{
     check, check_swing_gain, AxisGains, Controller, ControllerConfig, ControllerError, ControllerState,
-    DesignReport, Output, ReferenceCommand, Scenario, Telemetry, Zone,
+    DesignReport, Output, Telemetry,
 };
 pub use crane_model::Measurement;
+pub use method::{Control, ControlMethod, StepOutput};
+pub use reference::{Reference, ReferenceCommand, ReferenceModel, ReferenceSource, Zone};
+pub use signals::{Signal, Signals, Value};
+
+/// Shortest sampling time any block accepts [s].
+pub const TS_MIN: f64 = 1e-4;
+/// Longest sampling time any block accepts [s].
+pub const TS_MAX: f64 = 0.1;
+/// The bounds on the sampling time, in words.
+pub const TS_ALLOWED: &str = "in [0.0001, 0.1] s";

@@ -15,19 +15,23 @@
 //!   while),
 //! - a reference that would reach the end of the workspace or the rope range before it can stop.
 //!
-//! On the first fault it latches a [`Fault`] and performs a controlled stop: load-swing control
-//! off, each reference decelerates to rest within `a_max` (the hoist within its own limit) and is
-//! then held, so the feedback and the gravity feedforward keep the load. The faulty channel is
+//! The supervisor wraps any [`ControlMethod`] and any [`ReferenceSource`]. On the first fault it
+//! latches a [`Fault`] and performs a controlled stop: load-swing control off, each reference
+//! decelerates to rest within `a_max` (the hoist within its own limit) and is then held, so the
+//! feedback and the gravity feedforward keep the load. The faulty channel is
 //! marked stale from then on, so the observers stop using it. Only [`Supervisor::reset`] clears a
 //! fault. A drift slower than the jump bound cannot be told from motion by these measurements
 //! alone and is not detected.
 
 use core::fmt;
 
+use crane_model::params::{require_in, ParamError};
 use crane_model::{Measurement, Workspace};
 
-use crate::controller::{Controller, Output, ReferenceCommand, Zone};
-use crate::planner::{Limits, Planner, PlannerOutput};
+use crate::method::{Control, ControlMethod, StepOutput};
+use crate::planner::Limits;
+use crate::reference::{brake, Reference, ReferenceModel, ReferenceSource, Zone};
+use crate::signals::{visit_absent, Signal, Value};
 
 /// What went wrong.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -145,21 +149,31 @@ impl SupervisorConfig {
             resolution,
         }
     }
-}
 
-/// Output of one supervised step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SupervisedOutput {
-    /// The controller's output (voltages within limits, telemetry).
-    pub output: Output,
-    /// The planner's output this sample (`None` once stopping: the plan is abandoned).
-    pub planner: Option<PlannerOutput>,
-    /// The latched fault, if any.
-    pub fault: Option<Fault>,
-    /// True on the sample the fault was detected.
-    pub fault_detected_now: bool,
-    /// True on the first sample the stopped references are at rest.
-    pub stop_complete_now: bool,
+    /// Checks every threshold against its one set of bounds; errors name the
+    /// `supervisor.<key>` of the experiment file.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.workspace.validate()?;
+        for v in self.max_speed {
+            require_in("supervisor.max_speed", v, 1e-6, 100.0, "in [1e-6, 100] m/s")?;
+        }
+        require_in("supervisor.max_swing_rate", self.max_swing_rate, 1e-6, 100.0, "in [1e-6, 100] rad/s")?;
+        require_in("supervisor.swing_limit", self.swing_limit, 1e-6, 1.5, "in [1e-6, 1.5] rad")?;
+        for v in self.follow_error {
+            require_in("supervisor.follow_error", v, 1e-6, 10.0, "in [1e-6, 10] m")?;
+        }
+        require_in("supervisor.follow_time", self.follow_time, 1e-6, 100.0, "in [1e-6, 100] s")?;
+        for v in self.frozen_time {
+            require_in("supervisor.frozen_time", v, 1e-6, 100.0, "in [1e-6, 100] s")?;
+        }
+        require_in("supervisor.frozen_accel", self.frozen_accel, 0.0, 100.0, "in [0, 100] m/s^2")?;
+        require_in("supervisor.lost_time", self.lost_time, 1e-6, 100.0, "in [1e-6, 100] s")?;
+        require_in("supervisor.margin", self.margin, 1e-6, 1.0, "in [1e-6, 1] m")?;
+        for v in self.resolution {
+            require_in("sensors.counts_per_rev", v, 0.0, 1.0, "a resolution in [0, 1] m or rad per count")?;
+        }
+        Ok(())
+    }
 }
 
 /// The supervisor's state.
@@ -175,26 +189,32 @@ struct State {
     off_track: [u32; 3],
     zone: Zone,
     accel: [f64; 2],
+    /// The reference source ran this sample (its signals are current).
+    source_ran: bool,
 }
 
-/// Planner, controller and fault handling: one `step` per sample, no heap.
+/// A control method and a reference source with fault handling: one `step` per sample, no heap.
 #[derive(Clone, Copy, Debug)]
-pub struct Supervisor {
+pub struct Supervisor<M, R> {
     // parameters
     config: SupervisorConfig,
+    ts: f64,
     // state
-    planner: Planner,
-    controller: Controller,
+    source: R,
+    method: M,
     state: State,
 }
 
-impl Supervisor {
-    /// A supervisor around a planner and a controller.
-    pub fn new(config: SupervisorConfig, planner: Planner, controller: Controller) -> Self {
-        Supervisor {
+impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
+    /// A supervisor around a reference source and a control method sampled every `ts` [s].
+    pub fn new(config: SupervisorConfig, ts: f64, source: R, method: M) -> Result<Self, ParamError> {
+        config.validate()?;
+        require_in("simulation.ts", ts, crate::TS_MIN, crate::TS_MAX, crate::TS_ALLOWED)?;
+        Ok(Supervisor {
             config,
-            planner,
-            controller,
+            ts,
+            source,
+            method,
             state: State {
                 k: 0,
                 fault: None,
@@ -206,8 +226,9 @@ impl Supervisor {
                 off_track: [0; 3],
                 zone: Zone::Idle,
                 accel: [0.0; 2],
+                source_ran: false,
             },
-        }
+        })
     }
 
     /// The latched fault.
@@ -215,14 +236,19 @@ impl Supervisor {
         self.state.fault
     }
 
-    /// True when the plan is done (or abandoned after a fault and the stop is complete).
+    /// True when the source is done (or abandoned after a fault and the stop is complete).
     pub fn finished(&self) -> bool {
-        self.planner.finished() || self.state.stopped
+        self.source.finished() || self.state.stopped
     }
 
-    /// The controller.
-    pub fn controller(&self) -> &Controller {
-        &self.controller
+    /// The control method.
+    pub fn method(&self) -> &M {
+        &self.method
+    }
+
+    /// The reference source.
+    pub fn source(&self) -> &R {
+        &self.source
     }
 
     /// Clears a latched fault. The plan stays abandoned; the crane holds where it stopped.
@@ -312,33 +338,15 @@ impl Supervisor {
         }
     }
 
-    /// The stop command: each reference decelerates to rest, then holds.
-    fn stop_command(&self, reference: &[[f64; 2]; 3], ts: f64) -> ReferenceCommand {
+    fn stop_limits(&self) -> [f64; 3] {
         let lim = self.config.limits;
-        let a = [lim.a_max, lim.a_max, lim.a_hoist_max];
-        let mut accel = [0.0; 3];
-        let mut moving = false;
-        for i in 0..3 {
-            let v = reference[i][1];
-            if libm::fabs(v) <= a[i] * ts {
-                accel[i] = -v / ts;
-            } else {
-                accel[i] = -libm::copysign(a[i], v);
-                moving = true;
-            }
-        }
-        ReferenceCommand {
-            accel,
-            zone: if moving { Zone::Stopping } else { Zone::Halted },
-            swing_control: false,
-            reset: None,
-        }
+        [lim.a_max, lim.a_max, lim.a_hoist_max]
     }
 
     /// Would the reference, braking now at the limit, stop beyond the workspace (less margin)?
-    fn check_braking(&mut self, reference: &[[f64; 2]; 3], ts: f64) {
+    fn check_braking(&mut self, reference: &Reference, ts: f64) {
         let c = self.config;
-        let a = [c.limits.a_max, c.limits.a_max, c.limits.a_hoist_max];
+        let a = self.stop_limits();
         let ws = [c.workspace.x, c.workspace.y, c.workspace.l];
         for i in 0..3 {
             let [p, v] = reference[i];
@@ -350,36 +358,31 @@ impl Supervisor {
     }
 
     /// One sample: measurement in, voltages out.
-    pub fn step(&mut self, measurement: &Measurement) -> SupervisedOutput {
-        let ts = self.controller.config().ts;
+    pub fn step(&mut self, measurement: &Measurement) -> StepOutput {
+        let ts = self.ts;
         let had_fault = self.state.fault.is_some();
         self.check_measurement(measurement, ts);
-        let reference = self.controller.reference();
+        let reference = self.method.reference();
         self.check_frozen(&reference, ts);
         let mut m = *measurement;
-        let (planner, command) = if self.state.fault.is_none() && !self.state.stopped {
-            let p = self.planner.step(&reference);
-            let mut next = reference;
-            if let Some(r) = p.command.reset {
-                next = r;
-            }
-            for i in 0..3 {
-                next[i] = [next[i][0] + ts * next[i][1], next[i][1] + ts * p.command.accel[i]];
-            }
-            self.check_braking(&next, ts);
+        let mut progress = Default::default();
+        let mut source_ran = false;
+        let (stop, at_rest) = brake(&reference, self.stop_limits(), ts);
+        let mut command = stop;
+        if self.state.fault.is_none() && !self.state.stopped {
+            let p = self.source.next(&reference);
+            source_ran = true;
+            self.check_braking(&ReferenceModel::predict(&reference, &p.command, ts), ts);
             if self.state.fault.is_none() {
-                (Some(p), p.command)
-            } else {
-                (None, self.stop_command(&reference, ts))
+                command = p.command;
+                progress = p.progress;
             }
-        } else {
-            (None, self.stop_command(&reference, ts))
-        };
+        }
         if let Some(f) = self.state.fault {
             // The faulty channel is not trusted from now on.
             m.stale |= 1 << f.channel;
         }
-        let output = self.controller.step(&m, &command);
+        let volts = self.method.step(&m, &command);
         // Follow check after the step (it uses x_rm[k] and y[k]).
         let y = measurement.to_array();
         for i in 0..3 {
@@ -393,19 +396,51 @@ impl Supervisor {
                 self.state.off_track[i] = 0;
             }
         }
-        let stop_complete_now = had_fault && !self.state.stopped && command.zone == Zone::Halted;
+        let stopping = command.zone == Zone::Stopping;
+        let stop_complete_now = had_fault && !self.state.stopped && stopping && at_rest;
         if stop_complete_now {
             self.state.stopped = true;
         }
         self.state.zone = command.zone;
         self.state.accel = [command.accel[0], command.accel[1]];
+        self.state.source_ran = source_ran && !stopping;
         self.state.k += 1;
-        SupervisedOutput {
-            output,
-            planner,
+        StepOutput {
+            volts,
+            zone: command.zone,
+            reference: Some(ReferenceModel::with_reset(&reference, command.reset)),
+            move_index: progress.move_index,
+            arrived: progress.arrived,
+            replan: progress.replan,
             fault: self.state.fault,
             fault_detected_now: !had_fault && self.state.fault.is_some(),
             stop_complete_now,
         }
+    }
+}
+
+impl<M: ControlMethod, R: ReferenceSource> Control for Supervisor<M, R> {
+    fn step(&mut self, measurement: &Measurement) -> StepOutput {
+        Supervisor::step(self, measurement)
+    }
+    fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
+        if self.state.source_ran {
+            self.source.visit(f);
+        } else {
+            visit_absent(&SourceSignals(&self.source), f);
+        }
+        self.method.visit(f);
+    }
+    fn finished(&self) -> bool {
+        Supervisor::finished(self)
+    }
+}
+
+/// A reference source seen through [`crate::signals::Signals`].
+struct SourceSignals<'a, R>(&'a R);
+
+impl<R: ReferenceSource> crate::signals::Signals for SourceSignals<'_, R> {
+    fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
+        self.0.visit(f)
     }
 }

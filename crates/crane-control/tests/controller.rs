@@ -1,14 +1,13 @@
 //! The controller of sections 3–4 against its own analysis: error dynamics (46)–(49), the
 //! feedforward identities, the swing observer, the swing correction, design checks and gains.
 
-use crane_control::controller::{
-    check, Controller, ControllerConfig, ControllerError, ReferenceCommand, Zone,
-};
+use crane_control::controller::{check, Controller, ControllerConfig, ControllerError};
 use crane_control::design::{dlqr, place_feedback, place_observer, AxisCheck, Poles};
 use crane_control::disturbance::{disturbance, load_terms, DisturbanceInput};
 use crane_control::linalg::{eigenvalues, spectral_radius};
 use crane_control::model::AxisModel;
 use crane_control::swing::{correction, h_theta, h_theta_inv, high_gain, observer_step};
+use crane_control::{ReferenceCommand, Zone};
 use crane_model::dynamics::{accelerations, Coefficients, Forces, State};
 use crane_model::rng::Rng;
 use crane_model::{CraneParams, Measurement};
@@ -63,9 +62,9 @@ fn linear_loop(
             let m = &models[i];
             let (k1, k2) = (gains[i].feedback[0], gains[i].feedback[1]);
             let (l1, l2) = (gains[i].observer[0], gains[i].observer[1]);
-            let e = [s.reference[i][0] - x[i][0], s.reference[i][1] - x[i][1]];
+            let e = [s.reference.state()[i][0] - x[i][0], s.reference.state()[i][1] - x[i][1]];
             let eh = [x[i][0] - s.estimate[i][0], x[i][1] - s.estimate[i][1]];
-            let e1 = [s1.reference[i][0] - next[i][0], s1.reference[i][1] - next[i][1]];
+            let e1 = [s1.reference.state()[i][0] - next[i][0], s1.reference.state()[i][1] - next[i][1]];
             let eh1 = [next[i][0] - s1.estimate[i][0], next[i][1] - s1.estimate[i][1]];
             let dfd = fd[i] - tel.disturbance[i];
             // (46): ê[k+1] = (A − LC)·ê[k] + W_d·(f_d − f̂_d).
@@ -365,7 +364,7 @@ fn absurd_measurements_never_give_a_non_finite_or_out_of_range_voltage() {
         assert!(s
             .estimate
             .iter()
-            .chain(s.reference.iter())
+            .chain(s.reference.state().iter())
             .chain(s.swing.iter())
             .flatten()
             .all(|v| v.is_finite()));

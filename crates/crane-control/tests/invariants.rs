@@ -43,7 +43,7 @@ proptest! {
             }
         }
         let s = c.state();
-        prop_assert!(s.estimate.iter().chain(s.reference.iter()).chain(s.swing.iter()).flatten().all(|v| v.is_finite()));
+        prop_assert!(s.estimate.iter().chain(s.reference.state().iter()).chain(s.swing.iter()).flatten().all(|v| v.is_finite()));
     }
 
     #[test]
@@ -53,10 +53,10 @@ proptest! {
         let plan = Plan::round_trip(Preset::Fast, 1, 1.0, Limits::default(), &Workspace::default(), 0.01).unwrap();
         let ctl = Controller::new(ControllerConfig::default(), plan.start()).unwrap();
         let cfg = SupervisorConfig::new(Workspace::default(), Limits::default(), [5.75e-5, 5.75e-5, 2.07e-5, 1.53e-3, 1.53e-3]);
-        let mut s = Supervisor::new(cfg, Planner::new(plan), ctl);
+        let mut s = Supervisor::new(cfg, 0.01, Planner::new(plan), ctl).unwrap();
         for m in &ms {
             let out = s.step(m);
-            for v in out.output.volts {
+            for v in out.volts {
                 prop_assert!(v.is_finite() && v.abs() <= 24.0);
             }
             if let Some(f) = out.fault {
@@ -130,18 +130,18 @@ fn near_the_workspace_end_the_supervisor_stops_before_the_end_stop() {
     let ctl = Controller::new(ControllerConfig::default(), plan.start()).unwrap();
     let tight = Workspace { x: crane_model::Range::new(0.0, 0.45), ..Workspace::default() };
     let cfg = SupervisorConfig::new(tight, Limits::default(), [5.75e-5, 5.75e-5, 2.07e-5, 1.53e-3, 1.53e-3]);
-    let mut s = Supervisor::new(cfg, Planner::new(plan), ctl);
+    let mut s = Supervisor::new(cfg, 0.01, Planner::new(plan), ctl).unwrap();
     let mut max_ref: f64 = 0.0;
     for k in 0..800 {
         // The measurement follows the reference (an ideal axis) and the load swings a little.
-        let r = s.controller().reference();
+        let r = s.method().reference();
         let a = 0.01 * (k as f64 * 0.3).sin();
         let m = Measurement { x: r[0][0], y: r[1][0], l: r[2][0], theta_x: a, theta_y: -a, stale: 0 };
         s.step(&m);
-        max_ref = max_ref.max(s.controller().reference()[0][0]);
+        max_ref = max_ref.max(s.method().reference()[0][0]);
     }
     let f = s.fault().expect("a workspace-limit fault");
     assert_eq!(f.kind.name(), "workspace_limit");
     assert!(max_ref < 0.45 - 0.005, "reference reached {max_ref}");
-    assert_eq!(s.controller().reference()[0][1], 0.0);
+    assert_eq!(s.method().reference()[0][1], 0.0);
 }

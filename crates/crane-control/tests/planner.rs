@@ -1,9 +1,9 @@
 //! LSPB references and the decelerating-zone re-planning (section 5, Steps 1–3, Fig. 6).
 
-use crane_control::controller::Zone;
 use crane_control::planner::{
     design_move, replan, Limits, Lspb, Move, Plan, Planner, Preset, MAX_MOVE_TIME, MAX_REPLAN_CYCLES,
 };
+use crane_control::Zone;
 use crane_model::rng::Rng;
 use crane_model::Workspace;
 

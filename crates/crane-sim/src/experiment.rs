@@ -3,7 +3,7 @@
 //! ```toml
 //! [crane]        # the crane as the controller knows it (Table 1); [crane.x], [crane.y], [crane.l]
 //! [plant]        # overrides for the simulated crane only (mismatch studies), plus friction, damping
-//! [controller]   # scenario = "I" | "II" | "III", gains (Table 3), swing_gain, voltage_limit
+//! [controller]   # method = "I" | "II" | "III" | ... (scenario: alias), gains (Table 3), swing_gain, voltage_limit
 //! [trajectory]   # preset = "fast" | "slow", repetitions, dwell; or [[trajectory.moves]]
 //! [limits]       # v_max, a_max, v_hoist_max, a_hoist_max
 //! [workspace]    # x, y, l = { min, max } [m]
@@ -25,7 +25,7 @@ use std::path::Path;
 
 use crane_control::planner::{design_move, Limits, Move, Plan, PlanError, Preset};
 use crane_control::supervisor::SupervisorConfig;
-use crane_control::{ControllerConfig, ControllerError, Scenario};
+use crane_control::{ControllerConfig, ControllerError};
 use crane_model::params::Num;
 use crane_model::plant::MAX_GUSTS;
 use crane_model::{
@@ -34,7 +34,7 @@ use crane_model::{
 use serde::Deserialize;
 
 use crate::faults::{Faults, FaultsSection};
-use crate::sweep::SweepConfig;
+use crate::methods::{self, MethodSpec};
 
 /// An experiment file that could not be used: where and why.
 #[derive(Clone, Debug, PartialEq)]
@@ -149,6 +149,9 @@ struct GainSection {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ControllerSection {
+    /// A registered method (see `crate::methods`).
+    method: Option<String>,
+    /// The paper's scenario, an alias of `method` for `I`, `II`, `III`.
     scenario: Option<String>,
     x: Option<GainSection>,
     y: Option<GainSection>,
@@ -245,7 +248,9 @@ struct ExperimentFile {
     open_loop: Option<OpenLoopSection>,
     faults: Option<FaultsSection>,
     supervisor: Option<SupervisorSection>,
-    sweep: Option<SweepConfig>,
+    /// Read by `crate::sweep`, which depends on experiments (not the reverse).
+    #[serde(rename = "sweep")]
+    _sweep: Option<serde::de::IgnoredAny>,
 }
 
 /// Thresholds of the fault detection (see `crane_control::supervisor`), SI units.
@@ -265,7 +270,7 @@ struct SupervisorSection {
 /// What drives the crane.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Drive {
-    /// The paper's controller following a plan.
+    /// A control method following a plan.
     ClosedLoop(Box<Plan>),
     /// Voltages `[t, u_x, u_y, u_l]` held from each `t` [s, V, V, V]; no controller.
     OpenLoop(Vec<[f64; 4]>),
@@ -276,10 +281,11 @@ pub enum Drive {
 pub struct Experiment {
     /// Name (file stem).
     pub name: String,
-    /// The controller (its `params` are what it believes of the crane).
+    /// The controller (its `params` are what it believes of the crane); the method sets its
+    /// feedforward and swing-control switches.
     pub controller: ControllerConfig,
-    /// The scenario the file asked for.
-    pub scenario: Scenario,
+    /// The control method (`[controller] method`, default `III`).
+    pub method: &'static MethodSpec,
     /// The simulated crane.
     pub plant: PlantConfig,
     /// Encoders.
@@ -298,17 +304,27 @@ pub struct Experiment {
     pub faults: Faults,
     /// Fault detection thresholds.
     pub supervisor: SupervisorConfig,
-    /// Ranges of a robustness sweep (`crane sweep`); the defaults when the file has none.
-    pub sweep: SweepConfig,
 }
 
 impl Experiment {
-    /// The same experiment under another scenario.
-    pub fn with_scenario(&self, scenario: Scenario) -> Self {
+    /// The same experiment under another method, validated as a file naming it would be.
+    pub fn with_method(&self, name: &str) -> Result<Self, String> {
+        let method = methods::find(name)
+            .ok_or_else(|| format!("method \"{name}\" is unknown: must be one of {}", methods::names()))?;
         let mut e = self.clone();
-        e.scenario = scenario;
-        e.controller = e.controller.with_scenario(scenario);
-        e
+        e.method = method;
+        if let Drive::ClosedLoop(plan) = &e.drive {
+            methods::supervised(&e, plan, method).map_err(|x| format!("method {name}: {x}"))?;
+        }
+        Ok(e)
+    }
+
+    /// The method's name, or `open_loop` when no controller runs.
+    pub fn method_name(&self) -> &'static str {
+        match self.drive {
+            Drive::ClosedLoop(_) => self.method.name,
+            Drive::OpenLoop(_) => "open_loop",
+        }
     }
 }
 
@@ -345,13 +361,13 @@ pub fn locate_key(src: &str, dotted: &str) -> Option<usize> {
     None
 }
 
-struct Ctx<'a> {
+pub(crate) struct Ctx<'a> {
     file: &'a str,
     src: &'a str,
 }
 
 impl Ctx<'_> {
-    fn error(&self, key: &str, message: String) -> ExperimentError {
+    pub(crate) fn error(&self, key: &str, message: String) -> ExperimentError {
         ExperimentError {
             file: self.file.to_string(),
             line: locate_key(self.src, key),
@@ -382,8 +398,9 @@ impl Ctx<'_> {
     }
 }
 
-/// Reads and validates an experiment file.
-pub fn load(path: &Path) -> Result<Experiment, ExperimentError> {
+/// Reads an experiment file: its text, its name in messages, and the experiment's name (the file
+/// stem).
+pub fn read(path: &Path) -> Result<(String, String, String), ExperimentError> {
     let file = path.display().to_string();
     let src = std::fs::read_to_string(path).map_err(|e| ExperimentError {
         file: file.clone(),
@@ -393,6 +410,12 @@ pub fn load(path: &Path) -> Result<Experiment, ExperimentError> {
     })?;
     let name =
         path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into());
+    Ok((src, file, name))
+}
+
+/// Reads and validates an experiment file (its `[sweep]` section is read by `crate::sweep`).
+pub fn load(path: &Path) -> Result<Experiment, ExperimentError> {
+    let (src, file, name) = read(path)?;
     parse(&src, &file, &name)
 }
 
@@ -470,9 +493,12 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
     }
     let ts = match sim.ts {
         None => TS,
-        Some(t) if t.is_finite() && (1e-4..=0.1).contains(&t) => t,
+        Some(t) if t.is_finite() && (crane_control::TS_MIN..=crane_control::TS_MAX).contains(&t) => t,
         Some(t) => {
-            return Err(ctx.error("simulation.ts", format!("{t} is invalid: must be in [0.0001, 0.1] s")))
+            return Err(ctx.error(
+                "simulation.ts",
+                format!("{} is invalid: must be {}", Num(t), crane_control::TS_ALLOWED),
+            ))
         }
     };
     let duration = match sim.duration {
@@ -506,13 +532,26 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
 
     // Controller.
     let mut controller = ControllerConfig { params, ts, ..Default::default() };
-    let mut scenario = Scenario::III;
+    let mut method = &methods::METHODS[2];
     if let Some(c) = &f.controller {
+        if c.method.is_some() && c.scenario.is_some() {
+            return Err(
+                ctx.error("controller.scenario", "give method or scenario (its alias), not both".into())
+            );
+        }
         if let Some(s) = &c.scenario {
-            scenario = parse_scenario(s).ok_or_else(|| {
+            method = parse_scenario(s).ok_or_else(|| {
                 ctx.error(
                     "controller.scenario",
                     format!("\"{s}\" is invalid: must be \"I\", \"II\" or \"III\""),
+                )
+            })?;
+        }
+        if let Some(s) = &c.method {
+            method = methods::find(s).ok_or_else(|| {
+                ctx.error(
+                    "controller.method",
+                    format!("\"{s}\" is invalid: must be one of {}", methods::names()),
                 )
             })?;
         }
@@ -549,7 +588,6 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
             controller.voltage_limit = v;
         }
     }
-    controller = controller.with_scenario(scenario);
     crane_control::check(&controller).map_err(|e| controller_error(ctx, e))?;
 
     // Trajectory or open loop.
@@ -591,12 +629,6 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
     let p = crane_model::Plant::new(plant).map_err(|e| ctx.param("", e))?;
     p.initial_state(initial).map_err(|e| ctx.param("", e))?;
 
-    if let Drive::ClosedLoop(plan) = &drive {
-        crane_control::check_swing_gain(&controller, plan.max_hoist_speed())
-            .map_err(|e| controller_error(ctx, e))?;
-        crane_control::Controller::new(controller, plan.start()).map_err(|e| controller_error(ctx, e))?;
-    }
-
     let faults = match &f.faults {
         Some(fs) => Faults::from_section(fs, ts).map_err(|(k, m)| ctx.error(&k, m))?,
         None => Faults::default(),
@@ -604,53 +636,32 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
     let sensors_model = crane_model::Sensors::new(sensors, &plant.params).map_err(|e| ctx.param("", e))?;
     let mut supervisor = SupervisorConfig::new(plant.workspace, limits, sensors_model.resolution());
     if let Some(s) = &f.supervisor {
-        let pos = |key: &str, v: f64, hi: f64| -> Result<f64, ExperimentError> {
-            if v.is_finite() && v > 0.0 && v <= hi {
-                Ok(v)
-            } else {
-                Err(ctx.error(key, format!("{v} is invalid: must be in (0, {hi}]")))
+        let set = |d: &mut f64, v: Option<f64>| {
+            if let Some(v) = v {
+                *d = v;
             }
         };
         if let Some(v) = s.max_speed {
-            for x in v {
-                pos("supervisor.max_speed", x, 100.0)?;
-            }
             supervisor.max_speed = v;
         }
-        if let Some(v) = s.max_swing_rate {
-            supervisor.max_swing_rate = pos("supervisor.max_swing_rate", v, 100.0)?;
-        }
-        if let Some(v) = s.swing_limit {
-            supervisor.swing_limit = pos("supervisor.swing_limit", v, 1.5)?;
-        }
+        set(&mut supervisor.max_swing_rate, s.max_swing_rate);
+        set(&mut supervisor.swing_limit, s.swing_limit);
         if let Some(v) = s.follow_error {
-            for x in v {
-                pos("supervisor.follow_error", x, 10.0)?;
-            }
             supervisor.follow_error = v;
         }
-        if let Some(v) = s.follow_time {
-            supervisor.follow_time = pos("supervisor.follow_time", v, 100.0)?;
-        }
+        set(&mut supervisor.follow_time, s.follow_time);
         if let Some(v) = s.frozen_time {
-            for x in v {
-                pos("supervisor.frozen_time", x, 100.0)?;
-            }
             supervisor.frozen_time = v;
         }
-        if let Some(v) = s.lost_time {
-            supervisor.lost_time = pos("supervisor.lost_time", v, 100.0)?;
-        }
-        if let Some(v) = s.margin {
-            supervisor.margin = pos("supervisor.margin", v, 1.0)?;
-        }
+        set(&mut supervisor.lost_time, s.lost_time);
+        set(&mut supervisor.margin, s.margin);
     }
+    supervisor.validate().map_err(|e| ctx.param("", e))?;
 
-    let sweep_given = f.sweep.is_some();
     let exp = Experiment {
         name: name.to_string(),
         controller,
-        scenario,
+        method,
         plant,
         sensors,
         drive,
@@ -660,20 +671,19 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         ts,
         faults,
         supervisor,
-        sweep: f.sweep.unwrap_or_default(),
     };
-    if sweep_given {
-        exp.sweep.validate(&exp).map_err(|(k, m)| ctx.error(&k, m))?;
+    if let Drive::ClosedLoop(plan) = &exp.drive {
+        methods::supervised(&exp, plan, method).map_err(|e| controller_error(ctx, e))?;
     }
     Ok(exp)
 }
 
-/// `"I"`, `"II"`, `"III"` (also `1`, `2`, `3`).
-pub fn parse_scenario(s: &str) -> Option<Scenario> {
+/// The paper's scenario `"I"`, `"II"`, `"III"` (also `1`, `2`, `3`) as its method.
+pub fn parse_scenario(s: &str) -> Option<&'static MethodSpec> {
     match s {
-        "I" | "1" => Some(Scenario::I),
-        "II" | "2" => Some(Scenario::II),
-        "III" | "3" => Some(Scenario::III),
+        "I" | "1" => methods::find("I"),
+        "II" | "2" => methods::find("II"),
+        "III" | "3" => methods::find("III"),
         _ => None,
     }
 }

@@ -4,6 +4,8 @@
 use crane_model::Measurement;
 use serde::Deserialize;
 
+use crate::events::{Event, EventKind};
+
 /// What a sensor fault does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -192,6 +194,11 @@ impl Faults {
         Ok(out)
     }
 
+    /// When the first fault starts, if any [s].
+    pub fn first_start(&self) -> Option<f64> {
+        self.sensor.iter().map(|f| f.start).chain(self.motor.iter().map(|f| f.start)).reduce(f64::min)
+    }
+
     /// True when there are none.
     pub fn is_empty(&self) -> bool {
         self.sensor.is_empty() && self.motor.is_empty()
@@ -255,24 +262,23 @@ impl FaultInjector {
         u
     }
 
-    /// Faults that start at `t` (within half a sample), for the event log.
-    pub fn starting(&self, t: f64, ts: f64) -> Vec<String> {
-        let mut v = Vec::new();
-        let names = crane_control::supervisor::CHANNELS;
+    /// Events for the faults that start in the sample at `t`.
+    pub fn starting(&self, t: f64, ts: f64, out: &mut Vec<Event>) {
         let starts = |s: f64| s <= t + 1e-9 && s > t - ts + 1e-9;
         for f in &self.faults.sensor {
             if starts(f.start) {
-                v.push(format!(
-                    "sensor {} {:?} (amount {}, until {:.3} s)",
-                    names[f.channel], f.kind, f.amount, f.end
-                ));
+                out.push(Event { t, kind: EventKind::SensorFaultInjected(*f) });
             }
         }
         for f in &self.faults.motor {
             if starts(f.start) {
-                v.push(format!("motor {} {:?} (limit {} V)", ["x", "y", "l"][f.motor], f.kind, f.limit));
+                out.push(Event { t, kind: EventKind::MotorFaultInjected(*f) });
             }
         }
-        v
+    }
+
+    /// When the first fault starts, if any [s].
+    pub fn first_start(&self) -> Option<f64> {
+        self.faults.first_start()
     }
 }

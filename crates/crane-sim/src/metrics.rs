@@ -3,7 +3,9 @@
 use crane_control::Zone;
 use serde::Serialize;
 
-use crate::run::RunResult;
+use crate::events::{Event, EventKind};
+use crate::observe::{FaultRecord, MoveRecord, Observer};
+use crate::record::Record;
 
 /// A value per trolley axis.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -77,7 +79,9 @@ pub struct FaultMetrics {
 pub struct Metrics {
     /// Experiment name.
     pub experiment: String,
-    /// Scenario (`I`, `II`, `III`, or `open_loop`).
+    /// The method (`I`, `II`, `III`, ..., or `open_loop`).
+    pub method: String,
+    /// The same as `method` (the name files written before methods had).
     pub scenario: String,
     /// Simulated time [s].
     pub duration_s: f64,
@@ -113,96 +117,164 @@ pub struct Metrics {
     pub load_final_m: [f64; 3],
 }
 
-/// Computes the metrics of a run. `voltage_limit` decides what counts as saturated.
-pub fn compute(r: &RunResult, experiment: &str, scenario: &str, voltage_limit: [f64; 3]) -> Metrics {
-    let mut m = Metrics { experiment: experiment.into(), scenario: scenario.into(), ..Default::default() };
-    let n = r.samples.len().max(1) as f64;
-    let mut sq = [0.0; 3];
-    let mut max_err = [0.0f64; 3];
-    let mut max_u = [0.0f64; 3];
-    let mut sat = [0usize; 3];
-    let (mut sw, mut res) = ([0.0f64; 2], [0.0f64; 2]);
-    let mut moved = false;
-    for s in &r.samples {
+/// Per-sample figures of a run, accumulated as the records stream by.
+#[derive(Clone, Debug)]
+pub struct SampleStats {
+    voltage_limit: [f64; 3],
+    samples: usize,
+    last_t: f64,
+    sq: [f64; 3],
+    max_err: [f64; 3],
+    tracked: bool,
+    max_u: [f64; 3],
+    sat: [usize; 3],
+    swing: [f64; 2],
+    residual: [f64; 2],
+    moved: bool,
+    /// `(t, largest |θ| over both angles)` per sample after a fault was detected [s, rad].
+    swing_after_fault: f64,
+}
+
+impl SampleStats {
+    /// Statistics that count `|u| ≥ voltage_limit` as saturated.
+    pub fn new(voltage_limit: [f64; 3]) -> Self {
+        SampleStats {
+            voltage_limit,
+            samples: 0,
+            last_t: 0.0,
+            sq: [0.0; 3],
+            max_err: [0.0; 3],
+            tracked: false,
+            max_u: [0.0; 3],
+            sat: [0; 3],
+            swing: [0.0; 2],
+            residual: [0.0; 2],
+            moved: false,
+            swing_after_fault: 0.0,
+        }
+    }
+}
+
+impl Observer for SampleStats {
+    fn record(&mut self, r: &Record) {
+        self.samples += 1;
+        self.last_t = r.t;
+        let q = r.truth.map_or([f64::NAN; 5], |s| s.q);
         for i in 0..3 {
-            let e = s.reference[i][0] - s.state.q[i];
-            sq[i] += e * e;
-            max_err[i] = max_err[i].max(e.abs());
-            max_u[i] = max_u[i].max(s.volts[i].abs());
-            if s.volts[i].abs() >= voltage_limit[i] * (1.0 - 1e-9) {
-                sat[i] += 1;
+            if let Some(reference) = r.out.reference {
+                let e = reference[i][0] - q[i];
+                self.tracked = true;
+                self.sq[i] += e * e;
+                self.max_err[i] = self.max_err[i].max(e.abs());
+            }
+            let u = r.out.volts[i].abs();
+            self.max_u[i] = self.max_u[i].max(u);
+            if u >= self.voltage_limit[i] * (1.0 - 1e-9) {
+                self.sat[i] += 1;
             }
         }
-        if s.zone != Zone::Idle {
-            moved = true;
+        if r.out.zone != Zone::Idle {
+            self.moved = true;
         }
-        let after_move = s.zone == Zone::Dwell || (moved && s.zone == Zone::Idle);
+        let after_move = r.out.zone == Zone::Dwell || (self.moved && r.out.zone == Zone::Idle);
         for j in 0..2 {
-            let a = s.state.q[3 + j].abs().to_degrees();
-            sw[j] = sw[j].max(a);
+            let a = q[3 + j].abs().to_degrees();
+            self.swing[j] = self.swing[j].max(a);
             if after_move {
-                res[j] = res[j].max(a);
+                self.residual[j] = self.residual[j].max(a);
             }
+        }
+        if r.out.fault.is_some() {
+            self.swing_after_fault = self.swing_after_fault.max(q[3].abs().max(q[4].abs()).to_degrees());
         }
     }
-    m.duration_s = r.samples.last().map(|s| s.t).unwrap_or(0.0);
-    m.max_swing_deg = Xy { x: sw[0], y: sw[1] };
-    m.residual_swing_deg = Xy { x: res[0], y: res[1] };
-    if r.samples.iter().any(|s| s.reference[0][0].is_finite()) {
-        m.max_tracking_error_mm = Xyl::from(max_err.map(|v| v * 1e3));
-        m.rms_tracking_error_mm = Xyl::from(sq.map(|v| (v / n).sqrt() * 1e3));
-    } else {
-        // Open loop: there is no reference to track (`null` in JSON).
-        m.max_tracking_error_mm = Xyl::from([f64::NAN; 3]);
-        m.rms_tracking_error_mm = Xyl::from([f64::NAN; 3]);
+}
+
+/// What the metrics of a run are made from.
+pub struct Parts<'a> {
+    /// Experiment name.
+    pub experiment: &'a str,
+    /// Method name.
+    pub method: &'a str,
+    /// Sampling time [s].
+    pub ts: f64,
+    /// The per-sample statistics.
+    pub stats: &'a SampleStats,
+    /// The moves.
+    pub moves: &'a [MoveRecord],
+    /// The events.
+    pub events: &'a [Event],
+    /// The fault handling.
+    pub fault: Option<&'a FaultRecord>,
+    /// Load position at the end [m].
+    pub load_final: [f64; 3],
+}
+
+impl Metrics {
+    /// The metrics of a run from its observers.
+    pub fn from_parts(p: &Parts) -> Metrics {
+        let s = p.stats;
+        let mut m = Metrics {
+            experiment: p.experiment.into(),
+            method: p.method.into(),
+            scenario: p.method.into(),
+            ..Default::default()
+        };
+        let n = s.samples.max(1) as f64;
+        m.duration_s = s.last_t;
+        m.max_swing_deg = Xy { x: s.swing[0], y: s.swing[1] };
+        m.residual_swing_deg = Xy { x: s.residual[0], y: s.residual[1] };
+        if s.tracked {
+            m.max_tracking_error_mm = Xyl::from(s.max_err.map(|v| v * 1e3));
+            m.rms_tracking_error_mm = Xyl::from(s.sq.map(|v| (v / n).sqrt() * 1e3));
+        } else {
+            // No reference to track (`null` in JSON).
+            m.max_tracking_error_mm = Xyl::from([f64::NAN; 3]);
+            m.rms_tracking_error_mm = Xyl::from([f64::NAN; 3]);
+        }
+        m.max_voltage_v = Xyl::from(s.max_u);
+        m.saturated_fraction = Xyl::from(s.sat.map(|c| c as f64 / n));
+        let mut fin = [0.0f64; 3];
+        let mut set = [0.0f64; 3];
+        for mv in p.moves {
+            m.move_time_s.push(MoveTime { planned: mv.planned, actual: mv.actual });
+            if let Some(e) = mv.final_error {
+                for i in 0..3 {
+                    fin[i] = fin[i].max(e[i].abs() * 1e3);
+                }
+                if e[0].abs() < 1e-3 && e[1].abs() < 1e-3 {
+                    m.moves_within_1mm += 1;
+                }
+            }
+            if let Some(e) = mv.settled_error {
+                for i in 0..3 {
+                    set[i] = set[i].max(e[i].abs() * 1e3);
+                }
+            }
+            if let Some(rp) = mv.replan {
+                m.replans.count += 1;
+                m.replans.max_cycles = m.replans.max_cycles.max(rp.cycles);
+                if rp.extended() {
+                    m.replans.extended += 1;
+                    let ext = (rp.samples - rp.nominal_samples) as f64 * p.ts;
+                    m.replans.largest_extension_s = m.replans.largest_extension_s.max(ext);
+                }
+            }
+        }
+        m.moves = p.moves.len();
+        m.final_error_mm = Xyl::from(fin);
+        m.settled_error_mm = Xyl::from(set);
+        m.end_stops = p.events.iter().filter(|e| matches!(e.kind, EventKind::EndStop { .. })).count();
+        m.load_final_m = p.load_final;
+        m.fault = p.fault.map(|f| FaultMetrics {
+            kind: f.fault.kind.name().into(),
+            channel: crane_control::supervisor::CHANNELS[f.fault.channel].into(),
+            injected_at_s: f.injected_at,
+            detected_at_s: f.detected_at,
+            detection_delay_s: f.injected_at.map(|i| f.detected_at - i),
+            stopped_at_s: f.stopped_at,
+            max_swing_after_deg: s.swing_after_fault,
+        });
+        m
     }
-    m.max_voltage_v = Xyl::from(max_u);
-    m.saturated_fraction = Xyl::from(sat.map(|c| c as f64 / n));
-    let mut fin = [0.0f64; 3];
-    let mut set = [0.0f64; 3];
-    for mv in &r.moves {
-        m.move_time_s.push(MoveTime { planned: mv.planned, actual: mv.actual });
-        if let Some(e) = mv.final_error {
-            for i in 0..3 {
-                fin[i] = fin[i].max(e[i].abs() * 1e3);
-            }
-            if e[0].abs() < 1e-3 && e[1].abs() < 1e-3 {
-                m.moves_within_1mm += 1;
-            }
-        }
-        if let Some(e) = mv.settled_error {
-            for i in 0..3 {
-                set[i] = set[i].max(e[i].abs() * 1e3);
-            }
-        }
-        if let Some(rp) = mv.replan {
-            m.replans.count += 1;
-            m.replans.max_cycles = m.replans.max_cycles.max(rp.cycles);
-            if rp.extended() {
-                m.replans.extended += 1;
-                let ext = (rp.samples - rp.nominal_samples) as f64 * 0.01;
-                m.replans.largest_extension_s = m.replans.largest_extension_s.max(ext);
-            }
-        }
-    }
-    m.moves = r.moves.len();
-    m.final_error_mm = Xyl::from(fin);
-    m.settled_error_mm = Xyl::from(set);
-    m.end_stops = r.events.iter().filter(|e| e.kind == "end_stop").count();
-    m.load_final_m = r.load_final;
-    m.fault = r.fault.map(|f| FaultMetrics {
-        kind: f.fault.kind.name().into(),
-        channel: crane_control::supervisor::CHANNELS[f.fault.channel].into(),
-        injected_at_s: f.injected_at,
-        detected_at_s: f.detected_at,
-        detection_delay_s: f.injected_at.map(|i| f.detected_at - i),
-        stopped_at_s: f.stopped_at,
-        max_swing_after_deg: r
-            .samples
-            .iter()
-            .filter(|s| s.t >= f.detected_at)
-            .map(|s| s.state.q[3].abs().max(s.state.q[4].abs()).to_degrees())
-            .fold(0.0, f64::max),
-    });
-    m
 }

@@ -9,9 +9,9 @@ use crane_model::rng::Rng;
 use crane_model::Gust;
 use serde::{Deserialize, Serialize};
 
-use crate::experiment::{Drive, Experiment};
-use crate::metrics::{compute, Metrics};
-use crate::run::run;
+use crate::experiment::{locate_key, Drive, Experiment, ExperimentError};
+use crate::metrics::Metrics;
+use crate::run::run_metrics;
 
 /// A closed interval `[lo, hi]` to draw from uniformly.
 pub type Span = [f64; 2];
@@ -232,14 +232,53 @@ fn shifted(plan: &Plan, offset: f64, exp: &Experiment) -> Result<Plan, String> {
     Plan::new(&moves, *plan.limits(), &exp.plant.workspace, plan.ts()).map_err(|e| e.to_string())
 }
 
-/// Runs sweep run `index`.
+/// Runs sweep run `index` (metrics only, no log).
 pub fn run_one(exp: &Experiment, cfg: &SweepConfig, seed: u64, index: u64) -> SweepRow {
     let draw = cfg.draw(seed, index);
-    let result = cfg.apply(exp, &draw, seed).and_then(|e| {
-        let r = run(&e).map_err(|x| x.to_string())?;
-        Ok(compute(&r, &e.name, e.scenario.name(), e.controller.voltage_limit))
-    });
+    let result = cfg.apply(exp, &draw, seed).and_then(|e| run_metrics(&e).map_err(|x| x.to_string()));
     SweepRow { draw, result }
+}
+
+#[derive(Deserialize)]
+struct SweepDocument {
+    sweep: Option<SweepConfig>,
+}
+
+/// Reads an experiment file and its `[sweep]` section (`None` when it has none).
+pub fn load(path: &std::path::Path) -> Result<(Experiment, Option<SweepConfig>), ExperimentError> {
+    let (src, file, name) = crate::experiment::read(path)?;
+    parse_document(&src, &file, &name)
+}
+
+/// Parses an experiment and its `[sweep]` section.
+pub fn parse_document(
+    src: &str,
+    file: &str,
+    name: &str,
+) -> Result<(Experiment, Option<SweepConfig>), ExperimentError> {
+    let exp = crate::experiment::parse(src, file, name)?;
+    let spec = parse_spec(src, file, &exp)?;
+    Ok((exp, spec))
+}
+
+/// The `[sweep]` section of an experiment file, if it has one; errors name the file, the line and
+/// the key. The experiment itself is read by [`crate::experiment::parse`].
+pub fn parse_spec(src: &str, file: &str, exp: &Experiment) -> Result<Option<SweepConfig>, ExperimentError> {
+    let doc: SweepDocument = toml::from_str(src).map_err(|e| ExperimentError {
+        file: file.to_string(),
+        line: e.span().map(|s| src[..s.start.min(src.len())].bytes().filter(|b| *b == b'\n').count() + 1),
+        key: None,
+        message: e.message().trim().to_string(),
+    })?;
+    if let Some(cfg) = &doc.sweep {
+        cfg.validate(exp).map_err(|(key, message)| ExperimentError {
+            file: file.to_string(),
+            line: locate_key(src, &key).or_else(|| locate_key(src, "sweep")),
+            key: Some(key),
+            message,
+        })?;
+    }
+    Ok(doc.sweep)
 }
 
 /// Median, 95th and 99th percentiles and the worst of a sample.
@@ -278,7 +317,9 @@ pub struct Summary {
     pub runs_failed: u64,
     /// Seed.
     pub seed: u64,
-    /// Scenario.
+    /// The method.
+    pub method: String,
+    /// The same as `method` (the name older summaries used).
     pub scenario: String,
     /// Largest swing over both angles [deg].
     pub max_swing_deg: Stats,
@@ -308,9 +349,15 @@ pub fn key_figures(m: &Metrics) -> [f64; 4] {
 }
 
 /// Summarises the rows.
-pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, scenario: &str) -> Summary {
+pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, method: &str) -> Summary {
     let mut cols: [Vec<f64>; 4] = Default::default();
-    let mut s = Summary { runs_requested: requested, seed, scenario: scenario.into(), ..Default::default() };
+    let mut s = Summary {
+        runs_requested: requested,
+        seed,
+        method: method.into(),
+        scenario: method.into(),
+        ..Default::default()
+    };
     for r in rows {
         s.runs_done += 1;
         match &r.result {

@@ -1,43 +1,60 @@
 //! Faults and the controlled stop, on the fast experiment.
 
+use crane_sim::events::EventKind;
 use crane_sim::run::RunResult;
-use crane_sim::{compute, parse, run, Metrics, FAST_TOML};
+use crane_sim::{parse, run, Metrics, FAST_TOML};
 
 fn fast_with(extra: &str) -> (RunResult, Metrics) {
     let src = format!("{FAST_TOML}\n{extra}");
     let exp = parse(&src, "fault.toml", "fault").unwrap();
     let r = run(&exp).unwrap();
-    let m = compute(&r, "fault", "III", exp.controller.voltage_limit);
+    let m = r.metrics.clone();
     (r, m)
+}
+
+/// Column `name` of the log.
+fn col(r: &RunResult, name: &str) -> Vec<f64> {
+    r.log.real(name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
+/// Rows at or after `t0`.
+fn from(r: &RunResult, t0: f64) -> std::ops::Range<usize> {
+    let t = col(r, "t");
+    t.iter().position(|&t| t >= t0).unwrap_or(t.len())..t.len()
 }
 
 fn assert_controlled_stop(r: &RunResult, m: &Metrics) {
     let f = r.fault.expect("a fault is detected");
     let stop = f.stopped_at.expect("the stop completes");
     // Every voltage finite and within limits, the whole run.
-    for s in &r.samples {
-        assert!(s.volts.iter().all(|v| v.is_finite() && v.abs() <= 24.0), "t {}: {:?}", s.t, s.volts);
-        assert!(s.estimate.iter().flatten().chain(s.reference.iter().flatten()).all(|v| v.is_finite()));
+    for name in ["u_x", "u_y", "u_l"] {
+        assert!(col(r, name).iter().all(|v| v.is_finite() && v.abs() <= 24.0), "{name}");
+    }
+    for name in ["x_hat", "y_hat", "l_hat", "vx_hat", "vy_hat", "vl_hat", "x_ref", "y_ref", "l_ref", "vx_ref"]
+    {
+        assert!(col(r, name).iter().all(|v| v.is_finite()), "{name}");
     }
     // The references decelerate within a_max (x, y) and the hoist limit.
-    for s in r.samples.iter().filter(|s| s.t >= f.detected_at) {
-        assert!(s.command[0].abs() <= 0.2 + 1e-9 && s.command[1].abs() <= 0.2 + 1e-9, "{:?}", s.command);
-        assert!(s.command[2].abs() <= 0.1 + 1e-9);
+    let (ax, ay, al) = (col(r, "ax_cmd"), col(r, "ay_cmd"), col(r, "al_cmd"));
+    for i in from(r, f.detected_at) {
+        assert!(ax[i].abs() <= 0.2 + 1e-9 && ay[i].abs() <= 0.2 + 1e-9, "{} {}", ax[i], ay[i]);
+        assert!(al[i].abs() <= 0.1 + 1e-9);
     }
-    // Halted: references at rest, and the trolley comes to rest near them.
-    let last = r.samples.last().unwrap();
-    assert!(last.t > stop + 2.0, "the run goes on to show the hold");
-    for i in 0..3 {
-        assert!(last.reference[i][1] == 0.0, "reference velocity {:?}", last.reference);
+    // Stopped: references at rest, and the trolley comes to rest near them.
+    let last = r.log.rows() - 1;
+    assert!(r.log.at(last, "t") > stop + 2.0, "the run goes on to show the hold");
+    for v in ["vx_ref", "vy_ref", "vl_ref"] {
+        assert!(r.log.at(last, v) == 0.0, "reference velocity {v} {}", r.log.at(last, v));
     }
     assert!(
-        last.state.v[0].abs() < 0.01 && last.state.v[1].abs() < 0.01,
-        "trolley still moving {:?}",
-        last.state.v
+        r.log.at(last, "vx").abs() < 0.01 && r.log.at(last, "vy").abs() < 0.01,
+        "trolley still moving {} {}",
+        r.log.at(last, "vx"),
+        r.log.at(last, "vy")
     );
     assert_eq!(m.fault.as_ref().unwrap().stopped_at_s, Some(stop));
-    assert!(r.events.iter().any(|e| e.kind == "fault_detected"));
-    assert!(r.events.iter().any(|e| e.kind == "stop_complete"));
+    assert!(r.events.iter().any(|e| matches!(e.kind, EventKind::FaultDetected(_))));
+    assert!(r.events.iter().any(|e| e.kind == EventKind::StopComplete));
 }
 
 #[test]
@@ -73,13 +90,9 @@ fn a_nan_on_the_x_encoder_is_detected_within_one_sample_and_stops_the_crane() {
     assert!(f.detected_at - 1.5 < 0.01 + 1e-9, "detected at {}", f.detected_at);
     assert_controlled_stop(&r, &m);
     // Dead reckoning on x keeps the trolley near where the reference stopped.
-    let last = r.samples.last().unwrap();
-    assert!(
-        (last.state.q[0] - last.reference[0][0]).abs() < 0.02,
-        "{} vs {}",
-        last.state.q[0],
-        last.reference[0][0]
-    );
+    let last = r.log.rows() - 1;
+    let (x, x_ref) = (r.log.at(last, "x"), r.log.at(last, "x_ref"));
+    assert!((x - x_ref).abs() < 0.02, "{x} vs {x_ref}");
 }
 
 #[test]
@@ -101,7 +114,7 @@ fn a_dead_hoist_motor_is_detected_and_the_trolley_stops() {
     assert_eq!(f.fault.kind.name(), "not_following", "{:?}", f.fault);
     assert_eq!(f.fault.channel, 2);
     assert_controlled_stop(&r, &m);
-    assert!(r.events.iter().any(|e| e.kind == "fault_injected" && e.detail.contains("motor l")));
+    assert!(r.events.iter().any(|e| matches!(e.kind, EventKind::MotorFaultInjected(f) if f.motor == 2)));
 }
 
 #[test]
@@ -110,11 +123,10 @@ fn a_gust_mid_move_is_recovered_without_a_fault() {
     // degrees of swing.
     let (r, m) = fast_with("[[wind.gusts]]\nstart = 2.2\nduration = 0.25\nforce = [0.8, -0.8, 0.0]\n");
     assert!(r.fault.is_none(), "{:?}", r.fault);
-    let first_move_swing = r
-        .samples
-        .iter()
-        .filter(|s| s.t > 2.2 && s.t < 3.0)
-        .map(|s| s.state.q[3].abs().max(s.state.q[4].abs()).to_degrees())
+    let (t, tx, ty) = (col(&r, "t"), col(&r, "theta_x"), col(&r, "theta_y"));
+    let first_move_swing = (0..t.len())
+        .filter(|&i| t[i] > 2.2 && t[i] < 3.0)
+        .map(|i| tx[i].abs().max(ty[i].abs()).to_degrees())
         .fold(0.0, f64::max);
     assert!(first_move_swing > 3.0, "the gust swings the load: {first_move_swing} deg");
     let mv = r.moves[0];
@@ -122,7 +134,7 @@ fn a_gust_mid_move_is_recovered_without_a_fault() {
     let extended = mv.replan.unwrap().extended();
     assert!((e[0].abs() < 1e-3 && e[1].abs() < 1e-3) || extended, "final error {e:?}, extended {extended}");
     if extended {
-        assert!(r.events.iter().any(|e| e.kind == "replan_extended"));
+        assert!(r.events.iter().any(|e| matches!(e.kind, EventKind::ReplanExtended { .. })));
     }
     assert_eq!(m.moves_within_1mm, m.moves);
 }
@@ -132,7 +144,7 @@ fn lost_samples_for_too_long_and_spikes_are_faults_but_one_lost_sample_is_not() 
     let (r, _) =
         fast_with("[[faults.sensor]]\nchannel = \"y\"\nkind = \"lost\"\nstart = 1.0\nduration = 0.03\n");
     assert!(r.fault.is_none(), "{:?}", r.fault);
-    assert!(r.samples.iter().any(|s| s.rejected & 2 != 0), "the controller saw the lost samples");
+    assert!(col(&r, "rejected").iter().any(|&m| (m as i64) & 2 != 0), "the controller saw the lost samples");
     let (r, m) =
         fast_with("[[faults.sensor]]\nchannel = \"y\"\nkind = \"lost\"\nstart = 1.0\nduration = 1.0\n");
     assert_eq!(r.fault.unwrap().fault.kind.name(), "lost");

@@ -1,18 +1,21 @@
 //! Section 6 on the simulated crane: the fast experiment under Scenarios I, II and III.
 
-use crane_control::Scenario;
-use crane_sim::output::log_csv;
-use crane_sim::{compute, parse, run, Metrics, FAST_TOML, SLOW_TOML};
+use crane_sim::output::{csv::Csv, LogFormat};
+use crane_sim::run::RunResult;
+use crane_sim::{parse, run, Metrics, FAST_TOML, SLOW_TOML};
 
-fn metrics(toml: &str, scenario: Scenario) -> Metrics {
-    let exp = parse(toml, "builtin", "fast").unwrap().with_scenario(scenario);
-    let r = run(&exp).unwrap();
-    compute(&r, "fast", scenario.name(), exp.controller.voltage_limit)
+fn metrics(toml: &str, method: &str) -> Metrics {
+    let exp = parse(toml, "builtin", "fast").unwrap().with_method(method).unwrap();
+    run(&exp).unwrap().metrics
+}
+
+fn log_csv(r: &RunResult) -> Vec<u8> {
+    Csv.render(&r.log).unwrap()
 }
 
 #[test]
 fn fast_experiment_orders_the_scenarios_as_the_paper() {
-    let [i, ii, iii] = Scenario::ALL.map(|s| metrics(FAST_TOML, s));
+    let [i, ii, iii] = ["I", "II", "III"].map(|s| metrics(FAST_TOML, s));
     for m in [&i, &ii, &iii] {
         println!("{}: {}", m.scenario, serde_json::to_string(m).unwrap());
         assert_eq!(m.moves, 6, "three round trips");
@@ -46,7 +49,7 @@ fn fast_experiment_orders_the_scenarios_as_the_paper() {
 
 #[test]
 fn slow_experiment_runs_within_limits() {
-    let m = metrics(SLOW_TOML, Scenario::III);
+    let m = metrics(SLOW_TOML, "III");
     assert_eq!(m.moves_within_1mm, m.moves);
     assert!(m.max_voltage_v.x <= 24.0 && m.max_voltage_v.l <= 24.0);
 }
@@ -73,9 +76,10 @@ fn the_controller_sees_only_sensor_values() {
     assert_eq!(exp.controller.params.load_mass, 0.8);
     let r = run(&exp).unwrap();
     let res = 2.0 * std::f64::consts::PI * 0.0375 / 4096.0;
-    for s in r.samples.iter().step_by(97) {
-        let counts = (s.state.q[0] / res).floor();
-        assert!((s.measured[0] - counts * res).abs() < 1e-12);
+    let (x, x_meas) = (r.log.real("x").unwrap(), r.log.real("x_meas").unwrap());
+    for (x, m) in x.iter().zip(&x_meas).step_by(97) {
+        let counts = (x / res).floor();
+        assert!((m - counts * res).abs() < 1e-12);
     }
 }
 
@@ -87,11 +91,13 @@ fn an_open_loop_schedule_drives_the_plant_with_no_controller() {
     let r = run(&exp).unwrap();
     let p = crane_model::CraneParams::default();
     let expected = (p.x.voltage_gain * 10.0 - p.x.coulomb_pos) / p.x.damping;
-    let at = |t: f64| r.samples.iter().find(|s| (s.t - t).abs() < 1e-9).unwrap();
-    let mean = (at(2.9).state.q[0] - at(1.9).state.q[0]) / 1.0;
+    let t = r.log.real("t").unwrap();
+    let at = |time: f64| t.iter().position(|s| (s - time).abs() < 1e-9).unwrap();
+    let mean = (r.log.at(at(2.9), "x") - r.log.at(at(1.9), "x")) / 1.0;
     assert!((mean - expected).abs() < 0.01 * expected, "{mean} vs {expected}");
-    assert_eq!(at(2.5).volts, [10.0, 0.0, -0.984]);
-    assert!(at(4.9).state.v[0].abs() < 1e-9, "stopped by friction");
-    let m = compute(&r, "ol", "open_loop", [24.0; 3]);
-    assert!(m.max_tracking_error_mm.x.is_nan());
+    let i = at(2.5);
+    assert_eq!([r.log.at(i, "u_x"), r.log.at(i, "u_y"), r.log.at(i, "u_l")], [10.0, 0.0, -0.984]);
+    assert!(r.log.at(at(4.9), "vx").abs() < 1e-9, "stopped by friction");
+    assert!(r.metrics.max_tracking_error_mm.x.is_nan());
+    assert_eq!(r.metrics.method, "open_loop");
 }

@@ -1,0 +1,246 @@
+//! Reference trajectories and the real-time motion planner of section 5.
+//!
+//! A move follows the typical anti-swing trajectory: x and y move together on LSPB profiles
+//! ("linear segments with parabolic blends", Fig. 4) with blend time `t_b` and end time `t_f`;
+//! the load is lifted by an LSPB on `l` during the accelerating zone `[0, t_b)`, carried without
+//! hoisting in the constant-velocity zone, and lowered in the decelerating zone.
+//!
+//! The planner feeds the reference model (24) with the sample-averaged LSPB accelerations
+//! `a[k] = (v(t_{k+1}) − v(t_k))/Ts`, so the reference velocity equals the LSPB velocity at every
+//! sample. At `t = t_f − t_b` it re-plans the decelerating zone (Steps 1–3, Fig. 6) from the
+//! reference model's deviated position `x_rd`, which load-swing control has moved off the
+//! original path:
+//!
+//! - Step 1: correction velocities `v_rc = 2·(x_rf − x_rd)/(t_b + Ts)`. The paper's
+//!   `2·(x_rf − x_rd)/t_b` is the continuous-time formula; with the rectangular integration of
+//!   (25) only the `t_b + Ts` form ends exactly on the target (and it gives `v_rc = v_r` when
+//!   nothing deviated).
+//! - If either `|v_rc| > v_max`, `t_b` is extended (the longer axis wins) and the hoisting is
+//!   flagged for re-timing.
+//! - Step 2: correction accelerations `u_c = −v_rc/t_b` (reading notes §4: the sign). If either
+//!   exceeds `a_max`, `t_b` is extended again. The paper falls back to the nominal velocities
+//!   here, which is not always the shortest zone and can still violate `a_max` for a small
+//!   deviation; this planner takes the smallest `t_b` (a multiple of `Ts`) that satisfies both
+//!   limits on both axes, found in closed form (both limits are monotone in `t_b`).
+//! - Step 3: the reference model is reset to `[x_rd, v_rc]` and the hoisting LSPB that lowers
+//!   the load follows the (possibly extended) zone, still ending at the set-down length.
+//!
+//! The re-plan is a fixed sequence of at most [`MAX_REPLAN_CYCLES`] blocks of the flowchart.
+
+mod lspb;
+mod plan;
+mod presets;
+mod replan;
+
+pub use lspb::Lspb;
+pub use plan::{
+    design_move, Limits, Move, Plan, PlanError, MAX_DWELL, MAX_MOVES, MAX_MOVE_TIME, MAX_REPLAN_CYCLES,
+};
+pub use presets::{Preset, Table2};
+pub use replan::{replan, Replan};
+
+use crate::reference::{Reference, ReferenceCommand, ReferenceOutput, ReferenceSource, Zone};
+use crate::signals::{visit3, Signal, Signals, Value};
+
+/// Where the planner is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    /// In move `index`, sample `k` from its start; `decel` once re-planned.
+    Moving { k: u32, decel: Option<Replan> },
+    /// Dwelling after move `index`, sample `k` of the dwell.
+    Dwelling { k: u32 },
+    /// All moves done.
+    Finished,
+}
+
+/// What the planner did this sample, besides the command.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannerOutput {
+    /// The command for the controller.
+    pub command: ReferenceCommand,
+    /// Index of the current move (the last one once finished).
+    pub move_index: usize,
+    /// The original (not re-planned, not corrected) reference `[pos, vel, acc]` of x, y, l.
+    pub nominal: [[f64; 3]; 3],
+    /// The re-plan made at this sample, if any.
+    pub replan: Option<Replan>,
+    /// True on the sample a move's decelerating zone has ended (the reference is at its target).
+    pub move_done: bool,
+}
+
+/// The real-time reference generator: runs a [`Plan`] sample by sample.
+#[derive(Clone, Copy, Debug)]
+pub struct Planner {
+    // parameters
+    plan: Plan,
+    // state
+    index: usize,
+    phase: Phase,
+    /// Reference to snap to at the next sample (end of a decelerating zone).
+    snap: Option<Reference>,
+    /// The nominal reference of the last sample, for the signals.
+    nominal: [[f64; 3]; 3],
+}
+
+impl Planner {
+    /// A planner at the start of `plan`.
+    pub fn new(plan: Plan) -> Self {
+        Planner {
+            plan,
+            index: 0,
+            phase: Phase::Moving { k: 0, decel: None },
+            snap: None,
+            nominal: [[0.0; 3]; 3],
+        }
+    }
+
+    /// The plan.
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    /// True once every move and dwell is done.
+    pub fn finished(&self) -> bool {
+        matches!(self.phase, Phase::Finished)
+    }
+
+    /// One sample. `reference` is the reference model's state `x_rm[k]` before this sample.
+    pub fn step(&mut self, reference: &Reference) -> PlannerOutput {
+        let out = self.advance(reference);
+        self.nominal = out.nominal;
+        out
+    }
+
+    fn advance(&mut self, reference: &Reference) -> PlannerOutput {
+        let ts = self.plan.ts();
+        let m = self.plan.moves()[self.index];
+        // After a decelerating zone the reference sits on the target at rest up to the rounding
+        // of the integration, which the snap removes.
+        let reset = self.snap.take();
+        let nb = libm::round(m.t_b / ts) as u32;
+        let nf = libm::round(m.t_f / ts) as u32;
+        let mut out = PlannerOutput {
+            command: ReferenceCommand { reset, ..Default::default() },
+            move_index: self.index,
+            nominal: [[0.0; 3]; 3],
+            replan: None,
+            move_done: false,
+        };
+        match self.phase {
+            Phase::Moving { k, decel } => {
+                let t = k as f64 * ts;
+                out.nominal = m.nominal(t);
+                if k < nf - nb {
+                    let lift = m.lift();
+                    out.command.accel = [
+                        m.trolley(0).sample_accel(t, ts),
+                        m.trolley(1).sample_accel(t, ts),
+                        if k < nb { lift.sample_accel(t, ts) } else { 0.0 },
+                    ];
+                    out.command.zone = if k < nb { Zone::Accelerating } else { Zone::ConstantVelocity };
+                    out.command.swing_control = true;
+                    self.phase = Phase::Moving { k: k + 1, decel: None };
+                } else {
+                    let r = match decel {
+                        Some(r) => r,
+                        None => {
+                            let r = replan(
+                                [reference[0][0], reference[1][0]],
+                                m.to,
+                                nb,
+                                [reference[2][0], m.rope_end],
+                                m.hoist_blend,
+                                self.plan.limits(),
+                                ts,
+                            );
+                            out.replan = Some(r);
+                            out.command.reset = Some([
+                                [r.deviated[0], r.velocity[0]],
+                                [r.deviated[1], r.velocity[1]],
+                                reference[2],
+                            ]);
+                            r
+                        }
+                    };
+                    let j = k - (nf - nb);
+                    let tj = j as f64 * ts;
+                    out.command.accel = [r.accel[0], r.accel[1], r.hoist.sample_accel(tj, ts)];
+                    out.command.zone = Zone::Decelerating;
+                    if j + 1 >= r.samples {
+                        out.move_done = true;
+                        self.snap = Some([[m.to[0], 0.0], [m.to[1], 0.0], [m.rope_end, 0.0]]);
+                        self.phase = if m.dwell > 0.0 { Phase::Dwelling { k: 0 } } else { self.next_move() };
+                    } else {
+                        self.phase = Phase::Moving { k: k + 1, decel: Some(r) };
+                    }
+                }
+            }
+            Phase::Dwelling { k } => {
+                out.nominal = m.nominal(m.t_f);
+                out.command.zone = Zone::Dwell;
+                let n = libm::round(m.dwell / ts) as u32;
+                self.phase = if k + 1 >= n { self.next_move() } else { Phase::Dwelling { k: k + 1 } };
+            }
+            Phase::Finished => {
+                out.nominal = m.nominal(m.t_f);
+                out.command.zone = Zone::Dwell;
+            }
+        }
+        out
+    }
+
+    fn next_move(&mut self) -> Phase {
+        if self.index + 1 < self.plan.moves().len() {
+            self.index += 1;
+            Phase::Moving { k: 0, decel: None }
+        } else {
+            Phase::Finished
+        }
+    }
+}
+
+impl ReferenceSource for Planner {
+    fn next(&mut self, reference: &Reference) -> ReferenceOutput {
+        let p = self.step(reference);
+        ReferenceOutput {
+            command: p.command,
+            progress: crate::reference::Progress {
+                move_index: Some(p.move_index),
+                arrived: p.move_done,
+                replan: p.replan,
+            },
+        }
+    }
+    fn finished(&self) -> bool {
+        Planner::finished(self)
+    }
+    fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
+        Signals::visit(self, f)
+    }
+}
+
+const NOMINAL: [[Signal; 3]; 3] = [
+    [
+        Signal::new("x_nom", "m", "original LSPB reference, before correction and re-plan"),
+        Signal::new("y_nom", "m", "original LSPB reference, before correction and re-plan"),
+        Signal::new("l_nom", "m", "original hoisting LSPB reference"),
+    ],
+    [
+        Signal::new("vx_nom", "m/s", "original LSPB velocity"),
+        Signal::new("vy_nom", "m/s", "original LSPB velocity"),
+        Signal::new("vl_nom", "m/s", "original hoisting LSPB velocity"),
+    ],
+    [
+        Signal::new("ax_nom", "m/s^2", "original LSPB acceleration"),
+        Signal::new("ay_nom", "m/s^2", "original LSPB acceleration"),
+        Signal::new("al_nom", "m/s^2", "original hoisting LSPB acceleration"),
+    ],
+];
+
+impl Signals for Planner {
+    fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
+        for (j, s) in NOMINAL.iter().enumerate() {
+            visit3(f, s, self.nominal.map(|r| r[j]));
+        }
+    }
+}

@@ -1,0 +1,113 @@
+//! Typed events of a run: what happened, when, with its data. `events.csv` and the metrics are
+//! generated from these; nothing matches on strings.
+
+use std::fmt;
+
+use crane_control::planner::Replan;
+use crane_control::supervisor::{Fault, CHANNELS};
+
+use crate::faults::{MotorFault, SensorFault};
+
+/// Axis names in state order.
+pub(crate) const AXES: [&str; 3] = ["x", "y", "l"];
+
+/// What happened.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EventKind {
+    /// An injected sensor fault started.
+    SensorFaultInjected(SensorFault),
+    /// An injected motor fault started.
+    MotorFaultInjected(MotorFault),
+    /// The supervisor latched a fault.
+    FaultDetected(Fault),
+    /// The controlled stop is complete.
+    StopComplete,
+    /// A decelerating zone was re-planned longer than planned (section 5).
+    ReplanExtended {
+        /// Index of the move (from 0).
+        move_index: usize,
+        /// The re-plan.
+        replan: Replan,
+        /// Sampling time [s], to give the zone in seconds.
+        ts: f64,
+    },
+    /// An axis hit an end stop.
+    EndStop {
+        /// 0 = x, 1 = y, 2 = l.
+        axis: usize,
+        /// The upper end (else the lower).
+        upper: bool,
+        /// Speed at the hit [m/s].
+        speed: f64,
+    },
+    /// The run ended.
+    End {
+        /// Load position, rails' frame [m].
+        load: [f64; 3],
+        /// Trolley position `[x, y]` [m].
+        trolley: [f64; 2],
+    },
+}
+
+/// An event at a time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Event {
+    /// When [s].
+    pub t: f64,
+    /// What.
+    pub kind: EventKind,
+}
+
+impl EventKind {
+    /// The name in `events.csv`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            EventKind::SensorFaultInjected(_) | EventKind::MotorFaultInjected(_) => "fault_injected",
+            EventKind::FaultDetected(_) => "fault_detected",
+            EventKind::StopComplete => "stop_complete",
+            EventKind::ReplanExtended { .. } => "replan_extended",
+            EventKind::EndStop { .. } => "end_stop",
+            EventKind::End { .. } => "end",
+        }
+    }
+}
+
+impl fmt::Display for EventKind {
+    /// The details in words.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EventKind::SensorFaultInjected(s) => write!(
+                f,
+                "sensor {} {:?} (amount {}, until {:.3} s)",
+                CHANNELS[s.channel], s.kind, s.amount, s.end
+            ),
+            EventKind::MotorFaultInjected(m) => {
+                write!(f, "motor {} {:?} (limit {} V)", AXES[m.motor], m.kind, m.limit)
+            }
+            EventKind::FaultDetected(fault) => write!(f, "{fault}"),
+            EventKind::StopComplete => f.write_str("references at rest, load held"),
+            EventKind::ReplanExtended { move_index, replan: r, ts } => write!(
+                f,
+                "move {}: decelerating zone {:.2} s -> {:.2} s ({}{}), {} cycles",
+                move_index + 1,
+                r.nominal_samples as f64 * ts,
+                r.samples as f64 * ts,
+                if r.velocity_limited { "v_max" } else { "" },
+                if r.accel_limited { " a_max" } else { "" },
+                r.cycles
+            ),
+            EventKind::EndStop { axis, upper, speed } => write!(
+                f,
+                "axis {} hit its {} end stop at {:.3} m/s",
+                AXES[*axis],
+                if *upper { "upper" } else { "lower" },
+                speed.abs()
+            ),
+            EventKind::End { load, trolley } => write!(
+                f,
+                "load at ({:.4}, {:.4}, {:.4}) m, trolley at ({:.4}, {:.4}) m",
+                load[0], load[1], load[2], trolley[0], trolley[1]
+            ),
+        }
+    }
+}

@@ -1,0 +1,98 @@
+//! The registry of control methods: a name, what it is, and how to build it for an experiment.
+//!
+//! A new method is one file here (or in `crane-control`, for the `no_std` law) that implements
+//! [`crane_control::ControlMethod`], plus one line in [`METHODS`]. It then runs through
+//! `crane run --method NAME`, `[controller] method = "NAME"`, sweeps and comparisons, under the
+//! same supervisor, sensors, plant and metrics as every other method.
+
+mod open_loop;
+mod paper;
+mod zero;
+
+pub use open_loop::Schedule;
+
+use crane_control::method::Control;
+use crane_control::planner::{Plan, Planner};
+use crane_control::supervisor::Supervisor;
+use crane_control::{ControlMethod, ControllerError};
+
+use crate::experiment::Experiment;
+
+/// A control stack the loop can hold.
+pub type BoxedControl = Box<dyn Control + Send>;
+/// A control method the registry builds.
+pub type BoxedMethod = Box<dyn ControlMethodSend>;
+/// How a registered method is built for an experiment's crane and controller configuration, at
+/// the plan's start.
+pub type Build = fn(&Experiment, &Plan) -> Result<BoxedMethod, ControllerError>;
+
+/// A registered method.
+#[derive(Clone, Copy)]
+pub struct MethodSpec {
+    /// The name in files, on the command line and in JSON.
+    pub name: &'static str,
+    /// One line on what it is.
+    pub summary: &'static str,
+    /// Whether `crane compare` runs it when no `--methods` are given.
+    pub compared: bool,
+    /// Builds it.
+    pub build: Build,
+}
+
+impl PartialEq for MethodSpec {
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name
+    }
+}
+
+impl std::fmt::Debug for MethodSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name)
+    }
+}
+
+/// A control method that can move to another thread (sweeps run in parallel).
+pub trait ControlMethodSend: ControlMethod + Send {}
+impl<T: ControlMethod + Send> ControlMethodSend for T {}
+
+impl ControlMethod for BoxedMethod {
+    fn step(&mut self, m: &crane_control::Measurement, c: &crane_control::ReferenceCommand) -> [f64; 3] {
+        (**self).step(m, c)
+    }
+    fn reference(&self) -> crane_control::Reference {
+        (**self).reference()
+    }
+    fn reset(&mut self, at: [f64; 3]) {
+        (**self).reset(at)
+    }
+}
+
+impl crane_control::Signals for BoxedMethod {
+    fn visit(&self, f: &mut dyn FnMut(&crane_control::Signal, crane_control::Value)) {
+        (**self).visit(f)
+    }
+}
+
+/// Every method, in the order comparisons list them.
+pub const METHODS: &[MethodSpec] = &[paper::I, paper::II, paper::III, zero::ZERO];
+
+/// The method called `name`.
+pub fn find(name: &str) -> Option<&'static MethodSpec> {
+    METHODS.iter().find(|m| m.name == name)
+}
+
+/// The names, for messages: `"I", "II", "III", "zero"`.
+pub fn names() -> String {
+    METHODS.iter().map(|m| format!("\"{}\"", m.name)).collect::<Vec<_>>().join(", ")
+}
+
+/// The supervised stack of `method` following `plan`: planner, method, fault handling.
+pub fn supervised(
+    exp: &Experiment,
+    plan: &Plan,
+    method: &MethodSpec,
+) -> Result<BoxedControl, ControllerError> {
+    let m = (method.build)(exp, plan)?;
+    let sup = Supervisor::new(exp.supervisor, exp.ts, Planner::new(*plan), m)?;
+    Ok(Box::new(sup))
+}

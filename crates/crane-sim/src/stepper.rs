@@ -1,0 +1,83 @@
+//! One loop over the I/O seam, for every method and every I/O:
+//!
+//! ```text
+//! wait for k·Ts → read y[k] → u[k] = control(y[k]) → hold u[k] over [k·Ts, (k+1)·Ts)
+//! ```
+//!
+//! [`Stepper::step`] returns one [`Record`] per sample; logging, metrics, move tracking and events
+//! are observers of that stream ([`crate::observe`]).
+
+use crane_control::method::Control;
+
+use crate::events::{Event, EventKind};
+use crate::io::{Clock, CraneIo, IoError};
+use crate::record::Record;
+
+/// The sampled loop.
+pub struct Stepper<'a> {
+    control: &'a mut dyn Control,
+    io: &'a mut dyn CraneIo,
+    clock: &'a mut dyn Clock,
+    ts: f64,
+    k: u64,
+    events: Vec<Event>,
+}
+
+impl<'a> Stepper<'a> {
+    /// A loop sampled every `ts` [s].
+    pub fn new(
+        control: &'a mut dyn Control,
+        io: &'a mut dyn CraneIo,
+        clock: &'a mut dyn Clock,
+        ts: f64,
+    ) -> Self {
+        Stepper { control, io, clock, ts, k: 0, events: Vec::new() }
+    }
+
+    /// The control stack.
+    pub fn control(&self) -> &dyn Control {
+        self.control
+    }
+
+    /// The I/O.
+    pub fn io(&self) -> &dyn CraneIo {
+        self.io
+    }
+
+    /// Time of the next sample [s].
+    pub fn t(&self) -> f64 {
+        self.k as f64 * self.ts
+    }
+
+    /// One sample.
+    pub fn step(&mut self) -> Result<Record<'_>, IoError> {
+        let t = self.t();
+        self.events.clear();
+        self.clock.wait_until(t)?;
+        let truth = self.io.truth();
+        let measurement = self.io.read(t)?;
+        self.io.drain_events(&mut self.events);
+        let out = self.control.step(&measurement);
+        if out.fault_detected_now {
+            if let Some(f) = out.fault {
+                self.events.push(Event { t, kind: EventKind::FaultDetected(f) });
+            }
+        }
+        if out.stop_complete_now {
+            self.events.push(Event { t, kind: EventKind::StopComplete });
+        }
+        if let (Some(r), Some(move_index)) = (out.replan, out.move_index) {
+            if r.extended() {
+                self.events.push(Event {
+                    t,
+                    kind: EventKind::ReplanExtended { move_index, replan: r, ts: self.ts },
+                });
+            }
+        }
+        self.io.write(t, out.volts, self.ts)?;
+        self.io.drain_events(&mut self.events);
+        let k = self.k;
+        self.k += 1;
+        Ok(Record { k, t, truth, measurement, out, events: &self.events, control: &*self.control })
+    }
+}
