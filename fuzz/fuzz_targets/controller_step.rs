@@ -5,7 +5,8 @@
 use crane_control::planner::{Limits, Plan, Planner, Preset};
 use crane_control::supervisor::{Supervisor, SupervisorConfig};
 use crane_control::{Controller, ControllerConfig};
-use crane_model::{Measurement, Workspace};
+use crane_control::Measurement;
+use crane_model::Workspace;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -44,7 +44,7 @@ enum Command {
         /// The paper's scenario, an alias of --method: I, II or III.
         #[arg(long, value_parser = scenario_arg)]
         scenario: Option<&'static MethodSpec>,
-        /// Output directory [default: out/<experiment>-<method>].
+        /// Output directory [default: out/EXPERIMENT-METHOD].
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print the metrics as JSON on stdout (and nothing else).
@@ -58,7 +58,7 @@ enum Command {
         /// Methods to compare, comma separated.
         #[arg(long, value_delimiter = ',', value_parser = method_arg)]
         methods: Vec<&'static MethodSpec>,
-        /// Output directory [default: out/<experiment>].
+        /// Output directory [default: out/EXPERIMENT].
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print the metrics as JSON on stdout, an object keyed by method.
@@ -81,7 +81,7 @@ enum Command {
         /// The paper's scenario, an alias of --method.
         #[arg(long, value_parser = scenario_arg)]
         scenario: Option<&'static MethodSpec>,
-        /// Output directory [default: out/<experiment>-sweep-<method>].
+        /// Output directory [default: out/EXPERIMENT-sweep-METHOD].
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print the summary as JSON on stdout (and nothing else).

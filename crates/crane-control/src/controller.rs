@@ -29,10 +29,11 @@
 use core::fmt;
 
 use crane_model::dynamics::Coefficients;
-use crane_model::{CraneParams, Measurement, ParamError};
+use crane_model::{CraneParams, ParamError};
 
 use crate::design::{swing_observer_radius, AxisCheck};
 use crate::disturbance::{disturbance, DisturbanceInput};
+use crate::measurement::Measurement;
 use crate::method::ControlMethod;
 use crate::model::AxisModel;
 use crate::reference::{Reference, ReferenceCommand, ReferenceModel, Zone};
@@ -52,7 +53,7 @@ pub struct AxisGains {
 /// swing control on (Scenario III).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControllerConfig {
-    /// `Ts`, sampling time [s]; default 0.01.
+    /// `Ts`, sampling time \[s\]; default 0.01.
     pub ts: f64,
     /// The crane as the controller believes it to be (Table 1).
     pub params: CraneParams,
@@ -62,7 +63,7 @@ pub struct ControllerConfig {
     pub swing_observer: [f64; 2],
     /// `K_θ = diag(k_θx, k_θy)` of (39) [m/s per rad/s] (Table 3: 0.17).
     pub swing_gain: [f64; 2],
-    /// Voltage limit per motor [V]; default 24.
+    /// Voltage limit per motor \[V\]; default 24.
     pub voltage_limit: [f64; 3],
     /// Computed-torque feedforward (27) on.
     pub feedforward: bool,
@@ -222,13 +223,13 @@ pub struct Telemetry {
     pub estimate: [[f64; 2]; 3],
     /// `[θ̂, θ̇̂]` of the swing observer per angle, `[[θx, θ̇x], [θy, θ̇y]]`.
     pub swing_estimate: [[f64; 2]; 2],
-    /// `f̂_d[k]` [N].
+    /// `f̂_d[k]` \[N\].
     pub disturbance: [f64; 3],
-    /// `u_fb[k]` [V].
+    /// `u_fb[k]` \[V\].
     pub feedback: [f64; 3],
-    /// `u_ff[k]` [V].
+    /// `u_ff[k]` \[V\].
     pub feedforward: [f64; 3],
-    /// Voltage before saturation [V].
+    /// Voltage before saturation \[V\].
     pub unsaturated: [f64; 3],
     /// Zone.
     pub zone: Zone,
@@ -240,7 +241,7 @@ pub struct Telemetry {
 /// Output of one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Output {
-    /// Applied motor voltages `[v_x, v_y, v_l]`, within the limits [V].
+    /// Applied motor voltages `[v_x, v_y, v_l]`, within the limits \[V\].
     pub volts: [f64; 3],
     /// Internal signals.
     pub telemetry: Telemetry,
@@ -277,7 +278,7 @@ pub struct Controller {
 }
 
 impl Controller {
-    /// Builds a controller from a validated configuration, at rest at `start = [x, y, l]` [m].
+    /// Builds a controller from a validated configuration, at rest at `start = [x, y, l]` \[m\].
     pub fn new(config: ControllerConfig, start: [f64; 3]) -> Result<Self, ControllerError> {
         config.params.validate()?;
         crane_model::params::require_in(

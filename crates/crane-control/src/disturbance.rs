@@ -1,4 +1,4 @@
-//! The computed load disturbance `f̂_d` of (12)–(15), in force units [N].
+//! The computed load disturbance `f̂_d` of (12)–(15), in force units \[N\].
 //!
 //! (12)–(14) are the load terms of (1)–(3) with the swing accelerations eliminated by (10)–(11),
 //! divided here by `r_g·R_p` (reading notes §2); (15) is the Coulomb friction, `α1` when moving
@@ -14,15 +14,15 @@ pub struct DisturbanceInput {
     pub accel: [f64; 3],
     /// Axis velocities used for the sign of friction (15) [m/s].
     pub velocity: [f64; 3],
-    /// Rope length `l` [m].
+    /// Rope length `l` \[m\].
     pub rope: f64,
-    /// Swing angles `[θx, θy]` [rad].
+    /// Swing angles `[θx, θy]` \[rad\].
     pub theta: [f64; 2],
     /// Swing rates `[θ̇x, θ̇y]` [rad/s].
     pub omega: [f64; 2],
 }
 
-/// Coulomb friction (15) in force units for velocity `v` on axis `i` [N].
+/// Coulomb friction (15) in force units for velocity `v` on axis `i` \[N\].
 pub fn coulomb(c: &Coefficients, i: usize, v: f64) -> f64 {
     if v > 0.0 {
         c.coulomb_pos[i]
@@ -33,7 +33,7 @@ pub fn coulomb(c: &Coefficients, i: usize, v: f64) -> f64 {
     }
 }
 
-/// The load terms of (12)–(14) without friction [N].
+/// The load terms of (12)–(14) without friction \[N\].
 pub fn load_terms(c: &Coefficients, d: &DisturbanceInput) -> [f64; 3] {
     let m = c.load_mass;
     let g = c.gravity;
@@ -58,7 +58,7 @@ pub fn load_terms(c: &Coefficients, d: &DisturbanceInput) -> [f64; 3] {
     ]
 }
 
-/// `f̂_d` of (12)–(15): load terms plus Coulomb friction [N].
+/// `f̂_d` of (12)–(15): load terms plus Coulomb friction \[N\].
 pub fn disturbance(c: &Coefficients, d: &DisturbanceInput) -> [f64; 3] {
     let mut f = load_terms(c, d);
     for (i, fi) in f.iter_mut().enumerate() {

@@ -5,7 +5,7 @@
 //!
 //! - [`method`]: the [`ControlMethod`] trait a control method implements, and [`Control`], the
 //!   object-safe stack a loop drives.
-//! - [`reference`]: the reference model (24)–(25), the [`ReferenceCommand`] and the
+//! - [`reference`](mod@reference): the reference model (24)–(25), the [`ReferenceCommand`] and the
 //!   [`ReferenceSource`] seam.
 //! - [`signals`]: one schema for every block's internal signals.
 //! - [`supervisor`]: fault detection and the controlled stop around any method and source.
@@ -30,6 +30,7 @@ pub mod controller;
 pub mod design;
 pub mod disturbance;
 pub mod linalg;
+pub mod measurement;
 pub mod method;
 pub mod model;
 pub mod planner;
@@ -42,14 +43,14 @@ pub use controller::{
     check, check_swing_gain, AxisGains, Controller, ControllerConfig, ControllerError, ControllerState,
     DesignReport, Output, Telemetry,
 };
-pub use crane_model::Measurement;
+pub use measurement::Measurement;
 pub use method::{Control, ControlMethod, StepOutput};
 pub use reference::{Reference, ReferenceCommand, ReferenceModel, ReferenceSource, Zone};
 pub use signals::{Signal, Signals, Value};
 
-/// Shortest sampling time any block accepts [s].
+/// Shortest sampling time any block accepts \[s\].
 pub const TS_MIN: f64 = 1e-4;
-/// Longest sampling time any block accepts [s].
+/// Longest sampling time any block accepts \[s\].
 pub const TS_MAX: f64 = 0.1;
 /// The bounds on the sampling time, in words.
 pub const TS_ALLOWED: &str = "in [0.0001, 0.1] s";

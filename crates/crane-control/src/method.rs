@@ -11,8 +11,7 @@
 //! A new method is one type implementing [`ControlMethod`] and [`Signals`]; nothing else in this
 //! crate changes.
 
-use crane_model::Measurement;
-
+use crate::measurement::Measurement;
 use crate::planner::Replan;
 use crate::reference::{Reference, ReferenceCommand, Zone};
 use crate::signals::{Signal, Signals, Value};

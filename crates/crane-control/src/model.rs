@@ -10,7 +10,7 @@
 //! ```
 //!
 //! so `A = [[1, Ts], [0, a1]]`, `B = [0, b1]ᵀ`, `W_d = [0, −bd1]ᵀ`, `C = [1, 0]` (21). Here `f_d` is
-//! in force units [N] and `bd1` in [m/s per N]; the product `bd1·f_d` equals the paper's (reading
+//! in force units \[N\] and `bd1` in [m/s per N]; the product `bd1·f_d` equals the paper's (reading
 //! notes §2).
 
 use crane_model::AxisParams;
@@ -18,7 +18,7 @@ use crane_model::AxisParams;
 /// `A`, `B`, `W_d` of (21) for one axis at sampling time `Ts`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AxisModel {
-    /// `Ts`, sampling time [s].
+    /// `Ts`, sampling time \[s\].
     pub ts: f64,
     /// `a1` of (19) [-].
     pub a1: f64,

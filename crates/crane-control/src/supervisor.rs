@@ -26,7 +26,9 @@
 use core::fmt;
 
 use crane_model::params::{require_in, ParamError};
-use crane_model::{Measurement, Workspace};
+use crane_model::Workspace;
+
+use crate::measurement::Measurement;
 
 use crate::method::{Control, ControlMethod, StepOutput};
 use crate::planner::Limits;
@@ -111,21 +113,21 @@ pub struct SupervisorConfig {
     pub max_speed: [f64; 3],
     /// Fastest physically possible swing rate [rad/s]; default 4.
     pub max_swing_rate: f64,
-    /// Largest acceptable swing [rad]; default 15°.
+    /// Largest acceptable swing \[rad\]; default 15°.
     pub swing_limit: f64,
-    /// Largest acceptable `|reference − measurement|` per axis [m]; default 30 mm.
+    /// Largest acceptable `|reference − measurement|` per axis \[m\]; default 30 mm.
     pub follow_error: [f64; 3],
-    /// How long the follow error may exceed its bound [s]; default 0.2.
+    /// How long the follow error may exceed its bound \[s\]; default 0.2.
     pub follow_time: f64,
-    /// How long a channel may stay frozen where it must change [s]; default 0.5 for positions
+    /// How long a channel may stay frozen where it must change \[s\]; default 0.5 for positions
     /// (while `|v_ref| > 0.02 m/s`) and 1.0 for angles (while the trolley accelerates).
     pub frozen_time: [f64; 2],
     /// Smallest trolley acceleration under which a swing angle must change [m/s²]; default
     /// 0.045, which moves the pendulum's equilibrium by three counts (`g·tan(3·2π/4096)`).
     pub frozen_accel: f64,
-    /// How long samples may be lost in a row [s]; default 0.1.
+    /// How long samples may be lost in a row \[s\]; default 0.1.
     pub lost_time: f64,
-    /// Distance kept from the workspace ends [m]; default 10 mm.
+    /// Distance kept from the workspace ends \[m\]; default 10 mm.
     pub margin: f64,
     /// Encoder resolution per channel [m or rad per count], for the jump bound.
     pub resolution: [f64; 5],
@@ -206,7 +208,7 @@ pub struct Supervisor<M, R> {
 }
 
 impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
-    /// A supervisor around a reference source and a control method sampled every `ts` [s].
+    /// A supervisor around a reference source and a control method sampled every `ts` \[s\].
     pub fn new(config: SupervisorConfig, ts: f64, source: R, method: M) -> Result<Self, ParamError> {
         config.validate()?;
         require_in("simulation.ts", ts, crate::TS_MIN, crate::TS_MAX, crate::TS_ALLOWED)?;

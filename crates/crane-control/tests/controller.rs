@@ -7,10 +7,11 @@ use crane_control::disturbance::{disturbance, load_terms, DisturbanceInput};
 use crane_control::linalg::{eigenvalues, spectral_radius};
 use crane_control::model::AxisModel;
 use crane_control::swing::{correction, h_theta, h_theta_inv, high_gain, observer_step};
+use crane_control::Measurement;
 use crane_control::{ReferenceCommand, Zone};
 use crane_model::dynamics::{accelerations, Coefficients, Forces, State};
 use crane_model::rng::Rng;
-use crane_model::{CraneParams, Measurement};
+use crane_model::CraneParams;
 
 const TS: f64 = 0.01;
 

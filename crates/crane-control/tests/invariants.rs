@@ -4,8 +4,9 @@
 
 use crane_control::planner::{design_move, Limits, Move, Plan, Planner, Preset};
 use crane_control::supervisor::{Supervisor, SupervisorConfig};
+use crane_control::Measurement;
 use crane_control::{Controller, ControllerConfig, ReferenceCommand, Zone};
-use crane_model::{Measurement, Workspace};
+use crane_model::Workspace;
 use proptest::prelude::*;
 
 fn any_value() -> impl Strategy<Value = f64> {

@@ -5,7 +5,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crane_control::controller::{Controller, ControllerConfig};
 use crane_control::planner::{Limits, Plan, Planner, Preset};
-use crane_model::{Measurement, Workspace};
+use crane_control::Measurement;
+use crane_model::Workspace;
 
 struct Counting;
 

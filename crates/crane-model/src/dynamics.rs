@@ -51,7 +51,7 @@ impl State {
     pub fn is_finite(&self) -> bool {
         self.q.iter().chain(self.v.iter()).all(|v| v.is_finite())
     }
-    /// Position of the load in the frame of the rails [m].
+    /// Position of the load in the frame of the rails \[m\].
     pub fn load_position(&self) -> [f64; 3] {
         let [x, y, l, tx, ty] = self.q;
         let (sx, cx) = libm::sincos(tx);
@@ -63,17 +63,17 @@ impl State {
 /// The plant's coefficients in force units, derived once from [`CraneParams`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Coefficients {
-    /// `J_e/(r_g·R_p)` per axis [kg].
+    /// `J_e/(r_g·R_p)` per axis \[kg\].
     pub mass: [f64; 3],
     /// `B_e/(r_g·R_p)` per axis [N·s/m].
     pub damping: [f64; 3],
     /// `K_e/(r_g·R_p)` per axis [N/V].
     pub force_per_volt: [f64; 3],
-    /// `α1/(r_g·R_p)` per axis: friction for positive motion [N].
+    /// `α1/(r_g·R_p)` per axis: friction for positive motion \[N\].
     pub coulomb_pos: [f64; 3],
-    /// `α2/(r_g·R_p)` per axis: friction for negative motion [N].
+    /// `α2/(r_g·R_p)` per axis: friction for negative motion \[N\].
     pub coulomb_neg: [f64; 3],
-    /// `m` [kg].
+    /// `m` \[kg\].
     pub load_mass: f64,
     /// `g` [m/s²].
     pub gravity: f64,
@@ -160,7 +160,7 @@ fn mass_matrix_with(c: &Coefficients, l: f64, t: &Trig) -> [[f64; 5]; 5] {
 }
 
 /// The generalised forces other than inertia and actuation: `−m·Jᵀ·(J̇q̇) + Jᵀ·(F_wind − m·g·ẑ)`.
-/// `wind` is a force on the load in the rails' frame [N].
+/// `wind` is a force on the load in the rails' frame \[N\].
 fn load_forces(
     c: &Coefficients,
     q: &[f64; 5],
@@ -183,11 +183,11 @@ fn load_forces(
 /// Everything that acts on the coordinates at one instant, apart from the mass matrix.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Forces {
-    /// Motor voltages `[v_x, v_y, v_l]` [V].
+    /// Motor voltages `[v_x, v_y, v_l]` \[V\].
     pub volts: [f64; 3],
-    /// Coulomb friction on the actuated axes, signed as a force on the axis [N].
+    /// Coulomb friction on the actuated axes, signed as a force on the axis \[N\].
     pub friction: [f64; 3],
-    /// Force of the wind on the load, rails' frame [N].
+    /// Force of the wind on the load, rails' frame \[N\].
     pub wind: [f64; 3],
 }
 
@@ -215,7 +215,7 @@ fn generalized_forces_with(
 
 /// Solves `M·a = f` for a symmetric positive definite 5×5 `M` with the coordinates in `locked`
 /// held still (`a_j = 0`); returns `a` and, for each locked coordinate, the extra force the lock
-/// supplies (`M_j·a − f_j`) [N]. Cholesky factorisation; `None` when `M` is not positive definite.
+/// supplies (`M_j·a − f_j`) \[N\]. Cholesky factorisation; `None` when `M` is not positive definite.
 pub fn solve_locked(m: &[[f64; 5]; 5], f: &[f64; 5], locked: [bool; 5]) -> Option<([f64; 5], [f64; 5])> {
     let mut a = *m;
     let mut b = *f;
@@ -352,7 +352,7 @@ pub fn accelerations_full(
     solve_locked(&m, &f, locked).unwrap_or(([f64::NAN; 5], [f64::NAN; 5]))
 }
 
-/// Mechanical energy `T + V` [J], with `V = −m·g·l·cosθx·cosθy` (zero at the trolley's height).
+/// Mechanical energy `T + V` \[J\], with `V = −m·g·l·cosθx·cosθy` (zero at the trolley's height).
 pub fn energy(c: &Coefficients, s: &State) -> f64 {
     let m = mass_matrix(c, &s.q);
     let mut kinetic = 0.0;

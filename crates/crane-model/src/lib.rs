@@ -22,4 +22,4 @@ pub mod sensors;
 pub use dynamics::State;
 pub use params::{Axis, AxisParams, CraneParams, ParamError, Range, Workspace};
 pub use plant::{AxisMode, Gust, Plant, PlantConfig, PlantState, RandomWind, StepReport, Wind};
-pub use sensors::{Measurement, SensorConfig, Sensors};
+pub use sensors::{SensorConfig, Sensors};

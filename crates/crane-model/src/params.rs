@@ -11,11 +11,11 @@ use core::fmt;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Axis {
-    /// Travelling, along the rails [m].
+    /// Travelling, along the rails \[m\].
     X = 0,
-    /// Traversing, along the bridge [m].
+    /// Traversing, along the bridge \[m\].
     Y = 1,
-    /// Hoisting: the rope length [m].
+    /// Hoisting: the rope length \[m\].
     L = 2,
 }
 
@@ -118,7 +118,7 @@ pub struct AxisParams {
     pub damping: f64,
     /// `r_g`, gear reduction ratio, `0 < r_g` [-].
     pub gear_ratio: f64,
-    /// `R_p`, pulley radius [m].
+    /// `R_p`, pulley radius \[m\].
     pub pulley_radius: f64,
     /// `K_e = K_m/R_m`, torque per volt [N·m/V].
     pub voltage_gain: f64,
@@ -129,11 +129,11 @@ pub struct AxisParams {
 }
 
 impl AxisParams {
-    /// `r_g·R_p`, the factor between the paper's units and force units [m].
+    /// `r_g·R_p`, the factor between the paper's units and force units \[m\].
     pub fn transmission(&self) -> f64 {
         self.gear_ratio * self.pulley_radius
     }
-    /// `J_e/(r_g·R_p)`, the axis' effective mass in force units [kg].
+    /// `J_e/(r_g·R_p)`, the axis' effective mass in force units \[kg\].
     pub fn effective_mass(&self) -> f64 {
         self.inertia / self.transmission()
     }
@@ -145,11 +145,11 @@ impl AxisParams {
     pub fn force_per_volt(&self) -> f64 {
         self.voltage_gain / self.transmission()
     }
-    /// `α1/(r_g·R_p)`, Coulomb friction force for positive motion [N].
+    /// `α1/(r_g·R_p)`, Coulomb friction force for positive motion \[N\].
     pub fn coulomb_pos_force(&self) -> f64 {
         self.coulomb_pos / self.transmission()
     }
-    /// `α2/(r_g·R_p)`, Coulomb friction force for negative motion [N].
+    /// `α2/(r_g·R_p)`, Coulomb friction force for negative motion \[N\].
     pub fn coulomb_neg_force(&self) -> f64 {
         self.coulomb_neg / self.transmission()
     }
@@ -164,7 +164,7 @@ impl AxisParams {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct CraneParams {
-    /// `m`, load mass, a point mass [kg].
+    /// `m`, load mass, a point mass \[kg\].
     pub load_mass: f64,
     /// `g`, gravitational acceleration [m/s²].
     pub gravity: f64,
@@ -279,14 +279,14 @@ impl CraneParams {
     }
 }
 
-/// A closed interval `[min, max]` of one coordinate [m].
+/// A closed interval `[min, max]` of one coordinate \[m\].
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Range {
-    /// Lower end [m].
+    /// Lower end \[m\].
     pub min: f64,
-    /// Upper end [m].
+    /// Upper end \[m\].
     pub max: f64,
 }
 
@@ -308,11 +308,11 @@ impl Range {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct Workspace {
-    /// Travel along the rails, `x` [m]; default `[0, 0.72]`.
+    /// Travel along the rails, `x` \[m\]; default `[0, 0.72]`.
     pub x: Range,
-    /// Travel along the bridge, `y` [m]; default `[0, 0.88]`.
+    /// Travel along the bridge, `y` \[m\]; default `[0, 0.88]`.
     pub y: Range,
-    /// Rope length `l` [m]; default `[0.03, 0.65]` (0.62 m of rope travel, never a zero-length
+    /// Rope length `l` \[m\]; default `[0.03, 0.65]` (0.62 m of rope travel, never a zero-length
     /// pendulum).
     pub l: Range,
 }

@@ -33,11 +33,11 @@ pub enum AxisMode {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Gust {
-    /// Start time [s].
+    /// Start time \[s\].
     pub start: f64,
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration: f64,
-    /// Force on the load `[F_x, F_y, F_z]`, rails' frame [N].
+    /// Force on the load `[F_x, F_y, F_z]`, rails' frame \[N\].
     pub force: [f64; 3],
 }
 
@@ -47,9 +47,9 @@ pub struct Gust {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct RandomWind {
-    /// Standard deviation per component [N].
+    /// Standard deviation per component \[N\].
     pub std: [f64; 3],
-    /// Time between independent draws [s].
+    /// Time between independent draws \[s\].
     pub period: f64,
     /// Seed of the draws.
     pub seed: u64,
@@ -61,7 +61,7 @@ pub const MAX_GUSTS: usize = 8;
 /// Wind on the load: a constant part, up to [`MAX_GUSTS`] gusts and an optional random part.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Wind {
-    /// Constant force [N].
+    /// Constant force \[N\].
     pub constant: [f64; 3],
     /// Scheduled gusts.
     pub gusts: [Option<Gust>; MAX_GUSTS],
@@ -70,7 +70,7 @@ pub struct Wind {
 }
 
 impl Wind {
-    /// Force of the wind on the load at time `t` [N].
+    /// Force of the wind on the load at time `t` \[N\].
     pub fn force(&self, t: f64) -> [f64; 3] {
         let mut f = self.constant;
         if self.random.is_none() && self.gusts.iter().all(Option::is_none) {
@@ -161,7 +161,7 @@ pub struct PlantState {
     pub state: State,
     /// Mode of each actuated axis.
     pub modes: [AxisMode; 3],
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub t: f64,
 }
 
@@ -369,7 +369,7 @@ impl Plant {
         }
     }
 
-    /// Advances the plant by `dt` [s] with the voltages held constant (zero-order hold), in
+    /// Advances the plant by `dt` \[s\] with the voltages held constant (zero-order hold), in
     /// `substeps` RK4 steps. Mode changes and end-stop hits happen between substeps.
     pub fn step(&self, ps: &mut PlantState, volts: [f64; 3], dt: f64) -> StepReport {
         let mut report = StepReport::default();

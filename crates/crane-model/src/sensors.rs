@@ -8,35 +8,6 @@ use crate::dynamics::State;
 use crate::params::{require_in, CraneParams, ParamError};
 use crate::rng::Rng;
 
-/// What the controller sees at a sample: encoder positions [m] and swing angles [rad].
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Measurement {
-    /// Trolley position along the rails [m].
-    pub x: f64,
-    /// Trolley position along the bridge [m].
-    pub y: f64,
-    /// Rope length [m].
-    pub l: f64,
-    /// Swing angle `θx` [rad].
-    pub theta_x: f64,
-    /// Swing angle `θy` [rad].
-    pub theta_y: f64,
-    /// Bit `i` set: channel `i` (`x, y, l, θx, θy`) is stale, its sample was lost and the value
-    /// repeats the last one. Consumers should not treat it as new information.
-    pub stale: u8,
-}
-
-impl Measurement {
-    /// The five values in state order `[x, y, l, θx, θy]`.
-    pub fn to_array(&self) -> [f64; 5] {
-        [self.x, self.y, self.l, self.theta_x, self.theta_y]
-    }
-    /// From `[x, y, l, θx, θy]`.
-    pub fn from_array(a: [f64; 5]) -> Self {
-        Measurement { x: a[0], y: a[1], l: a[2], theta_x: a[3], theta_y: a[4], stale: 0 }
-    }
-}
-
 /// Encoder settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -46,9 +17,9 @@ pub struct SensorConfig {
     pub ideal: bool,
     /// Counts per revolution of every encoder (the paper prints 4069; reading notes §3: 4096).
     pub counts_per_rev: u32,
-    /// Standard deviation of additive Gaussian noise on `[x, y, l]` [m].
+    /// Standard deviation of additive Gaussian noise on `[x, y, l]` \[m\].
     pub position_noise: f64,
-    /// Standard deviation of additive Gaussian noise on `[θx, θy]` [rad].
+    /// Standard deviation of additive Gaussian noise on `[θx, θy]` \[rad\].
     pub angle_noise: f64,
     /// Seed of the noise.
     pub seed: u64,
@@ -104,10 +75,10 @@ impl Sensors {
         libm::floor(value / self.resolution[index]) as i64
     }
 
-    /// Reads the encoders at the plant state `s`.
-    pub fn read(&mut self, s: &State) -> Measurement {
+    /// Reads the encoders at the plant state `s`: `[x, y, l, θx, θy]` [m, rad].
+    pub fn read(&mut self, s: &State) -> [f64; 5] {
         if self.config.ideal {
-            return Measurement::from_array(s.q);
+            return s.q;
         }
         let mut out = [0.0; 5];
         for (i, o) in out.iter_mut().enumerate() {
@@ -116,7 +87,7 @@ impl Sensors {
             let noise = if sigma > 0.0 { sigma * self.rng.normal() } else { 0.0 };
             *o = counts as f64 * self.resolution[i] + noise;
         }
-        Measurement::from_array(out)
+        out
     }
 }
 
@@ -150,9 +121,9 @@ mod tests {
         assert_eq!(s.counts(3, state.q[3]), -1);
         assert_eq!(s.counts(4, state.q[4]), 41);
         let m = s.read(&state);
-        assert!((m.x - 1000.0 * r[0]).abs() < 1e-15);
-        assert_eq!(m.y, 0.0);
-        assert!((m.theta_x + r[3]).abs() < 1e-15);
+        assert!((m[0] - 1000.0 * r[0]).abs() < 1e-15);
+        assert_eq!(m[1], 0.0);
+        assert!((m[3] + r[3]).abs() < 1e-15);
         // A full revolution of the angle encoder is 4096 counts.
         assert_eq!(s.counts(3, core::f64::consts::TAU * (1.0 + 1e-12)), 4096);
     }
@@ -162,7 +133,7 @@ mod tests {
         let mut s = Sensors::new(SensorConfig { ideal: true, ..Default::default() }, &CraneParams::default())
             .unwrap();
         let state = State { q: [0.123456789, 0.2, 0.3, 0.01, -0.02], v: [0.0; 5] };
-        assert_eq!(s.read(&state).to_array(), state.q);
+        assert_eq!(s.read(&state), state.q);
     }
 
     #[test]
@@ -176,8 +147,8 @@ mod tests {
         for _ in 0..20_000 {
             let ma = a.read(&state);
             assert_eq!(ma, b.read(&state));
-            s2 += (ma.x - exact) * (ma.x - exact);
-            assert_eq!(ma.theta_x, 0.0);
+            s2 += (ma[0] - exact) * (ma[0] - exact);
+            assert_eq!(ma[3], 0.0);
         }
         let std = libm::sqrt(s2 / 20_000.0);
         assert!((std - 1e-3).abs() < 3e-5, "std {std}");

@@ -7,8 +7,9 @@
 use std::hint::black_box;
 
 use crane_control::planner::{replan, Limits, Plan, Planner, Preset};
+use crane_control::Measurement;
 use crane_control::{Controller, ControllerConfig, ReferenceCommand, Zone};
-use crane_model::{Measurement, Plant, PlantConfig, State, Workspace};
+use crane_model::{Plant, PlantConfig, State, Workspace};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn controller_step(c: &mut Criterion) {

@@ -28,7 +28,7 @@ pub enum EventKind {
         move_index: usize,
         /// The re-plan.
         replan: Replan,
-        /// Sampling time [s], to give the zone in seconds.
+        /// Sampling time \[s\], to give the zone in seconds.
         ts: f64,
     },
     /// An axis hit an end stop.
@@ -42,9 +42,9 @@ pub enum EventKind {
     },
     /// The run ended.
     End {
-        /// Load position, rails' frame [m].
+        /// Load position, rails' frame \[m\].
         load: [f64; 3],
-        /// Trolley position `[x, y]` [m].
+        /// Trolley position `[x, y]` \[m\].
         trolley: [f64; 2],
     },
 }
@@ -52,7 +52,7 @@ pub enum EventKind {
 /// An event at a time.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Event {
-    /// When [s].
+    /// When \[s\].
     pub t: f64,
     /// What.
     pub kind: EventKind,

@@ -6,14 +6,14 @@
 //! [controller]   # method = "I" | "II" | "III" | ... (scenario: alias), gains (Table 3), swing_gain, voltage_limit
 //! [trajectory]   # preset = "fast" | "slow", repetitions, dwell; or [[trajectory.moves]]
 //! [limits]       # v_max, a_max, v_hoist_max, a_hoist_max
-//! [workspace]    # x, y, l = { min, max } [m]
-//! [sensors]      # ideal, counts_per_rev, position_noise [m], angle_noise [rad], seed
-//! [wind]         # constant [N], [[wind.gusts]] start/duration/force, [wind.random]
-//! [simulation]   # duration [s], substeps, ts [s] (default 0.01)
+//! [workspace]    # x, y, l = { min, max } \[m\]
+//! [sensors]      # ideal, counts_per_rev, position_noise \[m\], angle_noise \[rad\], seed
+//! [wind]         # constant \[N\], [[wind.gusts]] start/duration/force, [wind.random]
+//! [simulation]   # duration \[s\], substeps, ts \[s\] (default 0.01)
 //! [initial]      # x, y, l, theta_x, theta_y, vx, vy, vl, omega_x, omega_y (SI)
 //! [open_loop]    # schedule = [[t, u_x, u_y, u_l], ...] voltages held from each t; no controller
 //! [faults]       # [[faults.sensor]] channel/kind/start/duration/amount, [[faults.motor]] motor/kind/start/limit
-//! [supervisor]   # fault-detection thresholds: swing_limit [rad], follow_error [m], ...
+//! [supervisor]   # fault-detection thresholds: swing_limit \[rad\], follow_error \[m\], ...
 //! [sweep]        # ranges for `crane sweep`: load_mass, rope_offset, friction_scale, ...
 //! ```
 //!
@@ -65,9 +65,9 @@ impl fmt::Display for ExperimentError {
 
 impl std::error::Error for ExperimentError {}
 
-/// The default sampling time, `Ts` [s] (section 6.1).
+/// The default sampling time, `Ts` \[s\] (section 6.1).
 pub const TS: f64 = 0.01;
-/// Longest simulated duration [s].
+/// Longest simulated duration \[s\].
 pub const MAX_DURATION: f64 = 36_000.0;
 
 #[derive(Debug, Default, Deserialize)]
@@ -181,7 +181,7 @@ struct TrajectorySection {
     preset: Option<String>,
     repetitions: Option<i64>,
     dwell: Option<f64>,
-    /// Start `[x, y, l]` of explicit moves [m].
+    /// Start `[x, y, l]` of explicit moves \[m\].
     start: Option<[f64; 3]>,
     moves: Option<Vec<MoveSection>>,
 }
@@ -296,9 +296,9 @@ pub struct Experiment {
     pub limits: Limits,
     /// Initial plant state.
     pub initial: State,
-    /// Simulated time [s]; `None`: until the plan (and its last dwell) is done.
+    /// Simulated time \[s\]; `None`: until the plan (and its last dwell) is done.
     pub duration: Option<f64>,
-    /// Sampling time [s].
+    /// Sampling time \[s\].
     pub ts: f64,
     /// Injected sensor and motor faults.
     pub faults: Faults,

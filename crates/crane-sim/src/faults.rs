@@ -1,7 +1,7 @@
 //! Simulated sensor and motor faults (the `[faults]` section), applied between the simulated
 //! crane and the controller: the controller sees faulty readings, the plant faulty motors.
 
-use crane_model::Measurement;
+use crane_control::Measurement;
 use serde::Deserialize;
 
 use crate::events::{Event, EventKind};
@@ -42,9 +42,9 @@ pub struct SensorFaultSpec {
     pub channel: Channel,
     /// What happens.
     pub kind: SensorFaultKind,
-    /// When it starts [s].
+    /// When it starts \[s\].
     pub start: f64,
-    /// How long it lasts [s]; default one sample for `nan`, `inf`, `spike`, for ever otherwise.
+    /// How long it lasts \[s\]; default one sample for `nan`, `inf`, `spike`, for ever otherwise.
     pub duration: Option<f64>,
     /// Spike size [m or rad] or drift rate [m/s or rad/s].
     pub amount: Option<f64>,
@@ -58,9 +58,9 @@ pub struct MotorFaultSpec {
     pub motor: Motor,
     /// What happens.
     pub kind: MotorFaultKind,
-    /// When it starts [s].
+    /// When it starts \[s\].
     pub start: f64,
-    /// The lowered voltage limit for `kind = "limit"` [V].
+    /// The lowered voltage limit for `kind = "limit"` \[V\].
     pub limit: Option<f64>,
 }
 
@@ -111,9 +111,9 @@ pub struct SensorFault {
     pub channel: usize,
     /// Kind.
     pub kind: SensorFaultKind,
-    /// Start [s].
+    /// Start \[s\].
     pub start: f64,
-    /// End [s].
+    /// End \[s\].
     pub end: f64,
     /// Amount (spike size or drift rate).
     pub amount: f64,
@@ -126,9 +126,9 @@ pub struct MotorFault {
     pub motor: usize,
     /// Kind.
     pub kind: MotorFaultKind,
-    /// Start [s].
+    /// Start \[s\].
     pub start: f64,
-    /// Voltage limit [V] (0 for a dead motor).
+    /// Voltage limit \[V\] (0 for a dead motor).
     pub limit: f64,
 }
 
@@ -194,7 +194,7 @@ impl Faults {
         Ok(out)
     }
 
-    /// When the first fault starts, if any [s].
+    /// When the first fault starts, if any \[s\].
     pub fn first_start(&self) -> Option<f64> {
         self.sensor.iter().map(|f| f.start).chain(self.motor.iter().map(|f| f.start)).reduce(f64::min)
     }
@@ -277,7 +277,7 @@ impl FaultInjector {
         }
     }
 
-    /// When the first fault starts, if any [s].
+    /// When the first fault starts, if any \[s\].
     pub fn first_start(&self) -> Option<f64> {
         self.faults.first_start()
     }

@@ -24,9 +24,9 @@ impl std::error::Error for IoError {}
 
 /// Sensors in, motor voltages out.
 pub trait CraneIo {
-    /// Samples the sensors at `t` [s].
+    /// Samples the sensors at `t` \[s\].
     fn read(&mut self, t: f64) -> Result<Measurement, IoError>;
-    /// Holds `volts` [V] on the motors over `[t, t + ts)`.
+    /// Holds `volts` \[V\] on the motors over `[t, t + ts)`.
     fn write(&mut self, t: f64, volts: [f64; 3], ts: f64) -> Result<(), IoError>;
     /// Moves the events since the last call (injected faults, end stops) into `out`.
     fn drain_events(&mut self, out: &mut Vec<Event>);
@@ -38,7 +38,7 @@ pub trait CraneIo {
 
 /// When samples are due.
 pub trait Clock {
-    /// Waits until time `t` [s] since the start of the run.
+    /// Waits until time `t` \[s\] since the start of the run.
     fn wait_until(&mut self, t: f64) -> Result<(), IoError>;
 }
 

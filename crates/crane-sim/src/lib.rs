@@ -14,7 +14,7 @@
 //! - [`experiment`]: the TOML experiment format and its validation.
 //! - [`faults`]: injected sensor and motor faults.
 //! - [`events`]: typed events.
-//! - [`run`]: a whole run of an experiment on the simulated crane.
+//! - [`run`](mod@run): a whole run of an experiment on the simulated crane.
 //! - [`sweep`]: robustness sweeps over randomly drawn cranes (depends on experiments, not the
 //!   reverse).
 #![deny(missing_docs)]

@@ -36,9 +36,9 @@ impl Xyl {
 /// Planned and actual duration of a move.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct MoveTime {
-    /// `t_f` as planned [s].
+    /// `t_f` as planned \[s\].
     pub planned: f64,
-    /// As re-planned (`null` if the run ended first) [s].
+    /// As re-planned (`null` if the run ended first) \[s\].
     pub actual: Option<f64>,
 }
 
@@ -49,7 +49,7 @@ pub struct Replans {
     pub count: usize,
     /// Of those, how many lengthened the zone.
     pub extended: usize,
-    /// Largest lengthening [s].
+    /// Largest lengthening \[s\].
     pub largest_extension_s: f64,
     /// Most flowchart cycles one re-plan took.
     pub max_cycles: u32,
@@ -62,15 +62,15 @@ pub struct FaultMetrics {
     pub kind: String,
     /// Channel (`x`, `y`, `l`, `theta_x`, `theta_y`).
     pub channel: String,
-    /// When the first injected fault started [s] (`null` if none was injected).
+    /// When the first injected fault started \[s\] (`null` if none was injected).
     pub injected_at_s: Option<f64>,
-    /// When it was detected [s].
+    /// When it was detected \[s\].
     pub detected_at_s: f64,
-    /// Detection delay after the injection [s].
+    /// Detection delay after the injection \[s\].
     pub detection_delay_s: Option<f64>,
-    /// When the references were at rest [s].
+    /// When the references were at rest \[s\].
     pub stopped_at_s: Option<f64>,
-    /// Largest swing after the detection [deg].
+    /// Largest swing after the detection \[deg\].
     pub max_swing_after_deg: f64,
 }
 
@@ -83,21 +83,21 @@ pub struct Metrics {
     pub method: String,
     /// The same as `method` (the name files written before methods had).
     pub scenario: String,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub duration_s: f64,
-    /// Largest `|θ|` over the run [deg].
+    /// Largest `|θ|` over the run \[deg\].
     pub max_swing_deg: Xy,
-    /// Largest `|θ|` while dwelling after the moves [deg].
+    /// Largest `|θ|` while dwelling after the moves \[deg\].
     pub residual_swing_deg: Xy,
-    /// Largest `|true − target|` when the reference reached each target, over all moves [mm].
+    /// Largest `|true − target|` when the reference reached each target, over all moves \[mm\].
     pub final_error_mm: Xyl,
-    /// Largest `|true − target|` at the end of each dwell [mm].
+    /// Largest `|true − target|` at the end of each dwell \[mm\].
     pub settled_error_mm: Xyl,
-    /// Largest `|x_ref − x|` [mm] (`null` in an open-loop run).
+    /// Largest `|x_ref − x|` \[mm\] (`null` in an open-loop run).
     pub max_tracking_error_mm: Xyl,
-    /// RMS of `x_ref − x` [mm].
+    /// RMS of `x_ref − x` \[mm\].
     pub rms_tracking_error_mm: Xyl,
-    /// Largest `|u|` [V].
+    /// Largest `|u|` \[V\].
     pub max_voltage_v: Xyl,
     /// Share of samples at the voltage limit [-].
     pub saturated_fraction: Xyl,
@@ -113,7 +113,7 @@ pub struct Metrics {
     pub end_stops: usize,
     /// Fault handling (`null` when no fault was detected).
     pub fault: Option<FaultMetrics>,
-    /// Load position at the end [m], rails' frame (z up, 0 at the trolley).
+    /// Load position at the end \[m\], rails' frame (z up, 0 at the trolley).
     pub load_final_m: [f64; 3],
 }
 
@@ -196,7 +196,7 @@ pub struct Parts<'a> {
     pub experiment: &'a str,
     /// Method name.
     pub method: &'a str,
-    /// Sampling time [s].
+    /// Sampling time \[s\].
     pub ts: f64,
     /// The per-sample statistics.
     pub stats: &'a SampleStats,
@@ -206,7 +206,7 @@ pub struct Parts<'a> {
     pub events: &'a [Event],
     /// The fault handling.
     pub fault: Option<&'a FaultRecord>,
-    /// Load position at the end [m].
+    /// Load position at the end \[m\].
     pub load_final: [f64; 3],
 }
 

@@ -12,7 +12,7 @@ use crate::record::Record;
 /// The end of a run.
 #[derive(Clone, Copy, Debug)]
 pub struct End {
-    /// Time after the last sample's hold [s].
+    /// Time after the last sample's hold \[s\].
     pub t: f64,
     /// True state then, where known.
     pub truth: Option<State>,
@@ -118,28 +118,28 @@ impl Observer for LogRecorder {
 /// What happened to one move.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MoveRecord {
-    /// Target `[x, y, l]` [m].
+    /// Target `[x, y, l]` \[m\].
     pub target: [f64; 3],
-    /// Start time [s].
+    /// Start time \[s\].
     pub start: f64,
-    /// Planned duration `t_f` [s].
+    /// Planned duration `t_f` \[s\].
     pub planned: f64,
-    /// Duration as re-planned [s] (`None` if the run ended first).
+    /// Duration as re-planned \[s\] (`None` if the run ended first).
     pub actual: Option<f64>,
     /// The decelerating-zone re-plan.
     pub replan: Option<Replan>,
-    /// `true − target` when the reference reached the target [m].
+    /// `true − target` when the reference reached the target \[m\].
     pub final_error: Option<[f64; 3]>,
-    /// `true − target` at the end of the dwell after the move [m].
+    /// `true − target` at the end of the dwell after the move \[m\].
     pub settled_error: Option<[f64; 3]>,
 }
 
 /// A planned move as the tracker needs it: target and planned duration.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlannedMove {
-    /// Target `[x, y, l]` [m].
+    /// Target `[x, y, l]` \[m\].
     pub target: [f64; 3],
-    /// Planned duration [s].
+    /// Planned duration \[s\].
     pub planned: f64,
 }
 
@@ -159,7 +159,7 @@ fn error_to(target: [f64; 3], s: &State) -> [f64; 3] {
 }
 
 impl MoveTracker {
-    /// A tracker for the moves of a plan, sampled every `ts` [s].
+    /// A tracker for the moves of a plan, sampled every `ts` \[s\].
     pub fn new(plan: Vec<PlannedMove>, ts: f64) -> Self {
         MoveTracker { plan, ts, moves: Vec::new(), current: None, pending_final: None }
     }
@@ -230,11 +230,11 @@ impl Observer for MoveTracker {
 pub struct FaultRecord {
     /// The fault as latched.
     pub fault: Fault,
-    /// When it was detected [s].
+    /// When it was detected \[s\].
     pub detected_at: f64,
-    /// When the first injected fault started, if any [s].
+    /// When the first injected fault started, if any \[s\].
     pub injected_at: Option<f64>,
-    /// When the stop was complete [s].
+    /// When the stop was complete \[s\].
     pub stopped_at: Option<f64>,
 }
 

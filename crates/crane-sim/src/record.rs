@@ -14,7 +14,7 @@ use crate::events::Event;
 pub struct Record<'a> {
     /// Sample index.
     pub k: u64,
-    /// `k·Ts` [s].
+    /// `k·Ts` \[s\].
     pub t: f64,
     /// True state, where the I/O knows it.
     pub truth: Option<State>,

@@ -28,7 +28,7 @@ pub struct RunResult {
     pub fault: Option<FaultRecord>,
     /// The metrics.
     pub metrics: Metrics,
-    /// Load position at the end of the run, rails' frame [m].
+    /// Load position at the end of the run, rails' frame \[m\].
     pub load_final: [f64; 3],
 }
 
@@ -50,9 +50,9 @@ impl From<IoError> for RunError {
     }
 }
 
-/// Cap on a run whose length follows its plan, past the plan's nominal end [s].
+/// Cap on a run whose length follows its plan, past the plan's nominal end \[s\].
 const OVERRUN: f64 = 600.0;
-/// How long a run goes on after a controlled stop, to show the load held [s].
+/// How long a run goes on after a controlled stop, to show the load held \[s\].
 const HOLD_AFTER_STOP: f64 = 3.0;
 
 /// The control stack of an experiment and the number of samples at most.

@@ -38,7 +38,7 @@ impl SimulatedCrane {
         })
     }
 
-    /// When the first injected fault starts, if any [s].
+    /// When the first injected fault starts, if any \[s\].
     pub fn first_fault(&self) -> Option<f64> {
         self.injector.first_start()
     }
@@ -47,7 +47,7 @@ impl SimulatedCrane {
 impl CraneIo for SimulatedCrane {
     fn read(&mut self, t: f64) -> Result<Measurement, IoError> {
         self.injector.starting(t, self.ts, &mut self.events);
-        Ok(self.injector.measurement(t, self.sensors.read(&self.state.state)))
+        Ok(self.injector.measurement(t, Measurement::from_array(self.sensors.read(&self.state.state))))
     }
 
     fn write(&mut self, t: f64, volts: [f64; 3], ts: f64) -> Result<(), IoError> {

@@ -24,7 +24,7 @@ pub struct Stepper<'a> {
 }
 
 impl<'a> Stepper<'a> {
-    /// A loop sampled every `ts` [s].
+    /// A loop sampled every `ts` \[s\].
     pub fn new(
         control: &'a mut dyn Control,
         io: &'a mut dyn CraneIo,
@@ -44,7 +44,7 @@ impl<'a> Stepper<'a> {
         self.io
     }
 
-    /// Time of the next sample [s].
+    /// Time of the next sample \[s\].
     pub fn t(&self) -> f64 {
         self.k as f64 * self.ts
     }

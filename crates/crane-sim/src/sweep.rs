@@ -21,25 +21,25 @@ pub type Span = [f64; 2];
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SweepConfig {
-    /// Load mass [kg]; default `[0.6, 1.0]` (0.8 ± 25 %).
+    /// Load mass \[kg\]; default `[0.6, 1.0]` (0.8 ± 25 %).
     pub load_mass: Option<Span>,
-    /// Offset added to every rope length of the moves [m]; default `[0, 0.2]`.
+    /// Offset added to every rope length of the moves \[m\]; default `[0, 0.2]`.
     pub rope_offset: Option<Span>,
     /// Scale of the Coulomb friction per axis `[x, y, l]`; default `[0.5, 1.5]` each.
     pub friction_scale: Option<[Span; 3]>,
     /// Scale of the viscous damping of all axes; default `[0.8, 1.2]`.
     pub damping_scale: Option<Span>,
-    /// Peak force of one horizontal wind gust in a random direction [N]; default `[0, 0.5]`.
+    /// Peak force of one horizontal wind gust in a random direction \[N\]; default `[0, 0.5]`.
     pub gust_force: Option<Span>,
-    /// Start of the gust [s]; default `[0, 5]`.
+    /// Start of the gust \[s\]; default `[0, 5]`.
     pub gust_start: Option<Span>,
-    /// Duration of the gust [s]; default `[0.1, 0.5]`.
+    /// Duration of the gust \[s\]; default `[0.1, 0.5]`.
     pub gust_duration: Option<Span>,
-    /// Encoder noise on positions [m]; default `[0, 5e-5]`.
+    /// Encoder noise on positions \[m\]; default `[0, 5e-5]`.
     pub position_noise: Option<Span>,
-    /// Encoder noise on angles [rad]; default `[0, 1e-3]`.
+    /// Encoder noise on angles \[rad\]; default `[0, 1e-3]`.
     pub angle_noise: Option<Span>,
-    /// Initial swing amplitude in a random direction [rad]; default `[0, 0.035]` (2°).
+    /// Initial swing amplitude in a random direction \[rad\]; default `[0, 0.035]` (2°).
     pub initial_swing: Option<Span>,
 }
 
@@ -65,25 +65,25 @@ impl Default for SweepConfig {
 pub struct Draw {
     /// Run index.
     pub index: u64,
-    /// Load mass [kg].
+    /// Load mass \[kg\].
     pub load_mass: f64,
-    /// Rope offset [m].
+    /// Rope offset \[m\].
     pub rope_offset: f64,
     /// Friction scales `[x, y, l]`.
     pub friction_scale: [f64; 3],
     /// Damping scale.
     pub damping_scale: f64,
-    /// Gust force `[F_x, F_y]` [N].
+    /// Gust force `[F_x, F_y]` \[N\].
     pub gust_force: [f64; 2],
-    /// Gust start [s].
+    /// Gust start \[s\].
     pub gust_start: f64,
-    /// Gust duration [s].
+    /// Gust duration \[s\].
     pub gust_duration: f64,
-    /// Position noise [m].
+    /// Position noise \[m\].
     pub position_noise: f64,
-    /// Angle noise [rad].
+    /// Angle noise \[rad\].
     pub angle_noise: f64,
-    /// Initial swing `[θx, θy]` [rad].
+    /// Initial swing `[θx, θy]` \[rad\].
     pub initial_swing: [f64; 2],
 }
 
@@ -217,7 +217,7 @@ impl SweepConfig {
     }
 }
 
-/// The plan with every rope length shifted by `offset` [m].
+/// The plan with every rope length shifted by `offset` \[m\].
 fn shifted(plan: &Plan, offset: f64, exp: &Experiment) -> Result<Plan, String> {
     let moves: Vec<Move> = plan
         .moves()
@@ -321,13 +321,13 @@ pub struct Summary {
     pub method: String,
     /// The same as `method` (the name older summaries used).
     pub scenario: String,
-    /// Largest swing over both angles [deg].
+    /// Largest swing over both angles \[deg\].
     pub max_swing_deg: Stats,
-    /// Residual swing over both angles [deg].
+    /// Residual swing over both angles \[deg\].
     pub residual_swing_deg: Stats,
-    /// Final error, larger of x and y [mm].
+    /// Final error, larger of x and y \[mm\].
     pub final_error_mm: Stats,
-    /// Largest voltage over the axes [V].
+    /// Largest voltage over the axes \[V\].
     pub max_voltage_v: Stats,
     /// Runs whose final error exceeds 1 mm on x or y.
     pub violations_final_error: u64,

@@ -3,13 +3,13 @@
 /// An LSPB from `start` to `end` in `duration` with parabolic blends of length `blend`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lspb {
-    /// Start position [m].
+    /// Start position \[m\].
     pub start: f64,
-    /// End position [m].
+    /// End position \[m\].
     pub end: f64,
-    /// Blend time [s], `0 < blend ≤ duration/2`.
+    /// Blend time \[s\], `0 < blend ≤ duration/2`.
     pub blend: f64,
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration: f64,
 }
 
@@ -22,7 +22,7 @@ impl Lspb {
     pub fn accel_peak(&self) -> f64 {
         self.velocity_peak() / self.blend
     }
-    /// Position at `t` (clamped to `[0, duration]`) [m].
+    /// Position at `t` (clamped to `[0, duration]`) \[m\].
     pub fn position(&self, t: f64) -> f64 {
         let t = t.clamp(0.0, self.duration);
         let (v, a, tb, tf) = (self.velocity_peak(), self.accel_peak(), self.blend, self.duration);

@@ -9,9 +9,9 @@ use super::presets::Preset;
 
 /// Most moves a plan holds.
 pub const MAX_MOVES: usize = 64;
-/// Longest dwell between moves [s].
+/// Longest dwell between moves \[s\].
 pub const MAX_DWELL: f64 = 3600.0;
-/// Longest move or decelerating zone [s].
+/// Longest move or decelerating zone \[s\].
 pub const MAX_MOVE_TIME: f64 = 3600.0;
 /// Bound on the flowchart blocks one re-plan executes (the paper: at most 15 cycles).
 pub const MAX_REPLAN_CYCLES: u32 = 15;
@@ -46,23 +46,23 @@ pub(super) fn within(value: f64, limit: f64) -> bool {
 /// One point-to-point move and the dwell after it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Move {
-    /// Trolley start `[x_r0, y_r0]` [m].
+    /// Trolley start `[x_r0, y_r0]` \[m\].
     pub from: [f64; 2],
-    /// Trolley target `[x_rf, y_rf]` [m].
+    /// Trolley target `[x_rf, y_rf]` \[m\].
     pub to: [f64; 2],
-    /// Rope length at pick-up `l_r0` [m].
+    /// Rope length at pick-up `l_r0` \[m\].
     pub rope_start: f64,
-    /// Rope length while carried (`l_rf` of Table 2, reading notes §5) [m].
+    /// Rope length while carried (`l_rf` of Table 2, reading notes §5) \[m\].
     pub rope_lift: f64,
-    /// Rope length at set-down [m].
+    /// Rope length at set-down \[m\].
     pub rope_end: f64,
-    /// `t_b`, blend time of x and y = length of the accelerating and decelerating zones [s].
+    /// `t_b`, blend time of x and y = length of the accelerating and decelerating zones \[s\].
     pub t_b: f64,
-    /// `t_f`, duration of the move [s].
+    /// `t_f`, duration of the move \[s\].
     pub t_f: f64,
-    /// Blend time of the hoisting LSPBs, `v_lr/a_lr` [s].
+    /// Blend time of the hoisting LSPBs, `v_lr/a_lr` \[s\].
     pub hoist_blend: f64,
-    /// Wait after the move [s].
+    /// Wait after the move \[s\].
     pub dwell: f64,
 }
 
@@ -79,7 +79,7 @@ impl Move {
     pub fn lower(&self) -> Lspb {
         Lspb { start: self.rope_lift, end: self.rope_end, blend: self.hoist_blend, duration: self.t_b }
     }
-    /// Nominal rope length at time `t` into the move [m].
+    /// Nominal rope length at time `t` into the move \[m\].
     pub fn rope(&self, t: f64) -> Lspb {
         if t < self.t_f - self.t_b {
             self.lift()
@@ -340,7 +340,7 @@ impl Plan {
     pub fn moves(&self) -> &[Move] {
         &self.moves[..self.len]
     }
-    /// Sampling time [s].
+    /// Sampling time \[s\].
     pub fn ts(&self) -> f64 {
         self.ts
     }
@@ -348,7 +348,7 @@ impl Plan {
     pub fn limits(&self) -> &Limits {
         &self.limits
     }
-    /// Start of the first move `[x, y, l]` [m].
+    /// Start of the first move `[x, y, l]` \[m\].
     pub fn start(&self) -> [f64; 3] {
         let m = &self.moves[0];
         [m.from[0], m.from[1], m.rope_start]
@@ -357,7 +357,7 @@ impl Plan {
     pub fn max_hoist_speed(&self) -> f64 {
         self.moves().iter().map(Move::max_hoist_speed).fold(0.0, f64::max)
     }
-    /// Nominal duration, moves and dwells [s].
+    /// Nominal duration, moves and dwells \[s\].
     pub fn nominal_duration(&self) -> f64 {
         self.moves().iter().map(|m| m.t_f + m.dwell).sum()
     }

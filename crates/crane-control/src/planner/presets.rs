@@ -9,21 +9,21 @@ pub struct Table2 {
     pub a_r: f64,
     /// `(v_xr, v_yr)` [m/s].
     pub v_r: f64,
-    /// `(x_r0, y_r0)` [m].
+    /// `(x_r0, y_r0)` \[m\].
     pub r0: f64,
-    /// `(x_rf, y_rf)` [m].
+    /// `(x_rf, y_rf)` \[m\].
     pub rf: f64,
-    /// `t_b` [s].
+    /// `t_b` \[s\].
     pub t_b: f64,
-    /// `t_f` [s].
+    /// `t_f` \[s\].
     pub t_f: f64,
     /// `a_lr` [m/s²].
     pub a_lr: f64,
     /// `v_lr` [m/s].
     pub v_lr: f64,
-    /// `l_r0`, rope at pick-up and set-down [m].
+    /// `l_r0`, rope at pick-up and set-down \[m\].
     pub l_r0: f64,
-    /// `l_rf`, rope while carried [m].
+    /// `l_rf`, rope while carried \[m\].
     pub l_rf: f64,
 }
 

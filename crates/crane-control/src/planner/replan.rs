@@ -6,7 +6,7 @@ use super::plan::{within, Limits, MAX_MOVE_TIME};
 /// The decelerating zone as re-planned.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Replan {
-    /// Deviated reference positions `[x_rd, y_rd]` at `t_f − t_b` [m].
+    /// Deviated reference positions `[x_rd, y_rd]` at `t_f − t_b` \[m\].
     pub deviated: [f64; 2],
     /// Correction velocities `[v_xrc, v_yrc]` [m/s].
     pub velocity: [f64; 2],
@@ -20,7 +20,7 @@ pub struct Replan {
     pub velocity_limited: bool,
     /// Extended because a correction acceleration exceeded `a_max`.
     pub accel_limited: bool,
-    /// Flowchart blocks executed (≤ [`MAX_REPLAN_CYCLES`]).
+    /// Flowchart blocks executed (≤ [`super::MAX_REPLAN_CYCLES`]).
     pub cycles: u32,
     /// The hoisting LSPB of the zone.
     pub hoist: Lspb,

@@ -14,7 +14,7 @@ pub struct Schedule {
 }
 
 impl Schedule {
-    /// A schedule sampled every `ts` [s]; before its first time the voltages are 0.
+    /// A schedule sampled every `ts` \[s\]; before its first time the voltages are 0.
     pub fn new(rows: Vec<[f64; 4]>, ts: f64) -> Self {
         Schedule { rows, ts, k: 0, row: 0 }
     }

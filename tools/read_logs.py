@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""Reads every log.csv, events.csv and runs.csv under a directory with pandas, as a user would,
+and checks that each reads as its header says: no column shifted into the index, no unnamed
+column, the columns of log.csv those of its log.json schema, units given, time k*Ts from 0, the
+true position at t = 0 read within one count by the encoder.
+
+    python3 tools/read_logs.py out
+
+Exits 1 with a message on the first file that does not read back; prints what it checked.
+"""
+import json
+import pathlib
+import sys
+
+import pandas as pd
+
+
+def fail(path, msg):
+    sys.exit(f"{path}: {msg}")
+
+
+def check_log(path):
+    df = pd.read_csv(path)
+    if not isinstance(df.index, pd.RangeIndex):
+        fail(path, "pandas made columns the index: rows have more fields than the header")
+    if any(str(c).startswith("Unnamed") for c in df.columns):
+        fail(path, f"unnamed columns {list(df.columns)}")
+    schema = json.loads(path.with_name("log.json").read_text())
+    names = [f["name"] for f in schema["schema"]["fields"]]
+    if list(df.columns) != names:
+        fail(path, "columns differ from log.json")
+    if schema["rows"] != len(df):
+        fail(path, f"log.json says {schema['rows']} rows, pandas read {len(df)}")
+    for f in schema["schema"]["fields"]:
+        if "unit" not in f or not f.get("description"):
+            fail(path, f"field {f['name']} has no unit or description")
+        if f["type"] == "number" and not pd.api.types.is_float_dtype(df[f["name"]]):
+            fail(path, f"column {f['name']} is {df[f['name']].dtype}, the schema says number")
+    dt = df.t.diff().dropna()
+    if df.t.iloc[0] != 0 or (dt - dt.iloc[0]).abs().max() > 1e-9:
+        fail(path, "t is not k*Ts from 0")
+    for axis in ["x", "y", "l"]:
+        if abs(df[f"{axis}_meas"].iloc[0] - df[axis].iloc[0]) > 6e-5:
+            fail(path, f"{axis}_meas at t = 0 is not {axis} within a count")
+    if (df[["u_x", "u_y", "u_l"]].abs() > 1e4).any().any():
+        fail(path, "implausible voltages")
+    return len(df), len(df.columns)
+
+
+def main(root):
+    root = pathlib.Path(root)
+    logs = sorted(root.rglob("log.csv"))
+    if not logs:
+        fail(root, "no log.csv found")
+    for p in logs:
+        rows, cols = check_log(p)
+        print(f"ok {p}: {rows} rows x {cols} columns")
+    for p in sorted(root.rglob("events.csv")):
+        ev = pd.read_csv(p)
+        if list(ev.columns) != ["t", "kind", "detail"] or not isinstance(ev.index, pd.RangeIndex):
+            fail(p, f"columns {list(ev.columns)}")
+        print(f"ok {p}: {len(ev)} events")
+    for p in sorted(root.rglob("runs.csv")):
+        runs = pd.read_csv(p)
+        if not isinstance(runs.index, pd.RangeIndex) or any(str(c).startswith("Unnamed") for c in runs.columns):
+            fail(p, "rows and header disagree")
+        print(f"ok {p}: {len(runs)} runs")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "out")
