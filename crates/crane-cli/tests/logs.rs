@@ -44,19 +44,32 @@ struct Expect {
 
 fn check_log(path: &Path, e: &Expect) {
     let what = path.display().to_string();
-    let schema: Json = serde_json::from_str(&std::fs::read_to_string(path.with_file_name("log.json")).unwrap())
-        .unwrap_or_else(|x| panic!("{what}: log.json: {x}"));
+    let schema: Json =
+        serde_json::from_str(&std::fs::read_to_string(path.with_file_name("log.json")).unwrap())
+            .unwrap_or_else(|x| panic!("{what}: log.json: {x}"));
     let fields = schema["schema"]["fields"].as_array().unwrap();
     let mut rd = csv::Reader::from_path(path).unwrap();
     let header: Vec<String> = rd.headers().unwrap().iter().map(String::from).collect();
     let names: Vec<&str> = fields.iter().map(|f| f["name"].as_str().unwrap()).collect();
     assert_eq!(header, names, "{what}: header and log.json disagree");
     for f in fields {
-        assert!(f["unit"].is_string() && f["description"].as_str().is_some_and(|d| !d.is_empty()), "{what}: {f}");
+        assert!(
+            f["unit"].is_string() && f["description"].as_str().is_some_and(|d| !d.is_empty()),
+            "{what}: {f}"
+        );
     }
     let col = |n: &str| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("{what}: no column {n}"));
-    let (t, x, y, l, xm, ux, zone, mv, fault) =
-        (col("t"), col("x"), col("y"), col("l"), col("x_meas"), col("u_x"), col("zone"), col("move"), col("fault"));
+    let (t, x, y, l, xm, ux, zone, mv, fault) = (
+        col("t"),
+        col("x"),
+        col("y"),
+        col("l"),
+        col("x_meas"),
+        col("u_x"),
+        col("zone"),
+        col("move"),
+        col("fault"),
+    );
     let num = |r: &csv::StringRecord, j: usize| -> f64 {
         r[j].parse().unwrap_or_else(|_| panic!("{what}: {} = `{}` is not a number", header[j], &r[j]))
     };
@@ -64,7 +77,13 @@ fn check_log(path: &Path, e: &Expect) {
     let mut rows = 0usize;
     for (k, rec) in rd.records().enumerate() {
         let rec = rec.unwrap();
-        assert_eq!(rec.len(), header.len(), "{what}: row {k} has {} fields under {}", rec.len(), header.len());
+        assert_eq!(
+            rec.len(),
+            header.len(),
+            "{what}: row {k} has {} fields under {}",
+            rec.len(),
+            header.len()
+        );
         // Types as the schema says.
         for (j, f) in fields.iter().enumerate() {
             match f["type"].as_str().unwrap() {
@@ -127,7 +146,10 @@ fn every_method_writes_a_log_whose_columns_say_what_they_hold() {
 #[test]
 fn faulted_and_open_loop_runs_write_well_formed_logs() {
     let dir = scratch("faulted");
-    let src = format!("{}\n[[faults.sensor]]\nchannel = \"x\"\nkind = \"nan\"\nstart = 1.5\nduration = 100.0\n", fast());
+    let src = format!(
+        "{}\n[[faults.sensor]]\nchannel = \"x\"\nkind = \"nan\"\nstart = 1.5\nduration = 100.0\n",
+        fast()
+    );
     std::fs::write(dir.join("nan.toml"), src).unwrap();
     let out = crane(&["run", "nan.toml", "--out", "nan"], &dir);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -15,7 +15,7 @@ use crate::measurement::Measurement;
 use crate::planner::Replan;
 use crate::reference::{Reference, ReferenceCommand, Zone};
 use crate::signals::{Signal, Signals, Value};
-use crate::supervisor::Fault;
+use crate::supervisor::{Fault, StopState};
 
 /// A control method: the law from measurement and reference command to motor voltages.
 pub trait ControlMethod: Signals {
@@ -49,6 +49,8 @@ pub struct StepOutput {
     pub fault_detected_now: bool,
     /// True on the first sample the stop is complete.
     pub stop_complete_now: bool,
+    /// Distrusted channels and axes in open loop.
+    pub stop: StopState,
 }
 
 /// A control stack a loop drives: one step per sample. Object safe.

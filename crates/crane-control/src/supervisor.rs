@@ -1,15 +1,16 @@
-//! Fault detection and the controlled stop: what stands between the paper's controller and a
-//! broken encoder, a loose cable or a dead motor.
+//! Fault detection and the controlled stop: what stands between a control method and a broken
+//! encoder, a loose cable or a dead motor.
 //!
-//! Every sample the supervisor checks the raw measurements before the controller sees them:
+//! Every sample the supervisor checks the raw measurements before the method sees them:
 //!
 //! - a non-finite value (NaN, ±∞),
 //! - a jump no axis can make in one sample (`|Δy| > v_phys·Ts` plus two counts),
 //! - a swing beyond a configurable limit,
 //! - a position outside the workspace,
-//! - a channel that stays frozen where the physics says it must change (a position while its
-//!   reference moves; a swing angle while the trolley accelerates hard enough to move the
-//!   pendulum's equilibrium by several counts),
+//! - a channel that stays frozen where the physics says it must change: a position while its
+//!   reference moves; a swing angle after its own trolley axis (x for `θx`, y for `θy`) has
+//!   moved and changed its acceleration enough to shift the pendulum's equilibrium by several
+//!   counts (an angle that stays constant because nothing excites it is not frozen),
 //! - a channel whose samples are lost for too long,
 //! - an axis that does not follow its command (reference minus measurement beyond a bound for a
 //!   while),
@@ -18,15 +19,20 @@
 //! The supervisor wraps any [`ControlMethod`] and any [`ReferenceSource`]. On the first fault it
 //! latches a [`Fault`] and performs a controlled stop: load-swing control off, each reference
 //! decelerates to rest within `a_max` (the hoist within its own limit) and is then held, so the
-//! feedback and the gravity feedforward keep the load. The faulty channel is
-//! marked stale from then on, so the observers stop using it. Only [`Supervisor::reset`] clears a
-//! fault. A drift slower than the jump bound cannot be told from motion by these measurements
-//! alone and is not detected.
+//! feedback and the gravity feedforward keep the load. The checks go on during the stop: every
+//! channel that fails one is distrusted from then on (marked stale, so the observers stop using
+//! it), not only the first. An axis whose own encoder is distrusted, or that does not follow,
+//! cannot be held in closed loop; it falls back to a safe open-loop action: the trolley motors off
+//! (0 V; the drive's back-EMF damping stops the trolley within about `v·J_e/B_e`) and the hoist at
+//! the voltage that holds the load's weight. The stop is complete when every reference is at rest
+//! and every closed-loop axis is measured at rest; axes in open loop are reported as such. Only
+//! [`Supervisor::reset`] clears a fault. A drift slower than the jump bound cannot be told from
+//! motion by these measurements alone and is not detected.
 
 use core::fmt;
 
 use crane_model::params::{require_in, ParamError};
-use crane_model::Workspace;
+use crane_model::{CraneParams, Workspace};
 
 use crate::measurement::Measurement;
 
@@ -46,7 +52,9 @@ pub enum FaultKind {
     SwingLimit,
     /// A position reading outside the workspace.
     OutsideWorkspace,
-    /// A reading frozen where it must change.
+    /// A reading that does not change where it must: its reference moves, its drive's voltage
+    /// must have moved it, or (an angle) its equilibrium moved. A frozen encoder, or an axis that
+    /// does not move at all (a dead motor, a jammed drive): the measurements cannot tell which.
     Frozen,
     /// Samples lost for too long.
     Lost,
@@ -101,6 +109,34 @@ impl fmt::Display for Fault {
     }
 }
 
+/// What the supervisor knows of an axis's drive, in force units (reading notes §2), to tell
+/// whether the voltage it was given must have moved it.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct AxisDrive {
+    /// `K_e/(r_g·R_p)` \[N/V\]; 0 switches the check off.
+    pub force_per_volt: f64,
+    /// `B_e/(r_g·R_p)` \[N·s/m\].
+    pub damping: f64,
+    /// `J_e/(r_g·R_p)` \[kg\].
+    pub mass: f64,
+    /// Static force on the axis in its positive direction (the load's weight on the hoist) \[N\].
+    pub load: f64,
+    /// Force the axis can resist at rest: the larger Coulomb force times a safety factor \[N\].
+    pub breakaway: f64,
+}
+
+impl AxisDrive {
+    /// Steady speed the drive force `volts` gives beyond the break-away force \[m/s\].
+    fn steady_speed(&self, volts: f64) -> f64 {
+        let f = self.force_per_volt * volts + self.load;
+        if libm::fabs(f) <= self.breakaway || self.damping <= 0.0 {
+            0.0
+        } else {
+            (f - libm::copysign(self.breakaway, f)) / self.damping
+        }
+    }
+}
+
 /// Thresholds of the checks. Every one has a unit and a default.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SupervisorConfig {
@@ -119,8 +155,9 @@ pub struct SupervisorConfig {
     pub follow_error: [f64; 3],
     /// How long the follow error may exceed its bound \[s\]; default 0.2.
     pub follow_time: f64,
-    /// How long a channel may stay frozen where it must change \[s\]; default 0.5 for positions
-    /// (while `|v_ref| > 0.02 m/s`) and 1.0 for angles (while the trolley accelerates).
+    /// How long a channel may stay frozen where it must change \[s\]; default 0.03 for positions
+    /// (while `|v_ref| > 0.02 m/s`, when a healthy encoder changes every few milliseconds) and 1.0
+    /// for angles (after their trolley axis changed its acceleration).
     pub frozen_time: [f64; 2],
     /// Smallest trolley acceleration under which a swing angle must change [m/s²]; default
     /// 0.045, which moves the pendulum's equilibrium by three counts (`g·tan(3·2π/4096)`).
@@ -131,6 +168,19 @@ pub struct SupervisorConfig {
     pub margin: f64,
     /// Encoder resolution per channel [m or rad per count], for the jump bound.
     pub resolution: [f64; 5],
+    /// Voltages of the open-loop fallback per motor `[x, y, l]` \[V\]: 0 for the trolleys, the
+    /// voltage that holds the load's weight for the hoist (see [`SupervisorConfig::with_crane`]).
+    pub hold_volts: [f64; 3],
+    /// The drives, for the check that a voltage moved its axis (off unless set, see
+    /// [`SupervisorConfig::with_crane`]).
+    pub drive: [AxisDrive; 3],
+    /// Encoder counts an axis must have moved, by its drive's voltage, for a reading that did not
+    /// change to be frozen; default 10.
+    pub frozen_counts: f64,
+    /// Largest measured speed at which an axis counts as at rest \[m/s\]; default 5 mm/s.
+    pub rest_speed: f64,
+    /// How long the axes must be at rest before the stop is complete \[s\]; default 0.3.
+    pub rest_time: f64,
 }
 
 impl SupervisorConfig {
@@ -144,12 +194,38 @@ impl SupervisorConfig {
             swing_limit: 15f64.to_radians(),
             follow_error: [0.03; 3],
             follow_time: 0.2,
-            frozen_time: [0.5, 1.0],
+            frozen_time: [0.03, 1.0],
             frozen_accel: 0.045,
             lost_time: 0.1,
             margin: 0.01,
             resolution,
+            hold_volts: [0.0; 3],
+            drive: [AxisDrive::default(); 3],
+            frozen_counts: 10.0,
+            rest_speed: 0.005,
+            rest_time: 0.3,
         }
+    }
+
+    /// The fallback and the drives of a crane: the hoist holds the load's weight,
+    /// `u_l = −r_g·R_p·m·g / K_e` (from (9) and (14) at rest), the trolleys are off; an axis must
+    /// move when its drive force exceeds three times its Coulomb friction (a margin for friction
+    /// the controller does not know exactly).
+    pub fn with_crane(mut self, p: &CraneParams) -> Self {
+        let l = &p.l;
+        self.hold_volts =
+            [0.0, 0.0, -l.gear_ratio * l.pulley_radius * p.load_mass * p.gravity / l.voltage_gain];
+        let weight = p.load_mass * p.gravity;
+        for (i, a) in [&p.x, &p.y, &p.l].into_iter().enumerate() {
+            self.drive[i] = AxisDrive {
+                force_per_volt: a.force_per_volt(),
+                damping: a.effective_damping(),
+                mass: a.effective_mass() + p.load_mass,
+                load: if i == 2 { weight } else { 0.0 },
+                breakaway: 3.0 * a.coulomb_pos_force().max(a.coulomb_neg_force()),
+            };
+        }
+        self
     }
 
     /// Checks every threshold against its one set of bounds; errors name the
@@ -171,6 +247,12 @@ impl SupervisorConfig {
         require_in("supervisor.frozen_accel", self.frozen_accel, 0.0, 100.0, "in [0, 100] m/s^2")?;
         require_in("supervisor.lost_time", self.lost_time, 1e-6, 100.0, "in [1e-6, 100] s")?;
         require_in("supervisor.margin", self.margin, 1e-6, 1.0, "in [1e-6, 1] m")?;
+        for v in self.hold_volts {
+            require_in("supervisor.hold_volts", v, -1e4, 1e4, "in [-10000, 10000] V")?;
+        }
+        require_in("supervisor.frozen_counts", self.frozen_counts, 1.0, 1e6, "in [1, 1e6] counts")?;
+        require_in("supervisor.rest_speed", self.rest_speed, 1e-6, 100.0, "in [1e-6, 100] m/s")?;
+        require_in("supervisor.rest_time", self.rest_time, 0.0, 100.0, "in [0, 100] s")?;
         for v in self.resolution {
             require_in("sensors.counts_per_rev", v, 0.0, 1.0, "a resolution in [0, 1] m or rad per count")?;
         }
@@ -183,14 +265,33 @@ impl SupervisorConfig {
 struct State {
     k: u64,
     fault: Option<Fault>,
+    /// Channels (bits `x, y, l, θx, θy`) that failed a check: not used from then on.
+    distrusted: u8,
+    /// Axes (bits `x, y, l`) held by the open-loop fallback.
+    open_loop: u8,
     stopped: bool,
     previous: [f64; 5],
     have_previous: bool,
     unchanged: [u32; 5],
     lost: [u32; 5],
     off_track: [u32; 3],
-    zone: Zone,
+    /// Per angle: the commanded acceleration of its trolley axis when the reading last changed.
+    accel_at_change: [f64; 2],
+    /// Per angle: its trolley axis's reading changed since the angle's last change.
+    axis_moved: [bool; 2],
+    /// Per angle: samples the angle has had to change (excited) without changing.
+    excited: [u32; 2],
     accel: [f64; 2],
+    /// Filtered measured speed per axis [m/s], for the stop's end.
+    speed: [f64; 3],
+    /// Voltages held over the last sample [V].
+    last_volts: [f64; 3],
+    /// Per axis: the drive model's speed [m/s] and the travel it predicts since the reading last
+    /// changed [m].
+    model_speed: [f64; 3],
+    expected_travel: [f64; 3],
+    /// Samples all closed-loop axes and all references have been at rest.
+    at_rest: u32,
     /// The reference source ran this sample (its signals are current).
     source_ran: bool,
 }
@@ -207,6 +308,26 @@ pub struct Supervisor<M, R> {
     state: State,
 }
 
+/// What the stop is doing, per axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct StopState {
+    /// Channels (bits `x, y, l, θx, θy`) not trusted.
+    pub distrusted: u8,
+    /// Axes (bits `x, y, l`) in the open-loop fallback.
+    pub open_loop: u8,
+    /// Channels distrusted at this sample.
+    pub newly_distrusted: u8,
+}
+
+const POSITION_FAULTS: [FaultKind; 6] = [
+    FaultKind::NonFinite,
+    FaultKind::Jump,
+    FaultKind::OutsideWorkspace,
+    FaultKind::Frozen,
+    FaultKind::Lost,
+    FaultKind::NotFollowing,
+];
+
 impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
     /// A supervisor around a reference source and a control method sampled every `ts` \[s\].
     pub fn new(config: SupervisorConfig, ts: f64, source: R, method: M) -> Result<Self, ParamError> {
@@ -220,22 +341,36 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
             state: State {
                 k: 0,
                 fault: None,
+                distrusted: 0,
+                open_loop: 0,
                 stopped: false,
                 previous: [0.0; 5],
                 have_previous: false,
                 unchanged: [0; 5],
                 lost: [0; 5],
                 off_track: [0; 3],
-                zone: Zone::Idle,
+                accel_at_change: [0.0; 2],
+                axis_moved: [false; 2],
+                excited: [0; 2],
                 accel: [0.0; 2],
+                speed: [0.0; 3],
+                last_volts: [0.0; 3],
+                model_speed: [0.0; 3],
+                expected_travel: [0.0; 3],
+                at_rest: 0,
                 source_ran: false,
             },
         })
     }
 
-    /// The latched fault.
+    /// The latched fault (the first one).
     pub fn fault(&self) -> Option<Fault> {
         self.state.fault
+    }
+
+    /// Which channels are distrusted and which axes are in open loop.
+    pub fn stop_state(&self) -> StopState {
+        StopState { distrusted: self.state.distrusted, open_loop: self.state.open_loop, newly_distrusted: 0 }
     }
 
     /// True when the source is done (or abandoned after a fault and the stop is complete).
@@ -253,11 +388,15 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         &self.source
     }
 
-    /// Clears a latched fault. The plan stays abandoned; the crane holds where it stopped.
+    /// Clears a latched fault and the distrust. The plan stays abandoned; the crane holds where it
+    /// stopped.
     pub fn reset(&mut self) {
         self.state.fault = None;
+        self.state.distrusted = 0;
+        self.state.open_loop = 0;
         self.state.off_track = [0; 3];
         self.state.unchanged = [0; 5];
+        self.state.excited = [0; 2];
         self.state.lost = [0; 5];
     }
 
@@ -265,6 +404,18 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         if self.state.fault.is_none() {
             self.state.fault = Some(Fault { kind, channel, sample: self.state.k, value });
         }
+        // A swing beyond its limit or a reference near the end is no sensor fault.
+        if matches!(kind, FaultKind::SwingLimit | FaultKind::WorkspaceLimit) {
+            return;
+        }
+        self.state.distrusted |= 1 << channel;
+        if channel < 3 && POSITION_FAULTS.contains(&kind) {
+            self.state.open_loop |= 1 << channel;
+        }
+    }
+
+    fn trusted(&self, channel: usize) -> bool {
+        self.state.distrusted & (1 << channel) == 0
     }
 
     fn check_measurement(&mut self, m: &Measurement, ts: f64) {
@@ -273,6 +424,9 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         let ws = [c.workspace.x, c.workspace.y, c.workspace.l];
         for i in 0..5 {
             let v = y[i];
+            if !self.trusted(i) {
+                continue;
+            }
             let stale = m.stale & (1 << i) != 0;
             if stale {
                 self.state.lost[i] += 1;
@@ -297,6 +451,19 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                     self.state.unchanged[i] = self.state.unchanged[i].saturating_add(1);
                 } else {
                     self.state.unchanged[i] = 0;
+                    if i >= 3 {
+                        self.state.accel_at_change[i - 3] = self.state.accel[i - 3];
+                        self.state.axis_moved[i - 3] = false;
+                        self.state.excited[i - 3] = 0;
+                    } else if i < 2 {
+                        self.state.axis_moved[i] = true;
+                    }
+                }
+                if i < 3 {
+                    // First-order filter of the measured speed, time constant 0.1 s.
+                    let a = (ts / 0.1).min(1.0);
+                    let s = &mut self.state.speed[i];
+                    *s += a * ((v - self.state.previous[i]) / ts - *s);
                 }
             }
             if i < 3 {
@@ -316,27 +483,56 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         self.state.have_previous = true;
     }
 
-    fn check_frozen(&mut self, reference: &[[f64; 2]; 3], ts: f64) {
+    fn check_frozen(&mut self, m: &Measurement, reference: &Reference, ts: f64) {
         let c = self.config;
-        let accelerating =
-            libm::fabs(self.state.accel[0]).max(libm::fabs(self.state.accel[1])) >= c.frozen_accel;
-        let moving_zone = accelerating && matches!(self.state.zone, Zone::Accelerating | Zone::Decelerating);
-        for i in 0..5 {
-            let must_change = if i < 3 { libm::fabs(reference[i][1]) > 0.02 } else { moving_zone };
-            if !must_change {
-                if i < 3 {
-                    self.state.unchanged[i] = 0;
-                }
+        // The voltage held over the last sample must have moved a healthy axis: integrate the
+        // drive's first-order response to it over the samples in which the reading did not
+        // change, and compare with the encoder's resolution.
+        for i in 0..3 {
+            let d = c.drive[i];
+            if d.force_per_volt <= 0.0 || !self.trusted(i) || m.stale & (1 << i) != 0 {
                 continue;
             }
-            let limit = if i < 3 { c.frozen_time[0] } else { c.frozen_time[1] };
-            if self.state.unchanged[i] as f64 * ts >= limit {
-                self.latch(FaultKind::Frozen, i, self.state.unchanged[i] as f64 * ts);
+            let a = (ts * d.damping / d.mass).min(1.0);
+            let v = &mut self.state.model_speed[i];
+            *v += a * (d.steady_speed(self.state.last_volts[i]) - *v);
+            if self.state.unchanged[i] == 0 {
+                self.state.expected_travel[i] = 0.0;
+                continue;
+            }
+            self.state.expected_travel[i] += libm::fabs(*v) * ts;
+            if self.state.expected_travel[i] >= c.frozen_counts * c.resolution[i] {
+                self.latch(FaultKind::Frozen, i, self.state.expected_travel[i]);
             }
         }
-        if !moving_zone {
-            self.state.unchanged[3] = 0;
-            self.state.unchanged[4] = 0;
+        for i in 0..5 {
+            if !self.trusted(i) {
+                continue;
+            }
+            let must_change = if i < 3 {
+                libm::fabs(reference[i][1]) > 0.02
+            } else {
+                // The equilibrium of the pendulum moved by `Δa/g`, several counts, and the
+                // trolley axis that carries it moved: the angle cannot have stayed put.
+                let j = i - 3;
+                self.state.axis_moved[j]
+                    && libm::fabs(self.state.accel[j] - self.state.accel_at_change[j]) >= c.frozen_accel
+            };
+            // Samples the channel has had to change and has not: a position since its reference
+            // moves, an angle since its equilibrium moved.
+            let waiting = if i < 3 { &mut self.state.unchanged[i] } else { &mut self.state.excited[i - 3] };
+            if !must_change {
+                *waiting = 0;
+                continue;
+            }
+            if i >= 3 {
+                *waiting = waiting.saturating_add(1);
+            }
+            let waited = *waiting as f64 * ts;
+            let limit = if i < 3 { c.frozen_time[0] } else { c.frozen_time[1] };
+            if waited >= limit {
+                self.latch(FaultKind::Frozen, i, waited);
+            }
         }
     }
 
@@ -363,13 +559,14 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
     pub fn step(&mut self, measurement: &Measurement) -> StepOutput {
         let ts = self.ts;
         let had_fault = self.state.fault.is_some();
+        let distrusted_before = self.state.distrusted;
         self.check_measurement(measurement, ts);
         let reference = self.method.reference();
-        self.check_frozen(&reference, ts);
+        self.check_frozen(measurement, &reference, ts);
         let mut m = *measurement;
         let mut progress = Default::default();
         let mut source_ran = false;
-        let (stop, at_rest) = brake(&reference, self.stop_limits(), ts);
+        let (stop, references_at_rest) = brake(&reference, self.stop_limits(), ts);
         let mut command = stop;
         if self.state.fault.is_none() && !self.state.stopped {
             let p = self.source.next(&reference);
@@ -380,14 +577,15 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 progress = p.progress;
             }
         }
-        if let Some(f) = self.state.fault {
-            // The faulty channel is not trusted from now on.
-            m.stale |= 1 << f.channel;
-        }
-        let volts = self.method.step(&m, &command);
+        // Distrusted channels bring the method no information from now on.
+        m.stale |= self.state.distrusted;
+        let mut volts = self.method.step(&m, &command);
         // Follow check after the step (it uses x_rm[k] and y[k]).
         let y = measurement.to_array();
         for i in 0..3 {
+            if !self.trusted(i) {
+                continue;
+            }
             let e = reference[i][0] - y[i];
             if y[i].is_finite() && libm::fabs(e) > self.config.follow_error[i] {
                 self.state.off_track[i] += 1;
@@ -398,12 +596,27 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 self.state.off_track[i] = 0;
             }
         }
+        // Axes that cannot be held in closed loop: the safe open-loop action, never driven.
+        for i in 0..3 {
+            if self.state.open_loop & (1 << i) != 0 {
+                volts[i] = self.config.hold_volts[i];
+            }
+        }
+        self.state.last_volts = volts;
         let stopping = command.zone == Zone::Stopping;
-        let stop_complete_now = had_fault && !self.state.stopped && stopping && at_rest;
+        let closed_at_rest = (0..3)
+            .filter(|i| self.state.open_loop & (1 << i) == 0)
+            .all(|i| libm::fabs(self.state.speed[i]) <= self.config.rest_speed);
+        if had_fault && stopping && references_at_rest && closed_at_rest {
+            self.state.at_rest = self.state.at_rest.saturating_add(1);
+        } else {
+            self.state.at_rest = 0;
+        }
+        let stop_complete_now =
+            !self.state.stopped && self.state.at_rest as f64 * ts >= self.config.rest_time.max(ts) - 1e-12;
         if stop_complete_now {
             self.state.stopped = true;
         }
-        self.state.zone = command.zone;
         self.state.accel = [command.accel[0], command.accel[1]];
         self.state.source_ran = source_ran && !stopping;
         self.state.k += 1;
@@ -417,15 +630,33 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
             fault: self.state.fault,
             fault_detected_now: !had_fault && self.state.fault.is_some(),
             stop_complete_now,
+            stop: StopState {
+                distrusted: self.state.distrusted,
+                open_loop: self.state.open_loop,
+                newly_distrusted: self.state.distrusted & !distrusted_before,
+            },
         }
     }
 }
+
+const DISTRUSTED: Signal = Signal::new(
+    "distrusted",
+    "-",
+    "bit mask of channels x, y, l, theta_x, theta_y the supervisor no longer trusts",
+);
+const OPEN_LOOP: Signal = Signal::new(
+    "open_loop",
+    "-",
+    "bit mask of axes x, y, l held by the open-loop fallback (motor off, hoist holding)",
+);
 
 impl<M: ControlMethod, R: ReferenceSource> Control for Supervisor<M, R> {
     fn step(&mut self, measurement: &Measurement) -> StepOutput {
         Supervisor::step(self, measurement)
     }
     fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
+        f(&DISTRUSTED, Value::Int(self.state.distrusted as i64));
+        f(&OPEN_LOOP, Value::Int(self.state.open_loop as i64));
         if self.state.source_ran {
             self.source.visit(f);
         } else {

@@ -20,8 +20,18 @@ pub enum EventKind {
     MotorFaultInjected(MotorFault),
     /// The supervisor latched a fault.
     FaultDetected(Fault),
-    /// The controlled stop is complete.
-    StopComplete,
+    /// A channel failed a check after the first fault and is not trusted from then on.
+    ChannelDistrusted {
+        /// 0..5: `x, y, l, θx, θy`.
+        channel: usize,
+        /// Its axis went to the open-loop fallback.
+        open_loop: bool,
+    },
+    /// The controlled stop is complete: references at rest, closed-loop axes measured at rest.
+    StopComplete {
+        /// Axes (bits `x, y, l`) in the open-loop fallback, whose rest is not measured.
+        open_loop: u8,
+    },
     /// A decelerating zone was re-planned longer than planned (section 5).
     ReplanExtended {
         /// Index of the move (from 0).
@@ -64,7 +74,8 @@ impl EventKind {
         match self {
             EventKind::SensorFaultInjected(_) | EventKind::MotorFaultInjected(_) => "fault_injected",
             EventKind::FaultDetected(_) => "fault_detected",
-            EventKind::StopComplete => "stop_complete",
+            EventKind::ChannelDistrusted { .. } => "channel_distrusted",
+            EventKind::StopComplete { .. } => "stop_complete",
             EventKind::ReplanExtended { .. } => "replan_extended",
             EventKind::EndStop { .. } => "end_stop",
             EventKind::End { .. } => "end",
@@ -85,7 +96,31 @@ impl fmt::Display for EventKind {
                 write!(f, "motor {} {:?} (limit {} V)", AXES[m.motor], m.kind, m.limit)
             }
             EventKind::FaultDetected(fault) => write!(f, "{fault}"),
-            EventKind::StopComplete => f.write_str("references at rest, load held"),
+            EventKind::ChannelDistrusted { channel, open_loop } => write!(
+                f,
+                "{} not trusted from now on{}",
+                CHANNELS[*channel],
+                if *open_loop { "; its axis falls back to open loop (motor off, hoist holding)" } else { "" }
+            ),
+            EventKind::StopComplete { open_loop } => {
+                let names = |want: bool| {
+                    AXES.iter()
+                        .enumerate()
+                        .filter(|(i, _)| (open_loop & (1 << i) != 0) == want)
+                        .map(|(_, a)| *a)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                write!(f, "references at rest; measured at rest: {}", names(false))?;
+                if *open_loop != 0 {
+                    write!(
+                        f,
+                        "; open loop, not measured (encoder not trusted or axis not following): {}",
+                        names(true)
+                    )?;
+                }
+                Ok(())
+            }
             EventKind::ReplanExtended { move_index, replan: r, ts } => write!(
                 f,
                 "move {}: decelerating zone {:.2} s -> {:.2} s ({}{}), {} cycles",

@@ -634,7 +634,8 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         None => Faults::default(),
     };
     let sensors_model = crane_model::Sensors::new(sensors, &plant.params).map_err(|e| ctx.param("", e))?;
-    let mut supervisor = SupervisorConfig::new(plant.workspace, limits, sensors_model.resolution());
+    let mut supervisor = SupervisorConfig::new(plant.workspace, limits, sensors_model.resolution())
+        .with_crane(&controller.params);
     if let Some(s) = &f.supervisor {
         let set = |d: &mut f64, v: Option<f64>| {
             if let Some(v) = v {

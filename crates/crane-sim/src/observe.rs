@@ -269,7 +269,7 @@ impl Observer for EventLog {
                         stopped_at: None,
                     })
                 }
-                EventKind::StopComplete => {
+                EventKind::StopComplete { .. } => {
                     if let Some(f) = &mut self.fault {
                         f.stopped_at = Some(e.t);
                     }

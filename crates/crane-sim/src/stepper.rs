@@ -58,13 +58,19 @@ impl<'a> Stepper<'a> {
         let measurement = self.io.read(t)?;
         self.io.drain_events(&mut self.events);
         let out = self.control.step(&measurement);
+        let mut newly = out.stop.newly_distrusted;
         if out.fault_detected_now {
             if let Some(f) = out.fault {
                 self.events.push(Event { t, kind: EventKind::FaultDetected(f) });
+                newly &= !(1 << f.channel);
             }
         }
+        for channel in (0..5).filter(|c| newly & (1 << c) != 0) {
+            let open_loop = channel < 3 && out.stop.open_loop & (1 << channel) != 0;
+            self.events.push(Event { t, kind: EventKind::ChannelDistrusted { channel, open_loop } });
+        }
         if out.stop_complete_now {
-            self.events.push(Event { t, kind: EventKind::StopComplete });
+            self.events.push(Event { t, kind: EventKind::StopComplete { open_loop: out.stop.open_loop } });
         }
         if let (Some(r), Some(move_index)) = (out.replan, out.move_index) {
             if r.extended() {

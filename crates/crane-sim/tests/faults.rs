@@ -54,7 +54,7 @@ fn assert_controlled_stop(r: &RunResult, m: &Metrics) {
     );
     assert_eq!(m.fault.as_ref().unwrap().stopped_at_s, Some(stop));
     assert!(r.events.iter().any(|e| matches!(e.kind, EventKind::FaultDetected(_))));
-    assert!(r.events.iter().any(|e| e.kind == EventKind::StopComplete));
+    assert!(r.events.iter().any(|e| matches!(e.kind, EventKind::StopComplete { .. })));
 }
 
 #[test]
@@ -89,10 +89,19 @@ fn a_nan_on_the_x_encoder_is_detected_within_one_sample_and_stops_the_crane() {
     assert_eq!(f.fault.channel, 0);
     assert!(f.detected_at - 1.5 < 0.01 + 1e-9, "detected at {}", f.detected_at);
     assert_controlled_stop(&r, &m);
-    // Dead reckoning on x keeps the trolley near where the reference stopped.
+    // Without its encoder x cannot be held in closed loop: its motor is switched off and the
+    // drive's damping stops the trolley within about v·J_e/B_e (0.15 m/s · 0.078 s = 12 mm),
+    // while y and the hoist are braked and held in closed loop.
+    let t = col(&r, "t");
+    let k = t.iter().position(|&t| t >= f.detected_at).unwrap();
     let last = r.log.rows() - 1;
-    let (x, x_ref) = (r.log.at(last, "x"), r.log.at(last, "x_ref"));
-    assert!((x - x_ref).abs() < 0.02, "{x} vs {x_ref}");
+    let (x0, v0, x1) = (r.log.at(k, "x"), r.log.at(k, "vx"), r.log.at(last, "x"));
+    let p = crane_model::CraneParams::default();
+    let coast = v0.abs() * p.x.inertia / p.x.damping;
+    assert!((x1 - x0).abs() <= coast * 1.2 + 1e-3, "coasted {} m, bound {coast} m", x1 - x0);
+    assert!(col(&r, "u_x")[k..].iter().all(|&u| u == 0.0), "x motor off after the detection");
+    assert_eq!(r.log.at(last, "open_loop"), 1.0, "x in open loop");
+    assert!(r.events.iter().any(|e| matches!(e.kind, EventKind::StopComplete { open_loop: 1 })));
 }
 
 #[test]
@@ -101,7 +110,10 @@ fn a_frozen_swing_encoder_during_a_fast_move_is_detected_and_the_swing_stays_bou
     let f = r.fault.unwrap();
     assert_eq!(f.fault.kind.name(), "frozen", "{:?}", f.fault);
     assert_eq!(f.fault.channel, 3);
-    assert!(f.detected_at < 2.0, "detected at {}", f.detected_at);
+    // While the trolley accelerates steadily a still angle is possible (the load hangs at its
+    // tilted equilibrium); at 2 s the acceleration ends, the equilibrium moves by 0.44° (five
+    // counts), and an angle that then stays put for `frozen_time` = 1 s is frozen.
+    assert!(f.detected_at >= 2.0 && f.detected_at <= 3.0 + 1e-9, "detected at {}", f.detected_at);
     assert_controlled_stop(&r, &m);
     let after = m.fault.as_ref().unwrap().max_swing_after_deg;
     assert!(after < 5.0, "swing after the stop {after} deg");
@@ -111,7 +123,9 @@ fn a_frozen_swing_encoder_during_a_fast_move_is_detected_and_the_swing_stays_bou
 fn a_dead_hoist_motor_is_detected_and_the_trolley_stops() {
     let (r, m) = fast_with("[[faults.motor]]\nmotor = \"l\"\nkind = \"dead\"\nstart = 0.5\n");
     let f = r.fault.unwrap();
-    assert_eq!(f.fault.kind.name(), "not_following", "{:?}", f.fault);
+    // A dead motor and a frozen encoder look alike from the measurements: the reading does not
+    // change while the reference moves.
+    assert!(["not_following", "frozen"].contains(&f.fault.kind.name()), "{:?}", f.fault);
     assert_eq!(f.fault.channel, 2);
     assert_controlled_stop(&r, &m);
     assert!(r.events.iter().any(|e| matches!(e.kind, EventKind::MotorFaultInjected(f) if f.motor == 2)));

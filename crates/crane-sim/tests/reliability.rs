@@ -1,0 +1,213 @@
+//! Where users go: ordinary moves anywhere in the workspace never fault and end within 1 mm, and
+//! under any combination of faults the stop holds, checked on the true plant state.
+
+use crane_sim::events::EventKind;
+use crane_sim::run::RunResult;
+use crane_sim::{parse, run};
+use proptest::prelude::*;
+
+/// A move: target and rope lengths.
+#[derive(Clone, Debug)]
+struct MoveSpec {
+    to: [f64; 2],
+    rope_lift: f64,
+    rope_end: f64,
+}
+
+/// Moves of every kind from `from`: single-axis, hoist only, diagonal, short, long.
+fn a_move(from: [f64; 2]) -> impl Strategy<Value = MoveSpec> {
+    let rope = 0.08f64..0.6;
+    (0usize..6, 0.05f64..0.67, 0.05f64..0.83, 0.0005f64..0.005, rope.clone(), rope).prop_map(
+        move |(kind, x, y, short, lift, end)| {
+            let to = match kind {
+                0 => [x, from[1]],                                                       // x only
+                1 => [from[0], y],                                                       // y only
+                2 => from,                                                               // hoist only
+                3 => [(from[0] + short).min(0.67), from[1] - short.min(from[1] - 0.05)], // short
+                4 => [if from[0] < 0.36 { 0.67 } else { 0.05 }, if from[1] < 0.44 { 0.83 } else { 0.05 }], // long
+                _ => [x, y], // anywhere
+            };
+            MoveSpec { to, rope_lift: lift, rope_end: end }
+        },
+    )
+}
+
+fn plan_text(start: [f64; 3], moves: &[MoveSpec], ideal: bool) -> String {
+    let mut s = format!("[trajectory]\nstart = [{}, {}, {}]\ndwell = 2.0\n", start[0], start[1], start[2]);
+    for m in moves {
+        s.push_str(&format!(
+            "[[trajectory.moves]]\nto = [{}, {}]\nrope_lift = {}\nrope_end = {}\n",
+            m.to[0], m.to[1], m.rope_lift, m.rope_end
+        ));
+    }
+    s.push_str(&format!("[sensors]\nideal = {ideal}\n"));
+    s
+}
+
+fn plans() -> impl Strategy<Value = (String, usize)> {
+    (0.05f64..0.67, 0.05f64..0.83, 0.08f64..0.6, any::<bool>(), 1usize..4).prop_flat_map(
+        |(x, y, l, ideal, n)| {
+            // Each move starts where the last ended; draw them from the start for simplicity.
+            prop::collection::vec(a_move([x, y]), n).prop_map(move |mut ms| {
+                // Chain the single-axis kinds from the previous target.
+                let mut from = [x, y];
+                for m in &mut ms {
+                    if m.to[0] == m.to[0] && (m.to[1] - y).abs() < 1e-12 && (m.to[0] - x).abs() > 1e-12 {
+                        m.to[1] = from[1];
+                    }
+                    from = m.to;
+                }
+                (plan_text([x, y, l], &ms, ideal), ms.len())
+            })
+        },
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+
+    #[test]
+    fn ordinary_moves_anywhere_never_fault_and_end_within_a_millimetre((text, n) in plans()) {
+        let exp = match parse(&text, "moves.toml", "moves") {
+            Ok(e) => e,
+            // A plan the planner refuses says why; it is not a fault.
+            Err(e) => { prop_assert!(e.to_string().starts_with("moves.toml"), "{e}"); return Ok(()); }
+        };
+        let r = run(&exp).unwrap();
+        prop_assert!(r.fault.is_none(), "{text}\nfault {:?}", r.fault);
+        prop_assert_eq!(r.moves.len(), n);
+        for (i, m) in r.moves.iter().enumerate() {
+            let e = m.final_error.unwrap_or([f64::NAN; 3]);
+            prop_assert!(e.iter().all(|e| e.abs() <= 1e-3), "{text}\nmove {}: final error {:?} m", i + 1, e);
+        }
+        prop_assert_eq!(r.metrics.end_stops, 0);
+    }
+}
+
+#[test]
+fn single_axis_moves_of_the_issue_do_not_fault() {
+    for to in ["[0.4, 0.1]", "[0.1, 0.6]", "[0.1, 0.1]"] {
+        for ideal in [false, true] {
+            let text = format!(
+                "[trajectory]\nstart = [0.1, 0.1, 0.3]\n[[trajectory.moves]]\nto = {to}\nrope_lift = 0.2\n[sensors]\nideal = {ideal}\n"
+            );
+            let r = run(&parse(&text, "one.toml", "one").unwrap()).unwrap();
+            assert!(r.fault.is_none(), "to {to}, ideal {ideal}: {:?}", r.fault);
+            let e = r.moves[0].final_error.unwrap();
+            assert!(e.iter().all(|e| e.abs() < 1e-3), "to {to}: {e:?}");
+        }
+    }
+}
+
+const FAST_ONE_TRIP: &str = "[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n";
+
+/// Invariants of a stop on the true plant state.
+fn assert_stop_holds(r: &RunResult, what: &str) {
+    let Some(f) = r.fault else {
+        // Nothing detected (a drift, a single lost sample): no end stop all the same.
+        assert_eq!(r.metrics.end_stops, 0, "{what}: end stop without a detected fault");
+        return;
+    };
+    let log = &r.log;
+    let t = log.real("t").unwrap();
+    let k0 = t.iter().position(|&t| t >= f.detected_at).unwrap();
+    // Speed limits: the plan's v_max, a_max and the hoist's 0.1 m/s. The hoist tracks its
+    // reference at the limit with a little overshoot, hence 10 %.
+    for (axis, limit) in [("vx", 0.3), ("vy", 0.3), ("vl", 0.11)] {
+        let v = log.real(axis).unwrap();
+        let worst = v[k0..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!(
+            worst <= limit,
+            "{what}: {axis} reached {worst} m/s after the detection at {}",
+            f.detected_at
+        );
+    }
+    assert!(
+        !r.events.iter().any(|e| e.t >= f.detected_at && matches!(e.kind, EventKind::EndStop { .. })),
+        "{what}: an end stop after the detection: {:?}",
+        r.events
+    );
+    assert!(f.stopped_at.is_some(), "{what}: the stop never completed");
+    // The motion decays: at the end every axis is still.
+    let last = log.rows() - 1;
+    for axis in ["vx", "vy", "vl"] {
+        assert!(log.at(last, axis).abs() < 0.005, "{what}: {axis} = {} at the end", log.at(last, axis));
+    }
+    for u in ["u_x", "u_y", "u_l"] {
+        assert!(log.real(u).unwrap().iter().all(|u| u.is_finite() && u.abs() <= 24.0), "{what}: {u}");
+    }
+}
+
+fn fault_spec() -> impl Strategy<Value = String> {
+    let sensor = (
+        prop::sample::select(vec!["x", "y", "l", "theta_x", "theta_y"]),
+        prop::sample::select(vec!["nan", "inf", "spike", "frozen", "lost"]),
+        0.2f64..9.0,
+        prop::option::of(0.01f64..5.0),
+        -0.05f64..0.05,
+    )
+        .prop_map(|(c, k, start, d, amount)| {
+            let mut s = format!("[[faults.sensor]]\nchannel = \"{c}\"\nkind = \"{k}\"\nstart = {start}\n");
+            if let Some(d) = d {
+                s.push_str(&format!("duration = {d}\n"));
+            }
+            if k == "spike" {
+                s.push_str(&format!("amount = {}\n", if amount.abs() < 0.01 { 0.02 } else { amount }));
+            }
+            s
+        });
+    let motor = (prop::sample::select(vec!["x", "y", "l"]), any::<bool>(), 0.2f64..9.0, 0.0f64..12.0)
+        .prop_map(|(m, dead, start, limit)| {
+            if dead {
+                format!("[[faults.motor]]\nmotor = \"{m}\"\nkind = \"dead\"\nstart = {start}\n")
+            } else {
+                format!(
+                    "[[faults.motor]]\nmotor = \"{m}\"\nkind = \"limit\"\nstart = {start}\nlimit = {limit}\n"
+                )
+            }
+        });
+    prop_oneof![3 => sensor, 1 => motor]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 160, ..ProptestConfig::default() })]
+
+    #[test]
+    fn under_any_combination_of_faults_the_stop_holds(faults in prop::collection::vec(fault_spec(), 1..6)) {
+        let text = format!("{FAST_ONE_TRIP}{}", faults.concat());
+        let exp = parse(&text, "faults.toml", "faults").unwrap();
+        let r = run(&exp).unwrap();
+        assert_stop_holds(&r, &text);
+    }
+}
+
+#[test]
+fn the_multiple_fault_cases_of_the_issue_hold() {
+    let frozen =
+        |c: &str, t: f64| format!("[[faults.sensor]]\nchannel = \"{c}\"\nkind = \"frozen\"\nstart = {t}\n");
+    let all_frozen: String = ["x", "y", "l", "theta_x", "theta_y"].iter().map(|c| frozen(c, 3.0)).collect();
+    let overlapping: String =
+        [("x", "nan", 1.0), ("y", "frozen", 1.2), ("l", "lost", 1.4), ("theta_x", "inf", 1.6)]
+            .iter()
+            .map(|(c, k, t)| format!("[[faults.sensor]]\nchannel = \"{c}\"\nkind = \"{k}\"\nstart = {t}\n"))
+            .collect();
+    for (name, faults) in [
+        ("y and l frozen", format!("{}{}", frozen("y", 3.0), frozen("l", 3.0))),
+        ("all frozen", all_frozen),
+        ("overlapping", overlapping),
+    ] {
+        let text = format!("{FAST_ONE_TRIP}{faults}");
+        let r = run(&parse(&text, "f.toml", "f").unwrap()).unwrap();
+        assert_stop_holds(&r, name);
+        // The frozen y encoder is found during the move (its reference moves) and y falls back to
+        // open loop; l, whose reference is at rest once the stop began, is held where it is.
+        let last = r.log.rows() - 1;
+        let open = r.log.at(last, "open_loop") as u8;
+        if name != "overlapping" {
+            assert!(open & 0b010 != 0, "{name}: y in open loop ({open:b})");
+        } else {
+            // x (NaN) and l (lost) fail their checks too: every failed channel is distrusted.
+            assert_eq!(open & 0b101, 0b101, "{name}: x and l in open loop ({open:b})");
+        }
+    }
+}
