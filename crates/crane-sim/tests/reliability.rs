@@ -14,22 +14,24 @@ struct MoveSpec {
     rope_end: f64,
 }
 
-/// Moves of every kind from `from`: single-axis, hoist only, diagonal, short, long.
-fn a_move(from: [f64; 2]) -> impl Strategy<Value = MoveSpec> {
-    let rope = 0.08f64..0.6;
-    (0usize..6, 0.05f64..0.67, 0.05f64..0.83, 0.0005f64..0.005, rope.clone(), rope).prop_map(
-        move |(kind, x, y, short, lift, end)| {
-            let to = match kind {
-                0 => [x, from[1]],                                                       // x only
-                1 => [from[0], y],                                                       // y only
-                2 => from,                                                               // hoist only
-                3 => [(from[0] + short).min(0.67), from[1] - short.min(from[1] - 0.05)], // short
-                4 => [if from[0] < 0.36 { 0.67 } else { 0.05 }, if from[1] < 0.44 { 0.83 } else { 0.05 }], // long
-                _ => [x, y], // anywhere
-            };
-            MoveSpec { to, rope_lift: lift, rope_end: end }
-        },
-    )
+/// What kind of move, and its random numbers.
+type Draw = (usize, f64, f64, f64, f64, f64);
+
+/// Moves of every kind: single-axis, hoist only, diagonal, short, long, anywhere.
+fn a_move() -> impl Strategy<Value = Draw> {
+    (0usize..6, 0.05f64..0.67, 0.05f64..0.83, 0.0005f64..0.005, 0.08f64..0.6, 0.08f64..0.6)
+}
+
+/// The target of a drawn move from `from`.
+fn target(from: [f64; 2], (kind, x, y, short, _, _): Draw) -> [f64; 2] {
+    match kind {
+        0 => [x, from[1]],                                               // x only
+        1 => [from[0], y],                                               // y only
+        2 => from,                                                       // hoist only
+        3 => [(from[0] + short).min(0.67), (from[1] - short).max(0.05)], // short
+        4 => [if from[0] < 0.36 { 0.67 } else { 0.05 }, if from[1] < 0.44 { 0.83 } else { 0.05 }], // long
+        _ => [x, y],                                                     // anywhere
+    }
 }
 
 fn plan_text(start: [f64; 3], moves: &[MoveSpec], ideal: bool) -> String {
@@ -45,26 +47,24 @@ fn plan_text(start: [f64; 3], moves: &[MoveSpec], ideal: bool) -> String {
 }
 
 fn plans() -> impl Strategy<Value = (String, usize)> {
-    (0.05f64..0.67, 0.05f64..0.83, 0.08f64..0.6, any::<bool>(), 1usize..4).prop_flat_map(
-        |(x, y, l, ideal, n)| {
-            // Each move starts where the last ended; draw them from the start for simplicity.
-            prop::collection::vec(a_move([x, y]), n).prop_map(move |mut ms| {
-                // Chain the single-axis kinds from the previous target.
-                let mut from = [x, y];
-                for m in &mut ms {
-                    if m.to[0] == m.to[0] && (m.to[1] - y).abs() < 1e-12 && (m.to[0] - x).abs() > 1e-12 {
-                        m.to[1] = from[1];
-                    }
-                    from = m.to;
-                }
-                (plan_text([x, y, l], &ms, ideal), ms.len())
-            })
-        },
-    )
+    (0.05f64..0.67, 0.05f64..0.83, 0.08f64..0.6, any::<bool>(), prop::collection::vec(a_move(), 1..4))
+        .prop_map(|(x, y, l, ideal, draws)| {
+            // Each move starts where the last one ended.
+            let mut from = [x, y];
+            let moves: Vec<MoveSpec> = draws
+                .iter()
+                .map(|d| {
+                    let to = target(from, *d);
+                    from = to;
+                    MoveSpec { to, rope_lift: d.4, rope_end: d.5 }
+                })
+                .collect();
+            (plan_text([x, y, l], &moves, ideal), moves.len())
+        })
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
     #[test]
     fn ordinary_moves_anywhere_never_fault_and_end_within_a_millimetre((text, n) in plans()) {
@@ -170,7 +170,7 @@ fn fault_spec() -> impl Strategy<Value = String> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 160, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 500, ..ProptestConfig::default() })]
 
     #[test]
     fn under_any_combination_of_faults_the_stop_holds(faults in prop::collection::vec(fault_spec(), 1..6)) {
