@@ -1,7 +1,9 @@
 //! `crane`: runs the experiments of Khatamianfar & Savkin (2019) on the simulated crane and shows
 //! what happened: logs, metrics, figures.
 //!
-//! Exit codes: 0 success, 2 bad input (message on stderr), 1 anything else.
+//! Exit codes: 0 success; 2 bad input (message on stderr); 3 the run was simulated and its
+//! outputs written, but the crane did not complete the plan (a fault stop, an end stop); 1
+//! anything else. A closed standard output (`crane ... | head`) ends the command quietly.
 
 mod plots;
 mod report;
@@ -106,11 +108,41 @@ fn method_arg(s: &str) -> Result<&'static MethodSpec, String> {
     methods::find(s).ok_or_else(|| format!("`{s}`: must be one of {}", methods::names()))
 }
 
-/// Failure: bad input (exit 2) or anything else (exit 1).
+/// Failure: bad input (exit 2), a run the crane did not complete (exit 3), a closed standard
+/// output (quiet, exit 0) or anything else (exit 1).
 pub(crate) enum Failure {
     BadInput(String),
+    Incomplete(String),
+    ClosedPipe,
     Other(String),
 }
+
+/// Writes to standard output; a closed pipe or a full disk is a [`Failure`], never a panic.
+pub(crate) fn emit(text: &str) -> Result<(), Failure> {
+    use std::io::Write as _;
+    let mut o = std::io::stdout().lock();
+    o.write_all(text.as_bytes()).and_then(|_| o.flush()).map_err(|e| match e.kind() {
+        std::io::ErrorKind::BrokenPipe => Failure::ClosedPipe,
+        _ => Failure::Other(format!("writing to standard output: {e}")),
+    })
+}
+
+/// `print!` that returns a [`Failure`] instead of panicking.
+macro_rules! out {
+    ($($a:tt)*) => { $crate::emit(&format!($($a)*))? };
+}
+/// `println!` that returns a [`Failure`] instead of panicking.
+macro_rules! outln {
+    ($($a:tt)*) => { $crate::emit(&format!("{}\n", format!($($a)*)))? };
+}
+/// `eprintln!` that ignores a closed standard error.
+macro_rules! errln {
+    ($($a:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($a)*);
+    }};
+}
+pub(crate) use outln;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -137,13 +169,17 @@ fn main() -> ExitCode {
         }
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) | Err(Failure::ClosedPipe) => ExitCode::SUCCESS,
         Err(Failure::BadInput(m)) => {
-            eprintln!("error: {m}");
+            errln!("error: {m}");
             ExitCode::from(2)
         }
+        Err(Failure::Incomplete(m)) => {
+            errln!("{m}");
+            ExitCode::from(3)
+        }
         Err(Failure::Other(m)) => {
-            eprintln!("error: {m}");
+            errln!("error: {m}");
             ExitCode::from(1)
         }
     }
@@ -199,10 +235,20 @@ fn run_one(exp: &Experiment, out: Option<PathBuf>, json: bool) -> Result<(), Fai
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", exp.name, m.method)));
     let files = write_run(&dir, exp, &r, &m)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&m).map_err(|e| Failure::Other(e.to_string()))?);
+        outln!("{}", serde_json::to_string_pretty(&m).map_err(|e| Failure::Other(e.to_string()))?);
     } else {
-        print!("{}", report::single(exp, &m, &r));
-        println!("outputs in {}: {}", dir.display(), file_names(&files));
+        out!("{}", report::single(exp, &m, &r));
+        outln!("outputs in {}: {}", dir.display(), file_names(&files));
+    }
+    if m.outcome != "completed" {
+        return Err(Failure::Incomplete(format!(
+            "{}: the crane did not complete the plan ({}; {} of {} moves); see {}",
+            exp.name,
+            m.outcome,
+            m.moves_completed,
+            m.moves,
+            dir.join("events.csv").display()
+        )));
     }
     Ok(())
 }
@@ -239,7 +285,7 @@ fn compare(
         let e = with_method(exp.clone(), Some(spec))?;
         let (r, m) = simulate(&e)?;
         if !json {
-            eprintln!("method {:>5}: simulated {:.1} s", spec.name, m.duration_s);
+            errln!("method {:>5}: simulated {:.1} s", spec.name, m.duration_s);
         }
         write_run(&dir.join(spec.name), &e, &r, &m)?;
         runs.push((spec.name, r, m));
@@ -259,11 +305,11 @@ fn compare(
     let p = dir.join("comparison.txt");
     write_atomic(&p, table.as_bytes()).map_err(|e| Failure::Other(format!("{}: {e}", p.display())))?;
     if json {
-        println!("{json_text}");
+        outln!("{json_text}");
     } else {
-        print!("{table}");
+        out!("{table}");
         let subdirs: Vec<String> = runs.iter().map(|(s, _, _)| format!("{s}/")).collect();
-        println!(
+        outln!(
             "outputs in {}: {} (log.csv, log.json, metrics.json, figures), {}, compare.json, comparison.txt",
             dir.display(),
             subdirs.join(", "),
@@ -276,7 +322,7 @@ fn compare(
 fn check(exp: &Experiment) -> Result<(), Failure> {
     // Loading already validated everything; this prints what was checked.
     let text = report::check(exp).map_err(Failure::BadInput)?;
-    print!("{text}");
+    out!("{text}");
     Ok(())
 }
 
@@ -293,7 +339,7 @@ fn replay_one(
     let mut e = cfg.apply(exp, &draw, seed).map_err(Failure::Other)?;
     e.name = format!("{}-sweep-{seed}-{index}", exp.name);
     if !json {
-        eprintln!("replaying run {index} of seed {seed}: {draw:?}");
+        errln!("replaying run {index} of seed {seed}: {draw:?}");
     }
     run_one(&e, out, json)
 }

@@ -11,10 +11,10 @@ use crane_sim::sweep::{csv_row, key_figures, run_one, summarize, SweepConfig, Sw
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::{plots, Failure};
+use crate::{outln, plots, Failure};
 
-/// Largest sweep.
-const MAX_RUNS: u64 = 10_000_000;
+/// Largest sweep: its results are kept in memory until written.
+const MAX_RUNS: u64 = 1_000_000;
 
 pub fn sweep(
     exp: &Experiment,
@@ -91,9 +91,9 @@ pub fn sweep(
         plots::histogram(&dir.join(file), &t, label, &v, 40).map_err(Failure::Other)?;
     }
     if json {
-        println!("{text}");
+        outln!("{text}");
     } else {
-        println!(
+        outln!(
             "{}: {} of {} runs in {:.1} s ({:.0} runs/s), seed {seed}, method {scenario}",
             exp.name,
             summary.runs_done,
@@ -101,20 +101,32 @@ pub fn sweep(
             elapsed,
             summary.runs_done as f64 / elapsed.max(1e-9)
         );
-        println!("{:<28}{:>10}{:>10}{:>10}{:>10}", "", "median", "p95", "p99", "worst");
+        outln!("{:<28}{:>10}{:>10}{:>10}{:>10}", "", "median", "p95", "p99", "worst");
         for (label, s) in [
             ("max swing [deg]", summary.max_swing_deg),
             ("residual swing [deg]", summary.residual_swing_deg),
             ("final error x/y [mm]", summary.final_error_mm),
             ("max voltage [V]", summary.max_voltage_v),
         ] {
-            println!("{label:<28}{:>10.3}{:>10.3}{:>10.3}{:>10.3}", s.median, s.p95, s.p99, s.worst);
+            match s {
+                Some(s) => {
+                    outln!("{label:<28}{:>10.3}{:>10.3}{:>10.3}{:>10.3}", s.median, s.p95, s.p99, s.worst)
+                }
+                None => outln!("{label:<28}{:>10}{:>10}{:>10}{:>10}", "-", "-", "-", "-"),
+            }
         }
-        println!(
-            "limits violated: final error > 1 mm in {}, voltage saturation in {}, a fault in {}, failed runs {}",
-            summary.violations_final_error, summary.violations_saturation, summary.violations_fault, summary.runs_failed
+        outln!(
+            "limits violated: final error > 1 mm in {}, voltage saturation in {}, a fault in {}, incomplete {}, failed runs {}",
+            summary.violations_final_error, summary.violations_saturation, summary.violations_fault, summary.runs_incomplete, summary.runs_failed
         );
-        println!("outputs in {}: runs.csv, summary.json, hist_max_swing.png, hist_residual_swing.png, hist_final_error.png", dir.display());
+        outln!("outputs in {}: runs.csv, summary.json, hist_max_swing.png, hist_residual_swing.png, hist_final_error.png", dir.display());
+    }
+    if summary.runs_done > 0 && summary.runs_failed == summary.runs_done {
+        return Err(Failure::Other(format!(
+            "every one of the {} runs failed to simulate; see {}",
+            summary.runs_done,
+            dir.join("runs.csv").display()
+        )));
     }
     if interrupted {
         return Err(Failure::Other(format!(

@@ -129,7 +129,11 @@ fn every_method_writes_a_log_whose_columns_say_what_they_hold() {
     let dir = scratch("methods");
     std::fs::write(dir.join("trip.toml"), fast()).unwrap();
     let out = crane(&["run", "trip.toml", "--method", "zero", "--out", "zero", "--json"], &dir);
+    // Nothing moves the crane: the plan runs its course, and the trolley is where it started, 0.45 m
+    // short of each target.
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let m: Json = serde_json::from_slice(&out.stdout).unwrap();
+    assert!((m["final_error_mm"]["x"].as_f64().unwrap() - 450.0).abs() < 1.0, "{}", m["final_error_mm"]);
     for m in ["I", "II", "III"] {
         let out = crane(&["run", "trip.toml", "--method", m, "--out", m], &dir);
         assert!(out.status.success(), "{m}: {}", String::from_utf8_lossy(&out.stderr));
@@ -152,7 +156,9 @@ fn faulted_and_open_loop_runs_write_well_formed_logs() {
     );
     std::fs::write(dir.join("nan.toml"), src).unwrap();
     let out = crane(&["run", "nan.toml", "--out", "nan"], &dir);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Exit 3: simulated and written, but the crane stopped on the fault.
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("fault_stop"));
     let log = std::fs::read_to_string(dir.join("nan/log.csv")).unwrap();
     assert!(log.contains(",non_finite") && log.contains("stopping"), "the fault and the stop are logged");
     assert!(log.contains("NaN"), "the NaN reading is logged as NaN");

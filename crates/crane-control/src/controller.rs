@@ -391,8 +391,9 @@ impl Controller {
         let theta = [y[3], y[4]];
         let omega = [self.state.swing[0][1], self.state.swing[1][1]];
 
-        let accel_corr = if cfg.swing_control && command.swing_control {
-            swing::correction(cfg.swing_gain, theta, omega)
+        let accel_corr = if cfg.swing_control && command.swing_control.contains(&true) {
+            let c = swing::correction(cfg.swing_gain, theta, omega);
+            [0, 1].map(|i| if command.swing_control[i] { c[i] } else { 0.0 })
         } else {
             [0.0; 2]
         };

@@ -69,9 +69,9 @@ pub struct ReferenceCommand {
     pub accel: [f64; 3],
     /// The zone of the trajectory.
     pub zone: Zone,
-    /// Whether load-swing control may correct the accelerations now (accelerating and
-    /// constant-velocity zones).
-    pub swing_control: bool,
+    /// Whether load-swing control may correct the acceleration of x and of y now (accelerating
+    /// and constant-velocity zones).
+    pub swing_control: [bool; 2],
     /// Step 3 of section 5: reset the reference model to this state before this sample.
     pub reset: Option<Reference>,
 }
@@ -177,5 +177,5 @@ pub fn brake(reference: &Reference, accel_limit: [f64; 3], ts: f64) -> (Referenc
             moving = true;
         }
     }
-    (ReferenceCommand { accel, zone: Zone::Stopping, swing_control: false, reset: None }, !moving)
+    (ReferenceCommand { accel, zone: Zone::Stopping, swing_control: [false; 2], reset: None }, !moving)
 }

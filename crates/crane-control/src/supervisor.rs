@@ -184,6 +184,9 @@ pub struct SupervisorConfig {
 }
 
 impl SupervisorConfig {
+    /// Default distance kept from the workspace ends \[m\].
+    pub const DEFAULT_MARGIN: f64 = 0.01;
+
     /// Defaults for a workspace, limits and encoder resolutions.
     pub fn new(workspace: Workspace, limits: Limits, resolution: [f64; 5]) -> Self {
         SupervisorConfig {
@@ -197,7 +200,7 @@ impl SupervisorConfig {
             frozen_time: [0.03, 1.0],
             frozen_accel: 0.045,
             lost_time: 0.1,
-            margin: 0.01,
+            margin: Self::DEFAULT_MARGIN,
             resolution,
             hold_volts: [0.0; 3],
             drive: [AxisDrive::default(); 3],
@@ -209,7 +212,7 @@ impl SupervisorConfig {
 
     /// The fallback and the drives of a crane: the hoist holds the load's weight,
     /// `u_l = −r_g·R_p·m·g / K_e` (from (9) and (14) at rest), the trolleys are off; an axis must
-    /// move when its drive force exceeds three times its Coulomb friction (a margin for friction
+    /// move when its drive force exceeds 1.5 times its Coulomb friction (a margin for friction
     /// the controller does not know exactly).
     pub fn with_crane(mut self, p: &CraneParams) -> Self {
         let l = &p.l;
@@ -222,7 +225,7 @@ impl SupervisorConfig {
                 damping: a.effective_damping(),
                 mass: a.effective_mass() + p.load_mass,
                 load: if i == 2 { weight } else { 0.0 },
-                breakaway: 3.0 * a.coulomb_pos_force().max(a.coulomb_neg_force()),
+                breakaway: 1.5 * a.coulomb_pos_force().max(a.coulomb_neg_force()),
             };
         }
         self

@@ -30,7 +30,7 @@ fn command(k: usize) -> ReferenceCommand {
     ReferenceCommand {
         accel: [0.05 * (1.3 * t).sin(), -0.04 * (0.7 * t).cos(), 0.02 * (2.0 * t).sin()],
         zone: Zone::ConstantVelocity,
-        swing_control: false,
+        swing_control: [false; 2],
         reset: None,
     }
 }
@@ -354,7 +354,7 @@ fn absurd_measurements_never_give_a_non_finite_or_out_of_range_voltage() {
         let cmd = ReferenceCommand {
             accel: [pick(&mut rng), pick(&mut rng), pick(&mut rng)],
             zone: Zone::Accelerating,
-            swing_control: true,
+            swing_control: [true; 2],
             reset: if k % 97 == 0 { Some([[pick(&mut rng), 1e300], [0.0, 0.0], [0.2, 0.0]]) } else { None },
         };
         let out = c.step(&m, &cmd);

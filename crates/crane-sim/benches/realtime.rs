@@ -17,7 +17,7 @@ fn controller_step(c: &mut Criterion) {
     let cmd = ReferenceCommand {
         accel: [0.075, 0.075, -0.1],
         zone: Zone::Accelerating,
-        swing_control: true,
+        swing_control: [true; 2],
         reset: None,
     };
     let mut k = 0u32;

@@ -29,7 +29,8 @@ use crane_control::{ControllerConfig, ControllerError};
 use crane_model::params::Num;
 use crane_model::plant::MAX_GUSTS;
 use crane_model::{
-    AxisParams, CraneParams, Gust, ParamError, PlantConfig, RandomWind, SensorConfig, State, Wind, Workspace,
+    AxisParams, CraneParams, Gust, ParamError, PlantConfig, RandomWind, Range, SensorConfig, State, Wind,
+    Workspace,
 };
 use serde::Deserialize;
 
@@ -333,32 +334,44 @@ fn line_of(src: &str, offset: usize) -> usize {
     src[..offset.min(src.len())].bytes().filter(|b| *b == b'\n').count() + 1
 }
 
-/// Finds the line of a dotted key (`crane.x.inertia`) in a TOML source: the line `inertia = …`
-/// under the header `[crane.x]`, or `x.inertia = …` under `[crane]`, and so on. Best effort.
+/// Finds the line of a dotted key (`crane.x.inertia`, `trajectory.moves[1].to`,
+/// `faults.sensor[0].start`) in a TOML source: the line `inertia = …` under the header
+/// `[crane.x]`, or `x.inertia = …` under `[crane]`, the second `[[trajectory.moves]]` table, and so
+/// on. A key that names an element inside a value (`to.x`) finds the value's line. Best effort.
 pub fn locate_key(src: &str, dotted: &str) -> Option<usize> {
-    let parts: Vec<&str> = dotted.split('.').collect();
+    let parts: Vec<String> = dotted.split('.').map(str::to_string).collect();
+    let matches = |path: &[String]| path.len() <= parts.len() && path.iter().zip(&parts).all(|(a, b)| a == b);
     let mut section: Vec<String> = Vec::new();
+    let mut tables: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    // The longest `key = value` line whose key is the dotted key or holds it in its value.
+    let mut best: Option<(usize, usize)> = None;
     for (i, raw) in src.lines().enumerate() {
         let line = raw.split('#').next().unwrap_or("").trim();
         if line.starts_with('[') {
+            let array = line.starts_with("[[");
             let name = line.trim_matches(|c| c == '[' || c == ']').trim();
-            section = name.split('.').map(|s| s.trim().to_string()).collect();
-            if section.iter().map(String::as_str).eq(parts.iter().copied()) {
+            section = name.split('.').map(|s| s.trim().trim_matches('"').to_string()).collect();
+            if array {
+                let n = tables.entry(name.to_string()).or_insert(0);
+                if let Some(last) = section.last_mut() {
+                    *last = format!("{last}[{n}]");
+                }
+                *n += 1;
+            }
+            if section == parts {
                 return Some(i + 1);
             }
             continue;
         }
         if let Some((k, _)) = line.split_once('=') {
-            let mut full: Vec<String> = section.clone();
+            let mut full = section.clone();
             full.extend(k.trim().split('.').map(|s| s.trim().trim_matches('"').to_string()));
-            if full.len() <= parts.len()
-                && full.iter().map(String::as_str).eq(parts[..full.len()].iter().copied())
-            {
-                return Some(i + 1);
+            if matches(&full) && best.is_none_or(|(len, _)| full.len() > len) {
+                best = Some((full.len(), i + 1));
             }
         }
     }
-    None
+    best.map(|(_, line)| line)
 }
 
 pub(crate) struct Ctx<'a> {
@@ -603,7 +616,15 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
                 message: "needs a [trajectory] or an [open_loop] section".into(),
             });
         }
-        (Some(t), None) => Drive::ClosedLoop(Box::new(build_plan(ctx, t, &limits, &plant.workspace, ts)?)),
+        (Some(t), None) => {
+            // Targets keep the supervisor's margin from the ends, where it would stop the crane.
+            let margin =
+                f.supervisor.as_ref().and_then(|s| s.margin).unwrap_or(SupervisorConfig::DEFAULT_MARGIN);
+            let shrink = |r: Range| Range::new(r.min + margin, r.max - margin);
+            let w = plant.workspace;
+            let usable = Workspace { x: shrink(w.x), y: shrink(w.y), l: shrink(w.l) };
+            Drive::ClosedLoop(Box::new(build_plan(ctx, t, &limits, &usable, ts)?))
+        }
         (None, Some(o)) => Drive::OpenLoop(build_schedule(ctx, o, &controller.voltage_limit)?),
     };
 

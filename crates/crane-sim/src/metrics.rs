@@ -105,6 +105,12 @@ pub struct Metrics {
     pub move_time_s: Vec<MoveTime>,
     /// Re-planning.
     pub replans: Replans,
+    /// How the run ended: `completed` (every move arrived, no fault, no end stop), `fault_stop`
+    /// (the supervisor stopped the crane), `end_stop` (an axis hit an end stop) or `incomplete`
+    /// (the run ended before every move arrived).
+    pub outcome: String,
+    /// Moves whose reference reached the target.
+    pub moves_completed: usize,
     /// Moves whose final error is within 1 mm on x and y.
     pub moves_within_1mm: usize,
     /// Moves.
@@ -262,9 +268,23 @@ impl Metrics {
             }
         }
         m.moves = p.moves.len();
-        m.final_error_mm = Xyl::from(fin);
-        m.settled_error_mm = Xyl::from(set);
+        m.moves_completed = p.moves.iter().filter(|mv| mv.final_error.is_some()).count();
+        // A move that did not arrive has no final error: `null`, never a perfect 0.
+        let all_arrived = m.moves > 0 && m.moves_completed == m.moves;
+        m.final_error_mm = Xyl::from(if all_arrived { fin } else { [f64::NAN; 3] });
+        let all_settled = all_arrived && p.moves.iter().all(|mv| mv.settled_error.is_some());
+        m.settled_error_mm = Xyl::from(if all_settled { set } else { [f64::NAN; 3] });
         m.end_stops = p.events.iter().filter(|e| matches!(e.kind, EventKind::EndStop { .. })).count();
+        m.outcome = if p.fault.is_some() {
+            "fault_stop"
+        } else if m.end_stops > 0 {
+            "end_stop"
+        } else if !all_arrived && m.method != "open_loop" {
+            "incomplete"
+        } else {
+            "completed"
+        }
+        .into();
         m.load_final_m = p.load_final;
         m.fault = p.fault.map(|f| FaultMetrics {
             kind: f.fault.kind.name().into(),

@@ -295,14 +295,16 @@ pub struct Stats {
 }
 
 impl Stats {
-    /// Of `values` (nearest-rank percentiles).
-    pub fn of(values: &mut [f64]) -> Self {
+    /// Of the finite `values` (nearest-rank percentiles); `None` when there are none, so that no
+    /// statistic of nothing reads as a perfect 0.
+    pub fn of(values: &mut Vec<f64>) -> Option<Self> {
+        values.retain(|v| v.is_finite());
         if values.is_empty() {
-            return Stats::default();
+            return None;
         }
         values.sort_by(|a, b| a.total_cmp(b));
         let rank = |p: f64| values[((p * values.len() as f64).ceil() as usize).clamp(1, values.len()) - 1];
-        Stats { median: rank(0.5), p95: rank(0.95), p99: rank(0.99), worst: values[values.len() - 1] }
+        Some(Stats { median: rank(0.5), p95: rank(0.95), p99: rank(0.99), worst: values[values.len() - 1] })
     }
 }
 
@@ -322,19 +324,21 @@ pub struct Summary {
     /// The same as `method` (the name older summaries used).
     pub scenario: String,
     /// Largest swing over both angles \[deg\].
-    pub max_swing_deg: Stats,
+    pub max_swing_deg: Option<Stats>,
     /// Residual swing over both angles \[deg\].
-    pub residual_swing_deg: Stats,
+    pub residual_swing_deg: Option<Stats>,
     /// Final error, larger of x and y \[mm\].
-    pub final_error_mm: Stats,
+    pub final_error_mm: Option<Stats>,
     /// Largest voltage over the axes \[V\].
-    pub max_voltage_v: Stats,
+    pub max_voltage_v: Option<Stats>,
     /// Runs whose final error exceeds 1 mm on x or y.
     pub violations_final_error: u64,
     /// Runs that hit a voltage limit.
     pub violations_saturation: u64,
     /// Runs in which a fault was detected.
     pub violations_fault: u64,
+    /// Runs that did not complete every move (a fault stop, an end stop, or cut short).
+    pub runs_incomplete: u64,
 }
 
 /// Per-run numbers the summary and histograms use: `(max swing, residual swing, final error,
@@ -376,6 +380,9 @@ pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, method: &str) -> 
                 }
                 if m.fault.is_some() {
                     s.violations_fault += 1;
+                }
+                if m.outcome != "completed" {
+                    s.runs_incomplete += 1;
                 }
             }
             Err(_) => s.runs_failed += 1,

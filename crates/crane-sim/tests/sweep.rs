@@ -43,8 +43,15 @@ fn draws_stay_in_their_ranges_and_only_the_plant_changes() {
 #[test]
 fn percentiles_use_nearest_rank() {
     let mut v: Vec<f64> = (1..=100).rev().map(f64::from).collect();
-    let s = Stats::of(&mut v);
-    assert_eq!((s.median, s.p95, s.p99, s.worst), (50.0, 95.0, 99.0, 100.0));
+    v.push(f64::NAN);
+    let s = Stats::of(&mut v).unwrap();
+    assert_eq!(
+        (s.median, s.p95, s.p99, s.worst),
+        (50.0, 95.0, 99.0, 100.0),
+        "NaN (a failed run) is left out"
+    );
+    // Statistics of nothing are absent, not zero.
+    assert_eq!(Stats::of(&mut vec![f64::NAN]), None);
 }
 
 #[test]

@@ -80,7 +80,14 @@ pub struct Planner {
     snap: Option<Reference>,
     /// The nominal reference of the last sample, for the signals.
     nominal: [[f64; 3]; 3],
+    /// Per trolley axis: the reference is being pulled back to the plan, away from an end.
+    guard: [bool; 2],
 }
+
+/// Distance from the ends of the plan's workspace at which the edge guard acts \[m\].
+pub const EDGE_GUARD: f64 = 0.005;
+/// Natural frequency of the edge guard's pull back to the plan \[rad/s\].
+const GUARD_OMEGA: f64 = 2.0;
 
 impl Planner {
     /// A planner at the start of `plan`.
@@ -91,6 +98,7 @@ impl Planner {
             phase: Phase::Moving { k: 0, decel: None },
             snap: None,
             nominal: [[0.0; 3]; 3],
+            guard: [false; 2],
         }
     }
 
@@ -138,7 +146,8 @@ impl Planner {
                         if k < nb { lift.sample_accel(t, ts) } else { 0.0 },
                     ];
                     out.command.zone = if k < nb { Zone::Accelerating } else { Zone::ConstantVelocity };
-                    out.command.swing_control = true;
+                    out.command.swing_control = [true; 2];
+                    self.edge_guard(reference, &out.nominal, &mut out.command);
                     self.phase = Phase::Moving { k: k + 1, decel: None };
                 } else {
                     let r = match decel {
@@ -187,6 +196,35 @@ impl Planner {
             }
         }
         out
+    }
+
+    /// The edge guard. Load-swing control moves the reference off the planned path (section 5),
+    /// and the decelerating zone brings it back; on a long accelerating zone the drift can take
+    /// the reference toward an end of the workspace. When the reference, braking now at `a_max`,
+    /// would stop within [`EDGE_GUARD`] of an end, swing control is switched off on that axis and
+    /// the reference is pulled back to the plan (critically damped, within `a_max`) until it is on
+    /// it again. Away from the ends nothing changes.
+    fn edge_guard(&mut self, reference: &Reference, nominal: &[[f64; 3]; 3], command: &mut ReferenceCommand) {
+        let ws = self.plan.workspace();
+        let a_max = self.plan.limits().a_max;
+        let ts = self.plan.ts();
+        for (i, range) in [ws.x, ws.y].iter().enumerate() {
+            let [p, v] = reference[i];
+            let stop = p + v * libm::fabs(v) / (2.0 * a_max) + v * ts;
+            let near = stop > range.max - EDGE_GUARD || stop < range.min + EDGE_GUARD;
+            let (dev, dv) = (p - nominal[i][0], v - nominal[i][1]);
+            if near && libm::fabs(dev) > EDGE_GUARD {
+                self.guard[i] = true;
+            } else if libm::fabs(dev) < 1e-3 && libm::fabs(dv) < 1e-3 {
+                self.guard[i] = false;
+            }
+            if self.guard[i] {
+                let w = GUARD_OMEGA;
+                let pull = -w * w * dev - 2.0 * w * dv;
+                command.accel[i] = (command.accel[i] + pull).clamp(-a_max, a_max);
+                command.swing_control[i] = false;
+            }
+        }
     }
 
     fn next_move(&mut self) -> Phase {

@@ -234,6 +234,7 @@ pub struct Plan {
     len: usize,
     ts: f64,
     limits: Limits,
+    workspace: Workspace,
 }
 
 impl Plan {
@@ -260,7 +261,7 @@ impl Plan {
                 ("rope_end", m.rope_end, &workspace.l),
             ] {
                 if !(v.is_finite() && r.contains(v)) {
-                    return Err(err(s, key, v, "must lie inside the workspace (x, y) or the rope range (l)"));
+                    return Err(err(s, key, v, "must lie inside the workspace (x, y) or the rope range (l), less supervisor.margin (default 10 mm) at each end"));
                 }
             }
             let nb = samples_exact(m.t_b, ts, i, "t_b")?;
@@ -313,7 +314,7 @@ impl Plan {
         }
         let mut all = [moves[0]; MAX_MOVES];
         all[..moves.len()].copy_from_slice(moves);
-        Ok(Plan { moves: all, len: moves.len(), ts, limits })
+        Ok(Plan { moves: all, len: moves.len(), ts, limits, workspace: *workspace })
     }
 
     /// The paper's round trip (move, dwell, move back, dwell), `repetitions` times.
@@ -347,6 +348,10 @@ impl Plan {
     /// Limits the plan respects.
     pub fn limits(&self) -> &Limits {
         &self.limits
+    }
+    /// The workspace the plan was validated in (its references stay inside it).
+    pub fn workspace(&self) -> &Workspace {
+        &self.workspace
     }
     /// Start of the first move `[x, y, l]` \[m\].
     pub fn start(&self) -> [f64; 3] {
