@@ -8,9 +8,10 @@
 //! - a swing beyond a configurable limit,
 //! - a position outside the workspace,
 //! - a channel that stays frozen where the physics says it must change: a position while its
-//!   reference moves; a swing angle after its own trolley axis (x for `θx`, y for `θy`) has
-//!   moved and changed its acceleration enough to shift the pendulum's equilibrium by several
-//!   counts (an angle that stays constant because nothing excites it is not frozen),
+//!   reference moves or while its drive's voltage must move it; a swing angle while its own
+//!   trolley axis (x for `θx`, y for `θy`) moves with an acceleration that cannot hold the
+//!   pendulum still at the angle read (a still pendulum needs `ẍ = −g·tan θ`; an angle that stays
+//!   constant because nothing excites it is not frozen),
 //! - a channel whose samples are lost for too long,
 //! - an axis that does not follow its command (reference minus measurement beyond a bound for a
 //!   while),
@@ -159,9 +160,12 @@ pub struct SupervisorConfig {
     /// (while `|v_ref| > 0.02 m/s`, when a healthy encoder changes every few milliseconds) and 1.0
     /// for angles (after their trolley axis changed its acceleration).
     pub frozen_time: [f64; 2],
-    /// Smallest trolley acceleration under which a swing angle must change [m/s²]; default
-    /// 0.045, which moves the pendulum's equilibrium by three counts (`g·tan(3·2π/4096)`).
+    /// Largest difference between a trolley axis's commanded acceleration and the one that keeps
+    /// its swing angle still at its reading (`−g·tan θ`) [m/s²]; default 0.045, three counts of
+    /// the angle encoder (`g·tan(3·2π/4096)`).
     pub frozen_accel: f64,
+    /// Gravity \[m/s²\]; default 9.81 (set from the crane by [`SupervisorConfig::with_crane`]).
+    pub gravity: f64,
     /// How long samples may be lost in a row \[s\]; default 0.1.
     pub lost_time: f64,
     /// Distance kept from the workspace ends \[m\]; default 10 mm.
@@ -199,6 +203,7 @@ impl SupervisorConfig {
             follow_time: 0.2,
             frozen_time: [0.03, 1.0],
             frozen_accel: 0.045,
+            gravity: 9.81,
             lost_time: 0.1,
             margin: Self::DEFAULT_MARGIN,
             resolution,
@@ -219,6 +224,7 @@ impl SupervisorConfig {
         self.hold_volts =
             [0.0, 0.0, -l.gear_ratio * l.pulley_radius * p.load_mass * p.gravity / l.voltage_gain];
         let weight = p.load_mass * p.gravity;
+        self.gravity = p.gravity;
         for (i, a) in [&p.x, &p.y, &p.l].into_iter().enumerate() {
             self.drive[i] = AxisDrive {
                 force_per_volt: a.force_per_volt(),
@@ -248,6 +254,7 @@ impl SupervisorConfig {
             require_in("supervisor.frozen_time", v, 1e-6, 100.0, "in [1e-6, 100] s")?;
         }
         require_in("supervisor.frozen_accel", self.frozen_accel, 0.0, 100.0, "in [0, 100] m/s^2")?;
+        require_in("crane.gravity", self.gravity, 0.1, 100.0, "in [0.1, 100] m/s^2")?;
         require_in("supervisor.lost_time", self.lost_time, 1e-6, 100.0, "in [1e-6, 100] s")?;
         require_in("supervisor.margin", self.margin, 1e-6, 1.0, "in [1e-6, 1] m")?;
         for v in self.hold_volts {
@@ -278,8 +285,6 @@ struct State {
     unchanged: [u32; 5],
     lost: [u32; 5],
     off_track: [u32; 3],
-    /// Per angle: the commanded acceleration of its trolley axis when the reading last changed.
-    accel_at_change: [f64; 2],
     /// Per angle: its trolley axis's reading changed since the angle's last change.
     axis_moved: [bool; 2],
     /// Per angle: samples the angle has had to change (excited) without changing.
@@ -352,7 +357,6 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 unchanged: [0; 5],
                 lost: [0; 5],
                 off_track: [0; 3],
-                accel_at_change: [0.0; 2],
                 axis_moved: [false; 2],
                 excited: [0; 2],
                 accel: [0.0; 2],
@@ -455,7 +459,6 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 } else {
                     self.state.unchanged[i] = 0;
                     if i >= 3 {
-                        self.state.accel_at_change[i - 3] = self.state.accel[i - 3];
                         self.state.axis_moved[i - 3] = false;
                         self.state.excited[i - 3] = 0;
                     } else if i < 2 {
@@ -515,11 +518,13 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
             let must_change = if i < 3 {
                 libm::fabs(reference[i][1]) > 0.02
             } else {
-                // The equilibrium of the pendulum moved by `Δa/g`, several counts, and the
-                // trolley axis that carries it moved: the angle cannot have stayed put.
+                // A still pendulum (θ̇ = θ̈ = 0 in (10)–(11)) needs its trolley to accelerate at
+                // `−g·tan θ`. With the angle read constant at θm (true angle in [θm, θm + count)),
+                // a trolley axis that moves and is commanded an acceleration more than
+                // `frozen_accel` away from that cannot have left the angle put.
                 let j = i - 3;
-                self.state.axis_moved[j]
-                    && libm::fabs(self.state.accel[j] - self.state.accel_at_change[j]) >= c.frozen_accel
+                let still = -c.gravity * libm::tan(self.state.previous[i] + 0.5 * c.resolution[i]);
+                self.state.axis_moved[j] && libm::fabs(self.state.accel[j] - still) >= c.frozen_accel
             };
             // Samples the channel has had to change and has not: a position since its reference
             // moves, an angle since its equilibrium moved.

@@ -15,9 +15,10 @@ use crane_model::CraneParams;
 
 const TS: f64 = 0.01;
 
-/// A crane whose load is negligible and whose friction is zero: `f̂_d ≈ 0`.
+/// A crane whose load is negligible (1 g) and whose friction is zero: `f̂_d ≈ 0`.
 fn no_disturbance_params() -> CraneParams {
-    let mut p = CraneParams { load_mass: 1e-300, ..Default::default() };
+    // The smallest load the parameters accept (1 g).
+    let mut p = CraneParams { load_mass: 1e-3, ..Default::default() };
     for a in [&mut p.x, &mut p.y, &mut p.l] {
         a.coulomb_pos = 0.0;
         a.coulomb_neg = 0.0;
@@ -112,7 +113,9 @@ fn linear_loop(
 #[test]
 fn on_the_linear_model_errors_follow_46_47_49_and_decay() {
     let config = ControllerConfig { params: no_disturbance_params(), ..Default::default() };
-    let final_error = linear_loop(config, |_| [0.0; 3], true);
+    // The plant's disturbance is the one the controller computes (the 1 g load's weight on the
+    // hoist): f_d − f̂_d = 0, so (46)–(49) are homogeneous and the errors decay.
+    let final_error = linear_loop(config, |fd_hat| *fd_hat, true);
     assert!(final_error < 1e-9, "errors after 15 s: {final_error:e}");
 }
 

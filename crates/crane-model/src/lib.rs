@@ -14,6 +14,8 @@
 extern crate std;
 
 pub mod dynamics;
+#[cfg(feature = "serde")]
+pub mod exact;
 pub mod params;
 pub mod plant;
 pub mod rng;

@@ -234,8 +234,9 @@ impl CraneParams {
 
     /// Validates every parameter; the error names the key, the value and the allowed range.
     pub fn validate(&self) -> Result<(), ParamError> {
-        require_positive("crane.load_mass", self.load_mass)?;
-        require_positive("crane.gravity", self.gravity)?;
+        // Physically meaningful bounds, wide enough for a lab rig and a 100 t bridge crane.
+        require_in("crane.load_mass", self.load_mass, 1e-3, 1e5, "in [0.001, 100000] kg")?;
+        require_in("crane.gravity", self.gravity, 0.1, 100.0, "in [0.1, 100] m/s^2")?;
         const KEYS: [[&str; 7]; 3] = [
             [
                 "crane.x.inertia",
@@ -267,13 +268,13 @@ impl CraneParams {
         ];
         for (axis, keys) in Axis::ALL.iter().zip(KEYS.iter()) {
             let p = self.axis(*axis);
-            require_positive(keys[0], p.inertia)?;
-            require_positive(keys[1], p.damping)?;
-            require_positive(keys[2], p.gear_ratio)?;
-            require_positive(keys[3], p.pulley_radius)?;
-            require_positive(keys[4], p.voltage_gain)?;
-            require_non_negative(keys[5], p.coulomb_pos)?;
-            require_non_negative(keys[6], p.coulomb_neg)?;
+            require_in(keys[0], p.inertia, 1e-12, 1e9, "in [1e-12, 1e9] (Table 1 units)")?;
+            require_in(keys[1], p.damping, 1e-12, 1e9, "in [1e-12, 1e9] (Table 1 units)")?;
+            require_in(keys[2], p.gear_ratio, 1e-6, 1e3, "in [1e-6, 1000]")?;
+            require_in(keys[3], p.pulley_radius, 1e-6, 100.0, "in [1e-6, 100] m")?;
+            require_in(keys[4], p.voltage_gain, 1e-12, 1e9, "in [1e-12, 1e9] (Table 1 units)")?;
+            require_in(keys[5], p.coulomb_pos, 0.0, 1e9, "in [0, 1e9] (Table 1 units)")?;
+            require_in(keys[6], p.coulomb_neg, 0.0, 1e9, "in [0, 1e9] (Table 1 units)")?;
         }
         Ok(())
     }
@@ -350,8 +351,12 @@ impl Workspace {
             if r.min.is_nan() || r.min == f64::INFINITY {
                 return Err(ParamError { key: kmin, value: r.min, allowed: "a number below max" });
             }
-            if r.max.is_nan() || r.max <= r.min {
-                return Err(ParamError { key: kmax, value: r.max, allowed: "a number above min" });
+            if r.max.is_nan() || r.max < r.min + 1e-3 {
+                return Err(ParamError {
+                    key: kmax,
+                    value: r.max,
+                    allowed: "a number at least 1 mm above min",
+                });
             }
         }
         if self.l.min.is_nan() || self.l.min <= 0.0 {

@@ -38,6 +38,7 @@ pub struct Gust {
     /// Duration \[s\].
     pub duration: f64,
     /// Force on the load `[F_x, F_y, F_z]`, rails' frame \[N\].
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "crate::exact::arr"))]
     pub force: [f64; 3],
 }
 
@@ -48,6 +49,7 @@ pub struct Gust {
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct RandomWind {
     /// Standard deviation per component \[N\].
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "crate::exact::arr"))]
     pub std: [f64; 3],
     /// Time between independent draws \[s\].
     pub period: f64,
@@ -250,6 +252,12 @@ impl Plant {
         let lim = 80f64.to_radians();
         require_in(KEYS[3], state.q[3], -lim, lim, "in [-1.396, 1.396] rad (±80°)")?;
         require_in(KEYS[4], state.q[4], -lim, lim, "in [-1.396, 1.396] rad (±80°)")?;
+        for i in 0..3 {
+            require_in(KEYS[5 + i], state.v[i], -20.0, 20.0, "in [-20, 20] m/s")?;
+        }
+        for i in 3..5 {
+            require_in(KEYS[5 + i], state.v[i], -20.0, 20.0, "in [-20, 20] rad/s")?;
+        }
         let modes = core::array::from_fn(|i| self.mode_for_velocity(state.v[i]));
         Ok(PlantState { state, modes, t: 0.0 })
     }

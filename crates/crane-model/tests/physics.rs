@@ -352,7 +352,7 @@ fn invalid_parameters_name_the_key_the_value_and_the_range() {
     p.y.pulley_radius = -0.01;
     let e = p.validate().unwrap_err();
     assert_eq!(e.key, "crane.y.pulley_radius");
-    assert!(e.to_string().contains("-0.01") && e.to_string().contains("> 0"));
+    assert!(e.to_string().contains("-0.01") && e.to_string().contains("in [1e-6, 100] m"), "{e}");
     p = CraneParams::default();
     p.load_mass = f64::NAN;
     assert_eq!(p.validate().unwrap_err().key, "crane.load_mass");

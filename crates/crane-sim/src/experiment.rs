@@ -34,6 +34,7 @@ use crane_model::{
 };
 use serde::Deserialize;
 
+use crate::exact;
 use crate::faults::{Faults, FaultsSection};
 use crate::methods::{self, MethodSpec};
 
@@ -70,6 +71,10 @@ impl std::error::Error for ExperimentError {}
 pub const TS: f64 = 0.01;
 /// Longest simulated duration \[s\].
 pub const MAX_DURATION: f64 = 36_000.0;
+/// Largest experiment file read \[bytes\] (1 MiB).
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+/// Most samples a run may ask for: its log is kept in memory (about 1.7 kB a sample).
+pub const MAX_SAMPLES: f64 = 1e6;
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -143,7 +148,9 @@ struct PlantSection {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct GainSection {
+    #[serde(default, deserialize_with = "exact::opt")]
     feedback: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "exact::opt")]
     observer: Option<[f64; 2]>,
 }
 
@@ -157,16 +164,21 @@ struct ControllerSection {
     x: Option<GainSection>,
     y: Option<GainSection>,
     l: Option<GainSection>,
+    #[serde(default, deserialize_with = "exact::opt")]
     swing_observer: Option<[f64; 2]>,
     /// `[ε, δ1, δ2]` of (30), instead of `swing_observer`.
+    #[serde(default, deserialize_with = "exact::opt")]
     high_gain: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact::opt")]
     swing_gain: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "exact::opt")]
     voltage_limit: Option<[f64; 3]>,
 }
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct MoveSection {
+    #[serde(deserialize_with = "exact::arr")]
     to: [f64; 2],
     rope_lift: Option<f64>,
     rope_end: Option<f64>,
@@ -183,6 +195,7 @@ struct TrajectorySection {
     repetitions: Option<i64>,
     dwell: Option<f64>,
     /// Start `[x, y, l]` of explicit moves \[m\].
+    #[serde(default, deserialize_with = "exact::opt")]
     start: Option<[f64; 3]>,
     moves: Option<Vec<MoveSection>>,
 }
@@ -222,12 +235,14 @@ struct InitialSection {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct OpenLoopSection {
+    #[serde(deserialize_with = "exact::rows")]
     schedule: Vec<[f64; 4]>,
 }
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct WindSection {
+    #[serde(default, deserialize_with = "exact::opt")]
     constant: Option<[f64; 3]>,
     gusts: Option<Vec<Gust>>,
     random: Option<RandomWind>,
@@ -258,11 +273,14 @@ struct ExperimentFile {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SupervisorSection {
+    #[serde(default, deserialize_with = "exact::opt")]
     max_speed: Option<[f64; 3]>,
     max_swing_rate: Option<f64>,
     swing_limit: Option<f64>,
+    #[serde(default, deserialize_with = "exact::opt")]
     follow_error: Option<[f64; 3]>,
     follow_time: Option<f64>,
+    #[serde(default, deserialize_with = "exact::opt")]
     frozen_time: Option<[f64; 2]>,
     lost_time: Option<f64>,
     margin: Option<f64>,
@@ -329,6 +347,61 @@ impl Experiment {
     }
 }
 
+/// Longest message an error carries: a 50 MB value is not echoed back.
+const MAX_MESSAGE: usize = 240;
+
+/// `message`, cut to [`MAX_MESSAGE`] characters.
+pub(crate) fn shorten(message: &str) -> String {
+    let m = message.trim();
+    if m.chars().count() <= MAX_MESSAGE {
+        m.to_string()
+    } else {
+        let cut: String = m.chars().take(MAX_MESSAGE).collect();
+        format!("{cut}… ({} characters in all)", m.chars().count())
+    }
+}
+
+/// A TOML or type error: the file, its line, the key written on that line, the message cut short.
+pub(crate) fn toml_error(src: &str, file: &str, e: &toml::de::Error) -> ExperimentError {
+    let line = e.span().map(|s| line_of(src, s.start));
+    ExperimentError {
+        file: file.to_string(),
+        line,
+        key: line.and_then(|l| key_at_line(src, l)),
+        message: shorten(e.message()),
+    }
+}
+
+/// The dotted key written on line `line` (1-based) of a TOML source: `section.key`, with
+/// `[[array]]` tables indexed, or the section of a header line.
+pub fn key_at_line(src: &str, line: usize) -> Option<String> {
+    let mut section: Vec<String> = Vec::new();
+    let mut tables: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    for (i, raw) in src.lines().enumerate() {
+        let text = raw.split('#').next().unwrap_or("").trim();
+        if text.starts_with('[') {
+            let name = text.trim_matches(|c| c == '[' || c == ']').trim();
+            section = name.split('.').map(|s| s.trim().trim_matches('"').to_string()).collect();
+            if text.starts_with("[[") {
+                let n = tables.entry(name.to_string()).or_insert(0);
+                if let Some(last) = section.last_mut() {
+                    *last = format!("{last}[{n}]");
+                }
+                *n += 1;
+            }
+            if i + 1 == line {
+                return (!section.is_empty()).then(|| section.join("."));
+            }
+        } else if i + 1 == line {
+            let (k, _) = text.split_once('=')?;
+            let mut full = section.clone();
+            full.extend(k.trim().split('.').map(|s| s.trim().trim_matches('"').to_string()));
+            return Some(full.join("."));
+        }
+    }
+    None
+}
+
 /// 1-based line of byte `offset` in `src`.
 fn line_of(src: &str, offset: usize) -> usize {
     src[..offset.min(src.len())].bytes().filter(|b| *b == b'\n').count() + 1
@@ -385,7 +458,7 @@ impl Ctx<'_> {
             file: self.file.to_string(),
             line: locate_key(self.src, key),
             key: Some(key.to_string()),
-            message,
+            message: shorten(&message),
         }
     }
     fn param(&self, prefix: &str, e: ParamError) -> ExperimentError {
@@ -414,13 +487,17 @@ impl Ctx<'_> {
 /// Reads an experiment file: its text, its name in messages, and the experiment's name (the file
 /// stem).
 pub fn read(path: &Path) -> Result<(String, String, String), ExperimentError> {
+    use std::io::Read as _;
     let file = path.display().to_string();
-    let src = std::fs::read_to_string(path).map_err(|e| ExperimentError {
-        file: file.clone(),
-        line: None,
-        key: None,
-        message: format!("cannot read: {e}"),
-    })?;
+    let fail = |message: String| ExperimentError { file: file.clone(), line: None, key: None, message };
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| fail(format!("cannot read: {e}")))?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(fail(format!("larger than {} bytes: not an experiment file", MAX_FILE_BYTES)));
+    }
+    let src = String::from_utf8(bytes).map_err(|e| fail(format!("not UTF-8 text: {e}")))?;
     let name =
         path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into());
     Ok((src, file, name))
@@ -435,12 +512,7 @@ pub fn load(path: &Path) -> Result<Experiment, ExperimentError> {
 /// Parses and validates experiment text; `file` names it in errors.
 pub fn parse(src: &str, file: &str, name: &str) -> Result<Experiment, ExperimentError> {
     let ctx = Ctx { file, src };
-    let f: ExperimentFile = toml::from_str(src).map_err(|e| ExperimentError {
-        file: file.to_string(),
-        line: e.span().map(|s| line_of(src, s.start)),
-        key: None,
-        message: e.message().trim().to_string(),
-    })?;
+    let f: ExperimentFile = toml::from_str(src).map_err(|e| toml_error(src, file, &e))?;
     build(&ctx, f, name)
 }
 
@@ -477,6 +549,16 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
     plant.params = plant_params;
     plant.workspace = f.workspace.unwrap_or_default();
     plant.workspace.validate().map_err(|e| ctx.param("", e))?;
+    // A crane's travel is at most kilometres: ±10 km keeps every distance meaningful (and finite).
+    let w = plant.workspace;
+    for (axis, r) in [("x", w.x), ("y", w.y), ("l", w.l)] {
+        for (end, v) in [("min", r.min), ("max", r.max)] {
+            if !(v.is_finite() && v.abs() <= 1e4) {
+                let key = format!("workspace.{axis}.{end}");
+                return Err(ctx.error(&key, format!("{} is invalid: must be in [-10000, 10000] m", Num(v))));
+            }
+        }
+    }
 
     // Wind.
     if let Some(w) = &f.wind {
@@ -491,6 +573,35 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
             }
         }
         wind.validate().map_err(|e| ctx.param("", e))?;
+        // A wind that holds the load beyond 63° (twice its weight) is outside the model.
+        let weight = plant_params.load_mass * plant_params.gravity;
+        let strong = |key: &str, f: f64| -> Result<(), ExperimentError> {
+            if f.abs() > 2.0 * weight {
+                return Err(ctx.error(
+                    key,
+                    format!(
+                        "{} N is invalid: must be within ±{:.4} N, twice the load's weight (m·g = {:.4} N)",
+                        Num(f),
+                        2.0 * weight,
+                        weight
+                    ),
+                ));
+            }
+            Ok(())
+        };
+        for f in wind.constant {
+            strong("wind.constant", f)?;
+        }
+        for (i, g) in wind.gusts.iter().flatten().enumerate() {
+            for f in g.force {
+                strong(&format!("wind.gusts[{i}].force"), f)?;
+            }
+        }
+        if let Some(r) = wind.random {
+            for f in r.std {
+                strong("wind.random.std", f)?;
+            }
+        }
         plant.wind = wind;
     }
 
@@ -515,7 +626,19 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         }
     };
     let duration = match sim.duration {
-        Some(d) if d.is_finite() && d > 0.0 && d <= MAX_DURATION => Some(d),
+        Some(d) if d.is_finite() && d > 0.0 && d <= MAX_DURATION && d / ts <= MAX_SAMPLES => Some(d),
+        Some(d) if d.is_finite() && d > 0.0 && d <= MAX_DURATION => {
+            return Err(ctx.error(
+                "simulation.duration",
+                format!(
+                    "{} s at ts = {} s is {:.0} samples: a run holds at most {MAX_SAMPLES:.0} (its log is kept \
+                     in memory); shorten it or sample slower",
+                    Num(d),
+                    Num(ts),
+                    d / ts
+                ),
+            ));
+        }
         Some(d) => {
             return Err(
                 ctx.error("simulation.duration", format!("{} is invalid: must be in (0, 36000] s", Num(d)))
@@ -697,6 +820,23 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
     if let Drive::ClosedLoop(plan) = &exp.drive {
         methods::supervised(&exp, plan, method).map_err(|e| controller_error(ctx, e))?;
     }
+    if exp.duration.is_none() {
+        let (key, t) = match &exp.drive {
+            Drive::ClosedLoop(plan) => ("trajectory", plan.nominal_duration()),
+            Drive::OpenLoop(rows) => ("open_loop.schedule", rows[rows.len() - 1][0] + 1.0),
+        };
+        if t / ts > MAX_SAMPLES {
+            return Err(ctx.error(
+                key,
+                format!(
+                    "lasts {} s, {:.0} samples at ts = {} s: a run holds at most {MAX_SAMPLES:.0}",
+                    Num(t),
+                    t / ts,
+                    Num(ts)
+                ),
+            ));
+        }
+    }
     Ok(exp)
 }
 
@@ -714,11 +854,29 @@ fn controller_error(ctx: &Ctx, e: ControllerError) -> ExperimentError {
     match e {
         ControllerError::Param(p) => ctx.param("", p),
         ControllerError::Unstable { axis, .. } => {
-            let key = match axis {
-                "theta_x" | "theta_y" => "controller.swing_observer".to_string(),
-                a => format!("controller.{a}"),
+            // The gains, the crane and the sampling time together make the error dynamics: blame
+            // the first of them the file wrote, and say which are defaults.
+            let candidates: Vec<String> = match axis {
+                "theta_x" | "theta_y" => {
+                    ["controller.swing_observer", "controller.high_gain", "simulation.ts"]
+                        .map(String::from)
+                        .to_vec()
+                }
+                a => vec![
+                    format!("controller.{a}"),
+                    format!("crane.{a}"),
+                    "crane.load_mass".into(),
+                    "simulation.ts".into(),
+                ],
             };
-            let mut err = ctx.error(&key, e.to_string());
+            let written = candidates.iter().find(|k| locate_key(ctx.src, k).is_some());
+            let key = written.cloned().unwrap_or_else(|| candidates[0].clone());
+            let note = if written.is_some() {
+                "; the gains (Table 3 unless given), the crane and ts together set it"
+            } else {
+                " with the default gains (Table 3), crane and ts"
+            };
+            let mut err = ctx.error(&key, format!("{e}{note}"));
             if err.line.is_none() {
                 err.line = locate_key(ctx.src, "controller");
             }

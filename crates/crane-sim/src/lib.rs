@@ -20,6 +20,7 @@
 #![deny(missing_docs)]
 
 pub mod events;
+pub(crate) mod exact;
 pub mod experiment;
 pub mod faults;
 pub mod io;

@@ -57,6 +57,12 @@ const HOLD_AFTER_STOP: f64 = 3.0;
 
 /// The control stack of an experiment and the number of samples at most.
 fn control_of(exp: &Experiment) -> Result<(BoxedControl, usize), RunError> {
+    let (control, n) = stack_of(exp)?;
+    // A plan that runs long (re-plans, a stop and its hold) ends at the log's bound: incomplete.
+    Ok((control, n.min(crate::experiment::MAX_SAMPLES as usize)))
+}
+
+fn stack_of(exp: &Experiment) -> Result<(BoxedControl, usize), RunError> {
     let ts = exp.ts;
     match &exp.drive {
         Drive::OpenLoop(schedule) => {

@@ -22,24 +22,34 @@ pub type Span = [f64; 2];
 #[serde(deny_unknown_fields, default)]
 pub struct SweepConfig {
     /// Load mass \[kg\]; default `[0.6, 1.0]` (0.8 ± 25 %).
+    #[serde(deserialize_with = "crate::exact::opt")]
     pub load_mass: Option<Span>,
     /// Offset added to every rope length of the moves \[m\]; default `[0, 0.2]`.
+    #[serde(deserialize_with = "crate::exact::opt")]
     pub rope_offset: Option<Span>,
     /// Scale of the Coulomb friction per axis `[x, y, l]`; default `[0.5, 1.5]` each.
+    #[serde(deserialize_with = "crate::exact::opt_spans3")]
     pub friction_scale: Option<[Span; 3]>,
     /// Scale of the viscous damping of all axes; default `[0.8, 1.2]`.
+    #[serde(deserialize_with = "crate::exact::opt")]
     pub damping_scale: Option<Span>,
     /// Peak force of one horizontal wind gust in a random direction \[N\]; default `[0, 0.5]`.
+    #[serde(deserialize_with = "crate::exact::opt")]
     pub gust_force: Option<Span>,
     /// Start of the gust \[s\]; default `[0, 5]`.
+    #[serde(deserialize_with = "crate::exact::opt")]
     pub gust_start: Option<Span>,
     /// Duration of the gust \[s\]; default `[0.1, 0.5]`.
+    #[serde(deserialize_with = "crate::exact::opt")]
     pub gust_duration: Option<Span>,
     /// Encoder noise on positions \[m\]; default `[0, 5e-5]`.
+    #[serde(deserialize_with = "crate::exact::opt")]
     pub position_noise: Option<Span>,
     /// Encoder noise on angles \[rad\]; default `[0, 1e-3]`.
+    #[serde(deserialize_with = "crate::exact::opt")]
     pub angle_noise: Option<Span>,
     /// Initial swing amplitude in a random direction \[rad\]; default `[0, 0.035]` (2°).
+    #[serde(deserialize_with = "crate::exact::opt")]
     pub initial_swing: Option<Span>,
 }
 
@@ -264,12 +274,7 @@ pub fn parse_document(
 /// The `[sweep]` section of an experiment file, if it has one; errors name the file, the line and
 /// the key. The experiment itself is read by [`crate::experiment::parse`].
 pub fn parse_spec(src: &str, file: &str, exp: &Experiment) -> Result<Option<SweepConfig>, ExperimentError> {
-    let doc: SweepDocument = toml::from_str(src).map_err(|e| ExperimentError {
-        file: file.to_string(),
-        line: e.span().map(|s| src[..s.start.min(src.len())].bytes().filter(|b| *b == b'\n').count() + 1),
-        key: None,
-        message: e.message().trim().to_string(),
-    })?;
+    let doc: SweepDocument = toml::from_str(src).map_err(|e| crate::experiment::toml_error(src, file, &e))?;
     if let Some(cfg) = &doc.sweep {
         cfg.validate(exp).map_err(|(key, message)| ExperimentError {
             file: file.to_string(),

@@ -110,10 +110,9 @@ fn a_frozen_swing_encoder_during_a_fast_move_is_detected_and_the_swing_stays_bou
     let f = r.fault.unwrap();
     assert_eq!(f.fault.kind.name(), "frozen", "{:?}", f.fault);
     assert_eq!(f.fault.channel, 3);
-    // While the trolley accelerates steadily a still angle is possible (the load hangs at its
-    // tilted equilibrium); at 2 s the acceleration ends, the equilibrium moves by 0.44° (five
-    // counts), and an angle that then stays put for `frozen_time` = 1 s is frozen.
-    assert!(f.detected_at >= 2.0 && f.detected_at <= 3.0 + 1e-9, "detected at {}", f.detected_at);
+    // Frozen at 0.5 s mid-swing: a still pendulum at that reading needs a trolley acceleration
+    // (−g·tan θ) the trolley does not have, so after `frozen_time` = 1 s it is frozen.
+    assert!(f.detected_at >= 1.5 - 0.02 && f.detected_at <= 1.5 + 0.05, "detected at {}", f.detected_at);
     assert_controlled_stop(&r, &m);
     let after = m.fault.as_ref().unwrap().max_swing_after_deg;
     assert!(after < 5.0, "swing after the stop {after} deg");
