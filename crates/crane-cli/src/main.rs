@@ -5,6 +5,7 @@
 //! outputs written, but the crane did not complete the plan (a fault stop, an end stop); 1
 //! anything else. A closed standard output (`crane ... | head`) ends the command quietly.
 
+mod outdir;
 mod plots;
 mod report;
 mod sweep;
@@ -144,7 +145,21 @@ macro_rules! errln {
 }
 pub(crate) use outln;
 
+/// Set by the first Ctrl-C or SIGTERM: work stops at the next safe point and keeps what is done.
+static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// True once Ctrl-C or SIGTERM was received.
+pub(crate) fn interrupted() -> bool {
+    STOP.load(std::sync::atomic::Ordering::SeqCst)
+}
+
 fn main() -> ExitCode {
+    // The first Ctrl-C or SIGTERM asks to stop at the next safe point; the second forces the exit.
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
     let cli = Cli::parse();
     let result = match cli.command {
         None => default_job(),
@@ -233,7 +248,9 @@ fn write_run(dir: &Path, exp: &Experiment, r: &RunResult, m: &Metrics) -> Result
 fn run_one(exp: &Experiment, out: Option<PathBuf>, json: bool) -> Result<(), Failure> {
     let (r, m) = simulate(exp)?;
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", exp.name, m.method)));
-    let files = write_run(&dir, exp, &r, &m)?;
+    let set = outdir::OutputSet::begin(&dir)?;
+    let files = write_run(set.path(), exp, &r, &m)?;
+    set.unless_interrupted()?.commit()?;
     if json {
         outln!("{}", serde_json::to_string_pretty(&m).map_err(|e| Failure::Other(e.to_string()))?);
     } else {
@@ -279,13 +296,18 @@ fn compare(
     } else {
         chosen.to_vec()
     };
-    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&exp.name));
+    let target = out.unwrap_or_else(|| PathBuf::from("out").join(&exp.name));
+    let set = outdir::OutputSet::begin(&target)?;
+    let dir = set.path().to_path_buf();
     let mut runs = Vec::new();
     for spec in chosen {
         let e = with_method(exp.clone(), Some(spec))?;
         let (r, m) = simulate(&e)?;
         if !json {
             errln!("method {:>5}: simulated {:.1} s", spec.name, m.duration_s);
+        }
+        if interrupted() {
+            return Err(Failure::Other(format!("interrupted: {} left as it was", target.display())));
         }
         write_run(&dir.join(spec.name), &e, &r, &m)?;
         runs.push((spec.name, r, m));
@@ -304,6 +326,8 @@ fn compare(
     let table = report::comparison(exp, &metrics);
     let p = dir.join("comparison.txt");
     write_atomic(&p, table.as_bytes()).map_err(|e| Failure::Other(format!("{}: {e}", p.display())))?;
+    set.unless_interrupted()?.commit()?;
+    let dir = target;
     if json {
         outln!("{json_text}");
     } else {

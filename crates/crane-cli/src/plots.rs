@@ -124,28 +124,37 @@ fn range(panels: &[&Panel]) -> (f64, f64) {
 
 /// Draws panels on a `rows × cols` grid into `path` (through a temporary file and a rename).
 pub fn figure(path: &Path, title: &str, rows: usize, cols: usize, panels: &[Panel]) -> Result<(), String> {
-    png_atomic(path, |tmp| draw(tmp, title, rows, cols, panels))
+    png_atomic(path, SIZE, |buf| draw(path, buf, title, rows, cols, panels))
 }
 
-/// Draws a PNG to a temporary file beside `path` (its name ends in `.png`, so the encoder picks
-/// PNG) and renames it into place; on failure nothing is left behind.
-fn png_atomic(path: &Path, draw: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
+/// Draws an RGB picture of `size` in memory, encodes it as PNG and writes it with
+/// [`crane_sim::output::write_atomic`]; on failure nothing is left behind.
+fn png_atomic(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&mut [u8]) -> Result<(), String>,
+) -> Result<(), String> {
+    use image::ImageEncoder as _;
     init_fonts();
-    let dir = path.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp: PathBuf = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
-    let result =
-        draw(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display())));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    let mut buf = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    draw(&mut buf)?;
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(&buf, size.0, size.1, image::ColorType::Rgb8)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    crane_sim::output::write_atomic(path, &png).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-fn draw(path: &Path, title: &str, rows: usize, cols: usize, panels: &[Panel]) -> Result<(), String> {
+fn draw(
+    path: &Path,
+    buf: &mut [u8],
+    title: &str,
+    rows: usize,
+    cols: usize,
+    panels: &[Panel],
+) -> Result<(), String> {
     let e = |x: &dyn std::fmt::Display| format!("{}: {x}", path.display());
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    let root = BitMapBackend::with_buffer(buf, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let root = root.titled(title, ("sans-serif", 26)).map_err(|x| e(&x))?;
     let areas = root.split_evenly((rows, cols));
@@ -378,11 +387,14 @@ pub fn compare_figures(dir: &Path, name: &str, runs: &[(&str, &RunResult)]) -> R
 
 /// A histogram of `values` with `bins` bins, `x_label` with units.
 pub fn histogram(path: &Path, title: &str, x_label: &str, values: &[f64], bins: usize) -> Result<(), String> {
-    png_atomic(path, |tmp| draw_histogram(tmp, title, x_label, values, bins))
+    png_atomic(path, HIST_SIZE, |buf| draw_histogram(path, buf, title, x_label, values, bins))
 }
+
+const HIST_SIZE: (u32, u32) = (1000, 650);
 
 fn draw_histogram(
     path: &Path,
+    buf: &mut [u8],
     title: &str,
     x_label: &str,
     values: &[f64],
@@ -406,7 +418,7 @@ fn draw_histogram(
         counts[b] += 1;
     }
     let top = counts.iter().copied().max().unwrap_or(1).max(1) as f64 * 1.1;
-    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
+    let root = BitMapBackend::with_buffer(buf, HIST_SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))

@@ -2,8 +2,6 @@
 //! is done.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 use crane_sim::experiment::Experiment;
 use crane_sim::output::write_atomic;
@@ -28,12 +26,6 @@ pub fn sweep(
         return Err(Failure::BadInput(format!("--runs {runs}: must be in [1, {MAX_RUNS}]")));
     }
     cfg.validate(exp).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        // A second Ctrl-C (or a handler already set) falls back to the default behaviour.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
-    }
     let bar = ProgressBar::new(runs);
     bar.set_style(
         ProgressStyle::with_template(
@@ -45,7 +37,7 @@ pub fn sweep(
     let rows: Vec<SweepRow> = (0..runs)
         .into_par_iter()
         .filter_map(|i| {
-            if stop.load(Ordering::Relaxed) {
+            if crate::interrupted() {
                 return None;
             }
             let r = run_one(exp, cfg, seed, i);
@@ -55,9 +47,11 @@ pub fn sweep(
         .collect();
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
-    let interrupted = stop.load(Ordering::SeqCst) && (rows.len() as u64) < runs;
+    let interrupted = crate::interrupted() && (rows.len() as u64) < runs;
     let scenario = exp.method.name;
-    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep-{}", exp.name, scenario)));
+    let target = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep-{}", exp.name, scenario)));
+    let set = crate::outdir::OutputSet::begin(&target)?;
+    let dir = set.path().to_path_buf();
     let summary = summarize(&rows, runs, seed, scenario);
 
     let mut csv = String::with_capacity(rows.len() * 200);
@@ -90,6 +84,8 @@ pub fn sweep(
         let t = format!("{}: {title}, {} runs, method {scenario}", exp.name, v.len());
         plots::histogram(&dir.join(file), &t, label, &v, 40).map_err(Failure::Other)?;
     }
+    set.commit()?;
+    let dir = target;
     if json {
         outln!("{text}");
     } else {

@@ -108,12 +108,24 @@ fn every_broken_file_exits_2_with_a_message_naming_it_and_writes_nothing() {
             let err = String::from_utf8_lossy(&out.stderr);
             let name = file.file_name().unwrap().to_string_lossy();
             assert!(err.contains(name.as_ref()), "{cmd} {name}: {err}");
+            // The file, its line and the key the user wrote: `file:LINE: `key`: ...`, but for what
+            // is wrong with the whole file (no section to run, not text).
+            let whole_file = ["needs a [trajectory] or an [open_loop] section", "not UTF-8 text"];
+            let at = err.find(name.as_ref()).unwrap() + name.len();
+            let rest = &err[at..];
+            let line: String =
+                rest.strip_prefix(':').unwrap_or("").chars().take_while(char::is_ascii_digit).collect();
+            if !whole_file.iter().any(|w| err.contains(w)) {
+                assert!(!line.is_empty(), "{cmd} {name}: no line in {err}");
+                assert!(rest.contains(": `"), "{cmd} {name}: no key in {err}");
+            }
+            assert!(err.len() < 600, "{cmd} {name}: a {} byte message", err.len());
             assert!(out.stdout.is_empty());
         }
         assert!(std::fs::read_dir(&dir).unwrap().next().is_none(), "{} left files", file.display());
         n += 1;
     }
-    assert!(n >= 15, "the corpus has {n} files");
+    assert!(n >= 35, "the corpus has {n} files");
 }
 
 fn one_trip_file(dir: &Path) -> PathBuf {

@@ -497,7 +497,11 @@ pub fn read(path: &Path) -> Result<(String, String, String), ExperimentError> {
     if bytes.len() as u64 > MAX_FILE_BYTES {
         return Err(fail(format!("larger than {} bytes: not an experiment file", MAX_FILE_BYTES)));
     }
-    let src = String::from_utf8(bytes).map_err(|e| fail(format!("not UTF-8 text: {e}")))?;
+    let src = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|b| **b == b'\n').count() + 1;
+        ExperimentError { line: Some(line), ..fail(format!("not UTF-8 text: {e}")) }
+    })?;
     let name =
         path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into());
     Ok((src, file, name))

@@ -1,0 +1,170 @@
+//! The command as a process among others: closed pipes, full disks, signals, symlinks, two runs
+//! into one directory, a directory reused.
+
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_crane"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("crane-process-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn fast() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments/fast.toml")
+}
+
+fn one_trip(dir: &Path) -> PathBuf {
+    let p = dir.join("trip.toml");
+    std::fs::write(
+        &p,
+        std::fs::read_to_string(fast()).unwrap().replace("repetitions = 3", "repetitions = 1"),
+    )
+    .unwrap();
+    p
+}
+
+#[test]
+fn a_closed_pipe_is_quiet_and_a_full_disk_is_an_error() {
+    let dir = scratch("pipe");
+    let file = fast();
+    let file = file.to_str().unwrap();
+    for args in [vec!["run", file, "--out", "o", "--json"], vec!["check", file]] {
+        let mut child = bin()
+            .args(&args)
+            .current_dir(&dir)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Read one byte, then close the pipe: the command must not panic.
+        let mut out = child.stdout.take().unwrap();
+        let mut b = [0u8; 1];
+        let _ = out.read(&mut b);
+        drop(out);
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(o.status.code() == Some(0), "{args:?}: {:?} {err}", o.status);
+    }
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let o = bin().args(["check", fast().to_str().unwrap()]).stdout(full).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("No space left") && !err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn sigterm_stops_a_sweep_and_keeps_the_finished_runs() {
+    let dir = scratch("sigterm");
+    let file = one_trip(&dir);
+    let child = bin()
+        .args(["sweep", file.to_str().unwrap(), "--runs", "1000000", "--out", "s"])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    assert!(Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.join("s/runs.csv")).unwrap();
+    let rows = csv.lines().count() - 1;
+    assert!(rows > 0 && rows < 1_000_000, "{rows} rows");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("s/summary.json")).unwrap()).unwrap();
+    assert_eq!(v["interrupted"], true);
+}
+
+#[test]
+fn a_second_ctrl_c_forces_the_exit() {
+    let dir = scratch("second");
+    let file = one_trip(&dir);
+    let child = bin()
+        .args(["sweep", file.to_str().unwrap(), "--runs", "1000000", "--out", "s"])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(800));
+    for _ in 0..2 {
+        assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130));
+}
+
+#[test]
+fn a_reused_directory_holds_only_the_new_run_and_a_busy_one_is_refused() {
+    let dir = scratch("reuse");
+    let ok = bin().args(["run", fast().to_str().unwrap(), "--out", "o"]).current_dir(&dir).output().unwrap();
+    assert!(ok.status.success());
+    assert!(dir.join("o/fig08_trajectories.png").is_file());
+    std::fs::write(
+        dir.join("ol.toml"),
+        "[open_loop]\nschedule = [[0, 1, 0, -0.984]]\n[simulation]\nduration = 1\n",
+    )
+    .unwrap();
+    let ok = bin().args(["run", "ol.toml", "--out", "o"]).current_dir(&dir).output().unwrap();
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    let names: Vec<String> = std::fs::read_dir(dir.join("o"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(!names.iter().any(|n| n.ends_with(".png")), "the previous run's figures are gone: {names:?}");
+    assert!(names.iter().any(|n| n == "log.csv"));
+    // Another run holding the directory's lock: refused, nothing touched.
+    let lock =
+        std::fs::File::options().create(true).truncate(false).write(true).open(dir.join(".o.lock")).unwrap();
+    lock.lock().unwrap();
+    let busy =
+        bin().args(["run", fast().to_str().unwrap(), "--out", "o"]).current_dir(&dir).output().unwrap();
+    assert_eq!(busy.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&busy.stderr).contains("another crane run"));
+    assert!(!dir.join("o/fig08_trajectories.png").exists(), "the busy directory is untouched");
+    drop(lock);
+    // No temporary file or directory is left beside or inside it.
+    for d in [dir.clone(), dir.join("o")] {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let n = e.unwrap().file_name().to_string_lossy().into_owned();
+            assert!(!n.contains(".tmp") && !n.contains(".old"), "{} left {n}", d.display());
+        }
+    }
+}
+
+#[test]
+fn planted_symlinks_are_not_followed() {
+    let dir = scratch("symlink");
+    let victim = dir.join("victim.txt");
+    std::fs::write(&victim, "keep me").unwrap();
+    std::fs::create_dir_all(dir.join("o")).unwrap();
+    // Links where a writer with predictable names (the name, a pid) would write.
+    for name in ["log.csv", "metrics.json", "events.csv", "fig08_trajectories.png"] {
+        for pid in 0..64u32 {
+            let _ = std::os::unix::fs::symlink(&victim, dir.join("o").join(format!(".{name}.{pid}.tmp")));
+        }
+    }
+    let _ = std::os::unix::fs::symlink(&victim, dir.join(".o.tmpXXXXXX"));
+    let ok = bin().args(["run", fast().to_str().unwrap(), "--out", "o"]).current_dir(&dir).output().unwrap();
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me");
+    assert!(dir.join("o/log.csv").is_file());
+}
+
+#[test]
+fn an_output_path_under_a_file_is_refused_and_leaves_nothing() {
+    let dir = scratch("underfile");
+    std::fs::write(dir.join("f"), "x").unwrap();
+    let o = bin().args(["run", fast().to_str().unwrap(), "--out", "f"]).current_dir(&dir).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(dir.join("f")).unwrap(), "x");
+}
