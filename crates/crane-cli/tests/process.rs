@@ -168,3 +168,36 @@ fn an_output_path_under_a_file_is_refused_and_leaves_nothing() {
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read_to_string(dir.join("f")).unwrap(), "x");
 }
+
+#[test]
+fn what_a_file_or_a_flag_may_ask_for_is_bounded() {
+    let dir = scratch("bounds");
+    // An endless input is refused, not read without limit.
+    let o = bin().args(["check", "/dev/zero"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("larger than"));
+    // A sweep too large to keep in memory is refused before it starts.
+    let o = bin()
+        .args(["sweep", fast().to_str().unwrap(), "--runs", "10000000", "--out", "s"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!dir.join("s").exists());
+    // Overriding the scenario is validated like a file naming it: (43) with a weak swing gain.
+    std::fs::write(
+        dir.join("weak.toml"),
+        "[trajectory]\npreset = \"fast\"\n[controller]\nscenario = \"I\"\nswing_gain = [0.05, 0.05]\n",
+    )
+    .unwrap();
+    let o = bin().args(["check", "weak.toml"]).current_dir(&dir).output().unwrap();
+    assert!(o.status.success(), "valid without swing control: {}", String::from_utf8_lossy(&o.stderr));
+    let o = bin()
+        .args(["run", "weak.toml", "--scenario", "III", "--out", "w"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("(43)"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!dir.join("w").exists());
+}

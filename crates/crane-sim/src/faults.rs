@@ -207,7 +207,7 @@ impl Faults {
 
 /// Applies the sensor faults over time; remembers what a frozen or lost channel repeats.
 #[derive(Clone, Debug)]
-pub struct FaultInjector {
+pub(crate) struct FaultInjector {
     faults: Faults,
     held: [Option<f64>; 5],
     last: [f64; 5],
