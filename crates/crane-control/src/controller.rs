@@ -383,6 +383,12 @@ impl Controller {
 
     /// One sample: measurement `y[k]` and the planner's command → voltages `u[k]`.
     pub fn step(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> Output {
+        let volts = self.advance(measurement, command);
+        Output { volts, telemetry: self.last }
+    }
+
+    /// One sample, the signals kept in [`Controller::telemetry`] only.
+    fn advance(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> [f64; 3] {
         let (y, rejected) = self.sanitize(measurement);
         if let Some(reset) = command.reset {
             self.state.reference.reset(reset);
@@ -469,7 +475,7 @@ impl Controller {
             zone: command.zone,
             rejected,
         };
-        Output { volts, telemetry: self.last }
+        volts
     }
 
     /// The signals of the last step.
@@ -480,7 +486,7 @@ impl Controller {
 
 impl ControlMethod for Controller {
     fn step(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> [f64; 3] {
-        Controller::step(self, measurement, command).volts
+        self.advance(measurement, command)
     }
     fn reference(&self) -> Reference {
         Controller::reference(self)

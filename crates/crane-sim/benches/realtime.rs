@@ -8,7 +8,7 @@ use std::hint::black_box;
 
 use crane_control::planner::{replan, Limits, Plan, Planner, Preset};
 use crane_control::Measurement;
-use crane_control::{Controller, ControllerConfig, ReferenceCommand, Zone};
+use crane_control::{ControlMethod, Controller, ControllerConfig, ReferenceCommand, Zone};
 use crane_model::{Plant, PlantConfig, State, Workspace};
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -33,7 +33,8 @@ fn controller_step(c: &mut Criterion) {
                 theta_y: -0.01,
                 stale: 0,
             };
-            black_box(ctl.step(black_box(&m), black_box(&cmd)))
+            // As the loop runs it: the method's step, its signals kept for the log.
+            black_box(ControlMethod::step(&mut ctl, black_box(&m), black_box(&cmd)))
         })
     });
 }

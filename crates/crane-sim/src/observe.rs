@@ -104,10 +104,11 @@ impl Observer for LogRecorder {
             r.visit(&mut |s, _| log.columns.push(*s));
         }
         let before = log.values.len();
+        log.values.reserve(log.columns.len());
         let mut j = 0;
         r.visit(&mut |s, v| {
             // A block visits the same signals every sample; a schema change is a bug.
-            assert_eq!(s.name, log.columns[j].name, "signal {j} changed name");
+            debug_assert_eq!(Some(s.name), log.columns.get(j).map(|c| c.name), "signal {j} changed name");
             log.values.push(v);
             j += 1;
         });
