@@ -1,26 +1,18 @@
 //! The `crane` command end to end: exit codes, JSON on stdout, no partial files.
 
+mod common;
+use common::{crane, experiments};
+
+fn scratch_(name: &str) -> std::path::PathBuf {
+    common::scratch("cli", name)
+}
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn crane(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crane")).args(args).current_dir(cwd).output().unwrap()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("crane-cli-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn experiments() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments")
-}
+use std::process::Command;
 
 #[test]
 fn run_json_prints_only_the_metrics_and_writes_the_outputs() {
-    let dir = scratch("run");
+    let dir = scratch_("run");
     let file = experiments().join("fast.toml");
     let out = crane(&["run", file.to_str().unwrap(), "--scenario", "II", "--out", "o", "--json"], &dir);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -45,7 +37,7 @@ fn run_json_prints_only_the_metrics_and_writes_the_outputs() {
 
 #[test]
 fn compare_json_is_keyed_by_scenario() {
-    let dir = scratch("compare");
+    let dir = scratch_("compare");
     let file = experiments().join("fast.toml");
     let out = crane(&["compare", file.to_str().unwrap(), "--out", "c", "--json"], &dir);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -58,7 +50,7 @@ fn compare_json_is_keyed_by_scenario() {
 
 #[test]
 fn check_prints_the_design_checks() {
-    let dir = scratch("check");
+    let dir = scratch_("check");
     let file = experiments().join("slow.toml");
     let out = crane(&["check", file.to_str().unwrap()], &dir);
     assert!(out.status.success());
@@ -69,7 +61,7 @@ fn check_prints_the_design_checks() {
 
 #[test]
 fn bad_input_exits_2_with_a_message_and_leaves_no_files() {
-    let dir = scratch("bad");
+    let dir = scratch_("bad");
     std::fs::write(dir.join("bad.toml"), "[trajectory]\npreset = \"fast\"\n[crane]\nload_mass = -1\n")
         .unwrap();
     for args in [
@@ -98,7 +90,7 @@ fn every_broken_file_exits_2_with_a_message_naming_it_and_writes_nothing() {
     let mut n = 0;
     for entry in std::fs::read_dir(&corpus).unwrap() {
         let file = entry.unwrap().path();
-        let dir = scratch(&format!("broken-{n}"));
+        let dir = scratch_(&format!("broken-{n}"));
         for cmd in ["run", "compare", "check"] {
             let out = crane(
                 &[cmd, file.to_str().unwrap(), "--out", "o"][..if cmd == "check" { 2 } else { 4 }],
@@ -139,7 +131,7 @@ fn one_trip_file(dir: &Path) -> PathBuf {
 
 #[test]
 fn sweep_results_do_not_depend_on_the_number_of_threads() {
-    let dir = scratch("sweep");
+    let dir = scratch_("sweep");
     let file = one_trip_file(&dir);
     let mut csv = Vec::new();
     for threads in ["1", "2"] {
@@ -190,7 +182,7 @@ fn sweep_results_do_not_depend_on_the_number_of_threads() {
 
 #[test]
 fn ctrl_c_stops_a_sweep_and_keeps_the_finished_runs() {
-    let dir = scratch("sigint");
+    let dir = scratch_("sigint");
     let file = one_trip_file(&dir);
     let child = Command::new(env!("CARGO_BIN_EXE_crane"))
         .args(["sweep", file.to_str().unwrap(), "--runs", "1000000", "--out", "s"])

@@ -3,24 +3,19 @@
 //! says. Runs every registered method, closed and open loop, a faulted run, a comparison and a
 //! run at another sampling time.
 
+mod common;
+use common::{crane, experiments};
+
+fn scratch_(name: &str) -> std::path::PathBuf {
+    common::scratch("logs", name)
+}
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use serde_json::Value as Json;
 
-fn crane(args: &[&str], cwd: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_crane")).args(args).current_dir(cwd).output().unwrap()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("crane-logs-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 fn fast() -> String {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments/fast.toml");
+    let p = experiments().join("fast.toml");
     std::fs::read_to_string(p).unwrap().replace("repetitions = 3", "repetitions = 1")
 }
 
@@ -126,7 +121,7 @@ const START: [f64; 3] = [0.05, 0.05, 0.2];
 
 #[test]
 fn every_method_writes_a_log_whose_columns_say_what_they_hold() {
-    let dir = scratch("methods");
+    let dir = scratch_("methods");
     std::fs::write(dir.join("trip.toml"), fast()).unwrap();
     let out = crane(&["run", "trip.toml", "--method", "zero", "--out", "zero", "--json"], &dir);
     // Nothing moves the crane: the plan runs its course, and the trolley is where it started, 0.45 m
@@ -149,7 +144,7 @@ fn every_method_writes_a_log_whose_columns_say_what_they_hold() {
 
 #[test]
 fn faulted_and_open_loop_runs_write_well_formed_logs() {
-    let dir = scratch("faulted");
+    let dir = scratch_("faulted");
     let src = format!(
         "{}\n[[faults.sensor]]\nchannel = \"x\"\nkind = \"nan\"\nstart = 1.5\nduration = 100.0\n",
         fast()
@@ -164,7 +159,7 @@ fn faulted_and_open_loop_runs_write_well_formed_logs() {
     assert!(log.contains("NaN"), "the NaN reading is logged as NaN");
     check_all(&dir, &Expect { ts: 0.01, start: START, voltage_limit: 24.0 }, 1);
 
-    let dir = scratch("open");
+    let dir = scratch_("open");
     std::fs::write(
         dir.join("ol.toml"),
         "[open_loop]\nschedule = [[0, 5, 0, -1], [1, 0, 0, -1]]\n[simulation]\nduration = 2\n[initial]\nx = 0.3\ny = 0.4\nl = 0.25\n",
@@ -177,7 +172,7 @@ fn faulted_and_open_loop_runs_write_well_formed_logs() {
 
 #[test]
 fn a_run_at_half_the_sampling_time_keeps_its_move_times_and_metrics() {
-    let dir = scratch("ts");
+    let dir = scratch_("ts");
     std::fs::write(dir.join("half.toml"), format!("{}\n[simulation]\nts = 0.005\n", fast())).unwrap();
     let out = crane(&["run", "half.toml", "--out", "half", "--json"], &dir);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -1,6 +1,13 @@
 //! The command as a process among others: closed pipes, full disks, signals, symlinks, two runs
 //! into one directory, a directory reused.
 
+mod common;
+use common::experiments;
+
+fn scratch_(name: &str) -> std::path::PathBuf {
+    common::scratch("process", name)
+}
+
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -9,15 +16,8 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_crane"))
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("crane-process-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 fn fast() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments/fast.toml")
+    experiments().join("fast.toml")
 }
 
 fn one_trip(dir: &Path) -> PathBuf {
@@ -32,7 +32,7 @@ fn one_trip(dir: &Path) -> PathBuf {
 
 #[test]
 fn a_closed_pipe_is_quiet_and_a_full_disk_is_an_error() {
-    let dir = scratch("pipe");
+    let dir = scratch_("pipe");
     let file = fast();
     let file = file.to_str().unwrap();
     for args in [vec!["run", file, "--out", "o", "--json"], vec!["check", file]] {
@@ -62,7 +62,7 @@ fn a_closed_pipe_is_quiet_and_a_full_disk_is_an_error() {
 
 #[test]
 fn sigterm_stops_a_sweep_and_keeps_the_finished_runs() {
-    let dir = scratch("sigterm");
+    let dir = scratch_("sigterm");
     let file = one_trip(&dir);
     let child = bin()
         .args(["sweep", file.to_str().unwrap(), "--runs", "1000000", "--out", "s"])
@@ -85,7 +85,7 @@ fn sigterm_stops_a_sweep_and_keeps_the_finished_runs() {
 
 #[test]
 fn a_second_ctrl_c_forces_the_exit() {
-    let dir = scratch("second");
+    let dir = scratch_("second");
     let file = one_trip(&dir);
     let child = bin()
         .args(["sweep", file.to_str().unwrap(), "--runs", "1000000", "--out", "s"])
@@ -105,7 +105,7 @@ fn a_second_ctrl_c_forces_the_exit() {
 
 #[test]
 fn a_reused_directory_holds_only_the_new_run_and_a_busy_one_is_refused() {
-    let dir = scratch("reuse");
+    let dir = scratch_("reuse");
     let ok = bin().args(["run", fast().to_str().unwrap(), "--out", "o"]).current_dir(&dir).output().unwrap();
     assert!(ok.status.success());
     assert!(dir.join("o/fig08_trajectories.png").is_file());
@@ -143,7 +143,7 @@ fn a_reused_directory_holds_only_the_new_run_and_a_busy_one_is_refused() {
 
 #[test]
 fn planted_symlinks_are_not_followed() {
-    let dir = scratch("symlink");
+    let dir = scratch_("symlink");
     let victim = dir.join("victim.txt");
     std::fs::write(&victim, "keep me").unwrap();
     std::fs::create_dir_all(dir.join("o")).unwrap();
@@ -162,7 +162,7 @@ fn planted_symlinks_are_not_followed() {
 
 #[test]
 fn an_output_path_under_a_file_is_refused_and_leaves_nothing() {
-    let dir = scratch("underfile");
+    let dir = scratch_("underfile");
     std::fs::write(dir.join("f"), "x").unwrap();
     let o = bin().args(["run", fast().to_str().unwrap(), "--out", "f"]).current_dir(&dir).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
@@ -171,7 +171,7 @@ fn an_output_path_under_a_file_is_refused_and_leaves_nothing() {
 
 #[test]
 fn what_a_file_or_a_flag_may_ask_for_is_bounded() {
-    let dir = scratch("bounds");
+    let dir = scratch_("bounds");
     // An endless input is refused, not read without limit.
     let o = bin().args(["check", "/dev/zero"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
