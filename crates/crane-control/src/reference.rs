@@ -97,14 +97,13 @@ pub struct ReferenceOutput {
 }
 
 /// A source of reference commands: the motion planner, later a shaper or an operator's stick.
-pub trait ReferenceSource {
+/// Its own signals of the last sample come through [`crate::signals::Signals`].
+pub trait ReferenceSource: crate::signals::Signals {
     /// One sample. `reference` is the reference `x_rm[k]` the control method tracks before this
     /// sample (a source may re-plan from it, as section 5 does).
     fn next(&mut self, reference: &Reference) -> ReferenceOutput;
     /// True once the source has nothing more to do.
     fn finished(&self) -> bool;
-    /// The source's own signals of the last sample (none by default).
-    fn visit(&self, _f: &mut dyn FnMut(&crate::signals::Signal, crate::signals::Value)) {}
 }
 
 /// The reference model (24)–(25): a plain state and its law.

@@ -668,20 +668,11 @@ impl<M: ControlMethod, R: ReferenceSource> Control for Supervisor<M, R> {
         if self.state.source_ran {
             self.source.visit(f);
         } else {
-            visit_absent(&SourceSignals(&self.source), f);
+            visit_absent(&self.source, f);
         }
         self.method.visit(f);
     }
     fn finished(&self) -> bool {
         Supervisor::finished(self)
-    }
-}
-
-/// A reference source seen through [`crate::signals::Signals`].
-struct SourceSignals<'a, R>(&'a R);
-
-impl<R: ReferenceSource> crate::signals::Signals for SourceSignals<'_, R> {
-    fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
-        self.0.visit(f)
     }
 }

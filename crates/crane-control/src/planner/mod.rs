@@ -252,9 +252,6 @@ impl ReferenceSource for Planner {
     fn finished(&self) -> bool {
         Planner::finished(self)
     }
-    fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
-        Signals::visit(self, f)
-    }
 }
 
 const NOMINAL: [[Signal; 3]; 3] = [
