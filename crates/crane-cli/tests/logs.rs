@@ -68,7 +68,7 @@ fn check_log(path: &Path, e: &Expect) {
     let num = |r: &csv::StringRecord, j: usize| -> f64 {
         r[j].parse().unwrap_or_else(|_| panic!("{what}: {} = `{}` is not a number", header[j], &r[j]))
     };
-    let zones = ["idle", "accelerating", "constant_velocity", "decelerating", "dwell", "stopping"];
+    let zones = crane_control::Zone::ALL.map(|z| z.name());
     let mut rows = 0usize;
     for (k, rec) in rd.records().enumerate() {
         let rec = rec.unwrap();

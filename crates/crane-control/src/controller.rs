@@ -37,7 +37,7 @@ use crate::measurement::Measurement;
 use crate::method::ControlMethod;
 use crate::model::AxisModel;
 use crate::reference::{Reference, ReferenceCommand, ReferenceModel, Zone};
-use crate::signals::{visit2, visit3, Signal, Signals, Value};
+use crate::signals::{visit_each, Signal, Signals, Value};
 use crate::swing;
 
 /// Gains of one axis, Table 3.
@@ -582,21 +582,21 @@ const REJECTED: Signal =
 impl Signals for Telemetry {
     fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
         for (j, s) in REFERENCE.iter().enumerate() {
-            visit3(f, s, self.reference.map(|r| r[j]));
+            visit_each(f, s, self.reference.map(|r| r[j]));
         }
-        visit3(f, &ACCEL_REF, self.accel_ref);
-        visit2(f, &ACCEL_CORR, self.accel_corr);
-        visit3(f, &COMMAND, self.command);
+        visit_each(f, &ACCEL_REF, self.accel_ref);
+        visit_each(f, &ACCEL_CORR, self.accel_corr);
+        visit_each(f, &COMMAND, self.command);
         for (j, s) in SWING_ESTIMATE.iter().enumerate() {
-            visit2(f, s, self.swing_estimate.map(|r| r[j]));
+            visit_each(f, s, self.swing_estimate.map(|r| r[j]));
         }
         for (j, s) in ESTIMATE.iter().enumerate() {
-            visit3(f, s, self.estimate.map(|r| r[j]));
+            visit_each(f, s, self.estimate.map(|r| r[j]));
         }
-        visit3(f, &DISTURBANCE, self.disturbance);
-        visit3(f, &FEEDBACK, self.feedback);
-        visit3(f, &FEEDFORWARD, self.feedforward);
-        visit3(f, &UNSATURATED, self.unsaturated);
+        visit_each(f, &DISTURBANCE, self.disturbance);
+        visit_each(f, &FEEDBACK, self.feedback);
+        visit_each(f, &FEEDFORWARD, self.feedforward);
+        visit_each(f, &UNSATURATED, self.unsaturated);
         f(&REJECTED, Value::Int(self.rejected as i64));
     }
 }

@@ -55,11 +55,6 @@ impl Zone {
             Zone::Stopping => "stopping",
         }
     }
-
-    /// True in the three zones of a move.
-    pub fn moving(self) -> bool {
-        matches!(self, Zone::Accelerating | Zone::ConstantVelocity | Zone::Decelerating)
-    }
 }
 
 /// What a reference source hands the control method each sample.

@@ -54,15 +54,12 @@ pub trait Signals {
     fn visit(&self, f: &mut dyn FnMut(&Signal, Value));
 }
 
-/// Visits three signals of one kind, per axis `x, y, l`.
-pub(crate) fn visit3(f: &mut dyn FnMut(&Signal, Value), signals: &[Signal; 3], values: [f64; 3]) {
-    for (s, v) in signals.iter().zip(values) {
-        f(s, Value::Real(v));
-    }
-}
-
-/// Visits two signals of one kind, per trolley axis `x, y` or per angle `θx, θy`.
-pub(crate) fn visit2(f: &mut dyn FnMut(&Signal, Value), signals: &[Signal; 2], values: [f64; 2]) {
+/// Visits `N` signals of one kind: per axis `x, y, l`, per trolley axis, per angle.
+pub(crate) fn visit_each<const N: usize>(
+    f: &mut dyn FnMut(&Signal, Value),
+    signals: &[Signal; N],
+    values: [f64; N],
+) {
     for (s, v) in signals.iter().zip(values) {
         f(s, Value::Real(v));
     }

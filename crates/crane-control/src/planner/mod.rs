@@ -40,7 +40,7 @@ pub use presets::{Preset, Table2};
 pub use replan::{replan, Replan};
 
 use crate::reference::{Reference, ReferenceCommand, ReferenceOutput, ReferenceSource, Zone};
-use crate::signals::{visit3, Signal, Signals, Value};
+use crate::signals::{visit_each, Signal, Signals, Value};
 
 /// Where the planner is.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -275,7 +275,7 @@ const NOMINAL: [[Signal; 3]; 3] = [
 impl Signals for Planner {
     fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
         for (j, s) in NOMINAL.iter().enumerate() {
-            visit3(f, s, self.nominal.map(|r| r[j]));
+            visit_each(f, s, self.nominal.map(|r| r[j]));
         }
     }
 }
