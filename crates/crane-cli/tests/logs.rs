@@ -69,6 +69,8 @@ fn check_log(path: &Path, e: &Expect) {
         r[j].parse().unwrap_or_else(|_| panic!("{what}: {} = `{}` is not a number", header[j], &r[j]))
     };
     let zones = crane_control::Zone::ALL.map(|z| z.name());
+    // The vocabulary every method shares (issue 10).
+    assert_eq!(zones, ["idle", "accelerating", "constant_velocity", "decelerating", "dwell", "stopping"]);
     let mut rows = 0usize;
     for (k, rec) in rd.records().enumerate() {
         let rec = rec.unwrap();
