@@ -69,6 +69,37 @@ pub struct ControllerConfig {
     pub feedforward: bool,
     /// Load-swing control (39) on (where the planner allows it).
     pub swing_control: bool,
+    /// Swing damping in the dwells and at rest (the `damped` method; beyond the paper). `None`:
+    /// the paper's controller, whose swing control is off there.
+    pub rest_damping: Option<RestDamping>,
+}
+
+/// Swing damping where the paper has none: in a dwell and after the last move the reference
+/// trolley acceleration gets the correction (39) with a gain scheduled on the rope length,
+/// `k = 2ζ·√(g·l)`, which turns the swing equation (10) into `l·θ̈ + k·θ̇ + g·θ = 0` (damping
+/// ratio ζ), plus a critically damped pull of the reference back to where the move ended:
+///
+/// ```text
+/// u_c = k·H_θ⁻¹·θ̇ − ω_r²·(x_rm − x_end) − 2·ω_r·v_rm,   |u_c| ≤ a_max
+/// ```
+///
+/// The pull is slower than the pendulum, so the trolley can move to drain the swing and still
+/// comes back to the target; the next move starts from the reference wherever it is and section
+/// 5's re-plan brings it to that move's target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RestDamping {
+    /// ζ, the damping ratio the correction gives the pendulum \[-\]; default 0.5.
+    pub zeta: f64,
+    /// ω_r of the pull back to the move's end \[rad/s\]; default 0.8.
+    pub restore: f64,
+    /// Largest correction acceleration \[m/s²\] (the planner's `a_max`).
+    pub accel_limit: f64,
+}
+
+impl Default for RestDamping {
+    fn default() -> Self {
+        RestDamping { zeta: 0.5, restore: 0.8, accel_limit: 0.2 }
+    }
 }
 
 impl Default for ControllerConfig {
@@ -86,6 +117,7 @@ impl Default for ControllerConfig {
             voltage_limit: [24.0; 3],
             feedforward: true,
             swing_control: true,
+            rest_damping: None,
         }
     }
 }
@@ -263,6 +295,8 @@ pub struct ControllerState {
     pub swing: [[f64; 2]; 2],
     /// Last valid measurement `[x, y, l, θx, θy]`.
     pub last_valid: [f64; 5],
+    /// Where the reference stood when the current dwell began `[x, y]` (rest damping only).
+    pub anchor: Option<[f64; 2]>,
 }
 
 /// The controller: gains and models (immutable), then state.
@@ -324,6 +358,7 @@ impl Controller {
             reference: ReferenceModel::at_rest(start, config.ts),
             swing: [[0.0; 2]; 2],
             last_valid: [start[0], start[1], start[2], 0.0, 0.0],
+            anchor: None,
         };
         Ok(Controller {
             coef: Coefficients::from_params(&config.params),
@@ -397,12 +432,28 @@ impl Controller {
         let theta = [y[3], y[4]];
         let omega = [self.state.swing[0][1], self.state.swing[1][1]];
 
-        let accel_corr = if cfg.swing_control && command.swing_control.contains(&true) {
+        let resting = matches!(command.zone, Zone::Dwell | Zone::Idle);
+        let mut accel_corr = if cfg.swing_control && command.swing_control.contains(&true) {
             let c = swing::correction(cfg.swing_gain, theta, omega);
             [0, 1].map(|i| if command.swing_control[i] { c[i] } else { 0.0 })
         } else {
             [0.0; 2]
         };
+        match (cfg.rest_damping, resting) {
+            (Some(d), true) => {
+                let r = self.state.reference.state();
+                let anchor = *self.state.anchor.get_or_insert([r[0][0], r[1][0]]);
+                let k = 2.0 * d.zeta * libm::sqrt(self.coef.gravity * y[2].max(MIN_ROPE));
+                let c = swing::correction([k; 2], theta, omega);
+                let w = d.restore;
+                for i in 0..2 {
+                    let pull = -w * w * (r[i][0] - anchor[i]) - 2.0 * w * r[i][1];
+                    let a = (c[i] + pull).clamp(-d.accel_limit, d.accel_limit);
+                    accel_corr[i] = if a.is_finite() { a } else { 0.0 };
+                }
+            }
+            _ => self.state.anchor = None,
+        }
         let accel_ref = command.accel.map(|a| if a.is_finite() { a } else { 0.0 });
         let uc = [accel_ref[0] + accel_corr[0], accel_ref[1] + accel_corr[1], accel_ref[2]];
 
@@ -497,6 +548,7 @@ impl ControlMethod for Controller {
             reference: ReferenceModel::at_rest(at, self.config.ts),
             swing: [[0.0; 2]; 2],
             last_valid: [at[0], at[1], at[2], 0.0, 0.0],
+            anchor: None,
         };
         self.last = Telemetry::default();
     }

@@ -74,7 +74,7 @@ impl crane_control::Signals for BoxedMethod {
 }
 
 /// Every method, in the order comparisons list them.
-pub const METHODS: &[MethodSpec] = &[paper::I, paper::II, paper::III, zero::ZERO];
+pub const METHODS: &[MethodSpec] = &[paper::I, paper::II, paper::III, paper::DAMPED, zero::ZERO];
 
 /// The method called `name`.
 pub fn find(name: &str) -> Option<&'static MethodSpec> {
