@@ -39,6 +39,19 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
             .collect::<Vec<_>>(),
         "",
     );
+    let opt = |v: Option<f64>, d: usize| v.map_or("-".to_string(), |v| format!("{v:.d$}"));
+    row(
+        &mut s,
+        "arrival swing, worst [deg]",
+        &m.iter().map(|m| opt(m.arrival_swing_deg, 2)).collect::<Vec<_>>(),
+        "",
+    );
+    row(
+        &mut s,
+        "settled under 0.3 deg after [s]",
+        &m.iter().map(|m| opt(m.settle_time_s, 2)).collect::<Vec<_>>(),
+        "- : some dwell ends above",
+    );
     for (label, get) in [
         ("final error x [mm]", (|m: &Metrics| m.final_error_mm.x) as fn(&Metrics) -> f64),
         ("final error y [mm]", |m| m.final_error_mm.y),

@@ -89,6 +89,12 @@ pub struct Metrics {
     pub max_swing_deg: Xy,
     /// Largest `|θ|` while dwelling after the moves \[deg\].
     pub residual_swing_deg: Xy,
+    /// Arrival swing: the largest swing amplitude `√(θx² + θy²)` from a move's arrival to the end
+    /// of its dwell, worst move \[deg\] (`null` without a dwell).
+    pub arrival_swing_deg: Option<f64>,
+    /// Time from a move's arrival until its swing amplitude stays under 0.3°, worst move \[s\];
+    /// `null` when some dwell ends above 0.3°.
+    pub settle_time_s: Option<f64>,
     /// Largest `|true − target|` when the reference reached each target, over all moves \[mm\].
     pub final_error_mm: Xyl,
     /// Largest `|true − target|` at the end of each dwell \[mm\].
@@ -137,9 +143,20 @@ pub struct SampleStats {
     swing: [f64; 2],
     residual: [f64; 2],
     moved: bool,
-    /// `(t, largest |θ| over both angles)` per sample after a fault was detected [s, rad].
+    /// Largest swing over both angles after a fault was detected \[deg\].
     swing_after_fault: f64,
+    /// The dwell under way: its start \[s\] and the last time its swing was above 0.3° \[s\].
+    dwell: Option<(f64, Option<f64>)>,
+    /// Arrival swing so far \[deg\].
+    arrival: Option<f64>,
+    /// Worst settling time so far \[s\], `None` inside once a dwell ended above the bound.
+    settle: Option<Option<f64>>,
+    /// The last sample's swing amplitude \[deg\].
+    amplitude: f64,
 }
+
+/// The swing amplitude a move must settle under after its arrival \[deg\].
+pub const SETTLED_SWING_DEG: f64 = 0.3;
 
 impl SampleStats {
     /// Statistics that count `|u| ≥ voltage_limit` as saturated.
@@ -157,6 +174,26 @@ impl SampleStats {
             residual: [0.0; 2],
             moved: false,
             swing_after_fault: 0.0,
+            dwell: None,
+            arrival: None,
+            settle: None,
+            amplitude: 0.0,
+        }
+    }
+
+    /// A dwell ended at the last sample: its settling time joins the worst.
+    fn end_dwell(&mut self) {
+        if let Some((start, above)) = self.dwell.take() {
+            let this = if self.amplitude >= SETTLED_SWING_DEG {
+                None
+            } else {
+                Some(above.map_or(0.0, |t| t - start))
+            };
+            self.settle = Some(match (self.settle, this) {
+                (None, t) => t,
+                (Some(Some(a)), Some(b)) => Some(a.max(b)),
+                _ => None,
+            });
         }
     }
 }
@@ -193,6 +230,21 @@ impl Observer for SampleStats {
         if r.out.fault.is_some() {
             self.swing_after_fault = self.swing_after_fault.max(q[3].abs().max(q[4].abs()).to_degrees());
         }
+        let amplitude = q[3].hypot(q[4]).to_degrees();
+        if r.out.zone == Zone::Dwell {
+            let (_, above) = self.dwell.get_or_insert((r.t, None));
+            if amplitude >= SETTLED_SWING_DEG {
+                *above = Some(r.t);
+            }
+            self.arrival = Some(self.arrival.unwrap_or(0.0).max(amplitude));
+        } else {
+            self.end_dwell();
+        }
+        self.amplitude = amplitude;
+    }
+
+    fn finish(&mut self, _end: &crate::observe::End) {
+        self.end_dwell();
     }
 }
 
@@ -230,6 +282,8 @@ impl Metrics {
         m.duration_s = s.last_t;
         m.max_swing_deg = Xy { x: s.swing[0], y: s.swing[1] };
         m.residual_swing_deg = Xy { x: s.residual[0], y: s.residual[1] };
+        m.arrival_swing_deg = s.arrival;
+        m.settle_time_s = s.settle.flatten();
         if s.tracked {
             m.max_tracking_error_mm = Xyl::from(s.max_err.map(|v| v * 1e3));
             m.rms_tracking_error_mm = Xyl::from(s.sq.map(|v| (v / n).sqrt() * 1e3));

@@ -49,6 +49,13 @@ fn damped_keeps_the_paper_accuracy_and_swings_less_on_the_fast_experiment() {
         run(&exp).unwrap().metrics
     };
     let (iii, damped) = (fast("III"), fast("damped"));
+    println!(
+        "arrival swing III {:?} deg, settle {:?} s; damped {:?} deg, settle {:?} s",
+        iii.arrival_swing_deg, iii.settle_time_s, damped.arrival_swing_deg, damped.settle_time_s
+    );
+    // III's swing rings through every 4 s dwell; damped settles under 0.3° in each.
+    assert!(iii.settle_time_s.is_none(), "{:?}", iii.settle_time_s);
+    assert!(damped.settle_time_s.is_some_and(|t| t < 4.0), "{:?}", damped.settle_time_s);
     assert_eq!(damped.moves_within_1mm, damped.moves, "{:?}", damped.final_error_mm);
     assert!(damped.fault.is_none() && damped.end_stops == 0);
     assert!(damped.max_swing_deg.x < iii.max_swing_deg.x && damped.max_swing_deg.y < iii.max_swing_deg.y);
