@@ -157,6 +157,12 @@ impl ReferenceModel {
     }
 }
 
+/// Where an axis at position `p` \[m\] and velocity `v` \[m/s\] comes to rest when it brakes
+/// at `accel` \[m/s²\] after one more sample `ts` \[s\]: `p + v·ts + v·|v|/(2·accel)`.
+pub fn stopping_point(p: f64, v: f64, accel: f64, ts: f64) -> f64 {
+    p + v * libm::fabs(v) / (2.0 * accel) + v * ts
+}
+
 /// The command that brakes each reference to rest within `accel_limit = [x, y, l]` \[m/s²\] and then
 /// holds it; the second value is true once every axis is at rest.
 pub fn brake(reference: &Reference, accel_limit: [f64; 3], ts: f64) -> (ReferenceCommand, bool) {

@@ -39,7 +39,7 @@ use crate::measurement::Measurement;
 
 use crate::method::{Control, ControlMethod, StepOutput};
 use crate::planner::Limits;
-use crate::reference::{brake, Reference, ReferenceModel, ReferenceSource, Zone};
+use crate::reference::{brake, stopping_point, Reference, ReferenceModel, ReferenceSource, Zone};
 use crate::signals::{visit_absent, Signal, Value};
 
 /// What went wrong.
@@ -556,7 +556,7 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         let ws = [c.workspace.x, c.workspace.y, c.workspace.l];
         for i in 0..3 {
             let [p, v] = reference[i];
-            let stop = p + v * libm::fabs(v) / (2.0 * a[i]) + v * ts;
+            let stop = stopping_point(p, v, a[i], ts);
             if (v > 0.0 && stop > ws[i].max - c.margin) || (v < 0.0 && stop < ws[i].min + c.margin) {
                 self.latch(FaultKind::WorkspaceLimit, i, stop);
             }

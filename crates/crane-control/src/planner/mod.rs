@@ -39,7 +39,7 @@ pub use plan::{
 pub use presets::{Preset, Table2};
 pub use replan::{replan, Replan};
 
-use crate::reference::{Reference, ReferenceCommand, ReferenceOutput, ReferenceSource, Zone};
+use crate::reference::{stopping_point, Reference, ReferenceCommand, ReferenceOutput, ReferenceSource, Zone};
 use crate::signals::{visit_each, Signal, Signals, Value};
 
 /// Where the planner is.
@@ -210,7 +210,7 @@ impl Planner {
         let ts = self.plan.ts();
         for (i, range) in [ws.x, ws.y].iter().enumerate() {
             let [p, v] = reference[i];
-            let stop = p + v * libm::fabs(v) / (2.0 * a_max) + v * ts;
+            let stop = stopping_point(p, v, a_max, ts);
             let near = stop > range.max - EDGE_GUARD || stop < range.min + EDGE_GUARD;
             let (dev, dv) = (p - nominal[i][0], v - nominal[i][1]);
             if near && libm::fabs(dev) > EDGE_GUARD {
