@@ -276,9 +276,4 @@ impl FaultInjector {
             }
         }
     }
-
-    /// When the first fault starts, if any \[s\].
-    pub fn first_start(&self) -> Option<f64> {
-        self.faults.first_start()
-    }
 }

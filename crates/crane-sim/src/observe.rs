@@ -203,9 +203,8 @@ impl Observer for MoveTracker {
                 settled_error: None,
             });
         }
-        let Some(c) = self.current else { return };
-        let last = self.moves.len() - 1;
-        debug_assert_eq!(c, last.min(c));
+        // A move record exists once the first move has started.
+        let Some(last) = self.moves.len().checked_sub(1) else { return };
         if let Some(rp) = r.out.replan {
             self.moves[last].replan = Some(rp);
         }

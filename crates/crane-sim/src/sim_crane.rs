@@ -37,11 +37,6 @@ impl SimulatedCrane {
             events: Vec::new(),
         })
     }
-
-    /// When the first injected fault starts, if any \[s\].
-    pub fn first_fault(&self) -> Option<f64> {
-        self.injector.first_start()
-    }
 }
 
 impl CraneIo for SimulatedCrane {
