@@ -1,5 +1,6 @@
 //! The paper's controller under its three scenarios (section 6.2): I feedback only, II with the
-//! computed-torque feedforward (27), III with feedforward and load-swing control (39).
+//! computed-torque feedforward (27), III with feedforward and load-swing control (39); and
+//! `damped`, III with swing damping in the dwells and at rest.
 
 use crane_control::controller::RestDamping;
 use crane_control::planner::Plan;
@@ -13,8 +14,11 @@ fn build(
     plan: &Plan,
     feedforward: bool,
     swing: bool,
+    rest_damping: bool,
 ) -> Result<BoxedMethod, ControllerError> {
-    let cfg = exp.controller.with_switches(feedforward, swing);
+    let rest_damping =
+        rest_damping.then(|| RestDamping { accel_limit: exp.limits.a_max, ..RestDamping::default() });
+    let cfg = ControllerConfig { rest_damping, ..exp.controller.with_switches(feedforward, swing) };
     check_swing_gain(&cfg, plan.max_hoist_speed())?;
     Ok(Box::new(Controller::new(cfg, plan.start())?))
 }
@@ -24,21 +28,21 @@ pub const I: MethodSpec = MethodSpec {
     name: "I",
     summary: "the paper's Scenario I: state feedback and observer, no feedforward, no swing control",
     compared: true,
-    build: |e, p| build(e, p, false, false),
+    build: |e, p| build(e, p, false, false, false),
 };
 /// Scenario II.
 pub const II: MethodSpec = MethodSpec {
     name: "II",
     summary: "the paper's Scenario II: with the computed-torque feedforward (27)",
     compared: true,
-    build: |e, p| build(e, p, true, false),
+    build: |e, p| build(e, p, true, false, false),
 };
 /// Scenario III.
 pub const III: MethodSpec = MethodSpec {
     name: "III",
     summary: "the paper's Scenario III: feedforward and load-swing control (39)",
     compared: true,
-    build: |e, p| build(e, p, true, true),
+    build: |e, p| build(e, p, true, true, false),
 };
 
 /// Scenario III with swing damping in the dwells and at rest.
@@ -46,12 +50,5 @@ pub const DAMPED: MethodSpec = MethodSpec {
     name: "damped",
     summary: "Scenario III plus swing damping in the dwells and at rest (ζ = 0.5, the reference pulled back to the target)",
     compared: false,
-    build: |e, p| {
-        let cfg = ControllerConfig {
-            rest_damping: Some(RestDamping { accel_limit: e.limits.a_max, ..RestDamping::default() }),
-            ..e.controller.with_switches(true, true)
-        };
-        check_swing_gain(&cfg, p.max_hoist_speed())?;
-        Ok(Box::new(Controller::new(cfg, p.start())?))
-    },
+    build: |e, p| build(e, p, true, true, true),
 };
