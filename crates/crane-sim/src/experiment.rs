@@ -375,13 +375,30 @@ pub(crate) fn toml_error(src: &str, file: &str, e: &toml::de::Error) -> Experime
 /// The dotted key written on line `line` (1-based) of a TOML source: `section.key`, with
 /// `[[array]]` tables indexed, or the section of a header line.
 pub fn key_at_line(src: &str, line: usize) -> Option<String> {
+    entries(src).into_iter().find(|e| e.line == line).map(|e| e.path.join("."))
+}
+
+/// A header or a `key = value` line of a TOML source, with its full dotted path.
+struct Entry {
+    /// 1-based line.
+    line: usize,
+    /// `[crane.x]` → `crane, x`; `inertia = …` under it → `crane, x, inertia`; the second
+    /// `[[trajectory.moves]]` → `trajectory, moves[1]`.
+    path: Vec<String>,
+    header: bool,
+}
+
+/// The headers and keys of a TOML source, line by line (comments and other lines skipped).
+fn entries(src: &str) -> Vec<Entry> {
+    let split = |s: &str| s.split('.').map(|s| s.trim().trim_matches('"').to_string()).collect::<Vec<_>>();
+    let mut out = Vec::new();
     let mut section: Vec<String> = Vec::new();
     let mut tables: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
     for (i, raw) in src.lines().enumerate() {
         let text = raw.split('#').next().unwrap_or("").trim();
         if text.starts_with('[') {
             let name = text.trim_matches(|c| c == '[' || c == ']').trim();
-            section = name.split('.').map(|s| s.trim().trim_matches('"').to_string()).collect();
+            section = split(name);
             if text.starts_with("[[") {
                 let n = tables.entry(name.to_string()).or_insert(0);
                 if let Some(last) = section.last_mut() {
@@ -389,17 +406,14 @@ pub fn key_at_line(src: &str, line: usize) -> Option<String> {
                 }
                 *n += 1;
             }
-            if i + 1 == line {
-                return (!section.is_empty()).then(|| section.join("."));
-            }
-        } else if i + 1 == line {
-            let (k, _) = text.split_once('=')?;
-            let mut full = section.clone();
-            full.extend(k.trim().split('.').map(|s| s.trim().trim_matches('"').to_string()));
-            return Some(full.join("."));
+            out.push(Entry { line: i + 1, path: section.clone(), header: true });
+        } else if let Some((k, _)) = text.split_once('=') {
+            let mut path = section.clone();
+            path.extend(split(k));
+            out.push(Entry { line: i + 1, path, header: false });
         }
     }
-    None
+    out
 }
 
 /// 1-based line of byte `offset` in `src`.
@@ -413,38 +427,21 @@ fn line_of(src: &str, offset: usize) -> usize {
 /// on. A key that names an element inside a value (`to.x`) finds the value's line. Best effort.
 pub fn locate_key(src: &str, dotted: &str) -> Option<usize> {
     let parts: Vec<String> = dotted.split('.').map(str::to_string).collect();
-    let matches = |path: &[String]| path.len() <= parts.len() && path.iter().zip(&parts).all(|(a, b)| a == b);
-    let mut section: Vec<String> = Vec::new();
-    let mut tables: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
-    // The longest `key = value` line whose key is the dotted key or holds it in its value.
-    let mut best: Option<(usize, usize)> = None;
-    for (i, raw) in src.lines().enumerate() {
-        let line = raw.split('#').next().unwrap_or("").trim();
-        if line.starts_with('[') {
-            let array = line.starts_with("[[");
-            let name = line.trim_matches(|c| c == '[' || c == ']').trim();
-            section = name.split('.').map(|s| s.trim().trim_matches('"').to_string()).collect();
-            if array {
-                let n = tables.entry(name.to_string()).or_insert(0);
-                if let Some(last) = section.last_mut() {
-                    *last = format!("{last}[{n}]");
-                }
-                *n += 1;
-            }
-            if section == parts {
-                return Some(i + 1);
-            }
-            continue;
-        }
-        if let Some((k, _)) = line.split_once('=') {
-            let mut full = section.clone();
-            full.extend(k.trim().split('.').map(|s| s.trim().trim_matches('"').to_string()));
-            if matches(&full) && best.is_none_or(|(len, _)| full.len() > len) {
-                best = Some((full.len(), i + 1));
-            }
-        }
+    let entries = entries(src);
+    if let Some(h) = entries.iter().find(|e| e.header && e.path == parts) {
+        return Some(h.line);
     }
-    best.map(|(_, line)| line)
+    // The longest `key = value` line whose key is the dotted key or holds it in its value.
+    entries
+        .iter()
+        .filter(|e| {
+            !e.header && e.path.len() <= parts.len() && e.path.iter().zip(&parts).all(|(a, b)| a == b)
+        })
+        .fold(None::<&Entry>, |best, e| match best {
+            Some(b) if b.path.len() >= e.path.len() => Some(b),
+            _ => Some(e),
+        })
+        .map(|e| e.line)
 }
 
 pub(crate) struct Ctx<'a> {
