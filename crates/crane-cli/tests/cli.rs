@@ -7,7 +7,7 @@ fn scratch_(name: &str) -> std::path::PathBuf {
     common::scratch("cli", name)
 }
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 #[test]
@@ -120,19 +120,10 @@ fn every_broken_file_exits_2_with_a_message_naming_it_and_writes_nothing() {
     assert!(n >= 35, "the corpus has {n} files");
 }
 
-fn one_trip_file(dir: &Path) -> PathBuf {
-    let src = std::fs::read_to_string(experiments().join("fast.toml"))
-        .unwrap()
-        .replace("repetitions = 3", "repetitions = 1");
-    let p = dir.join("trip.toml");
-    std::fs::write(&p, src).unwrap();
-    p
-}
-
 #[test]
 fn sweep_results_do_not_depend_on_the_number_of_threads() {
     let dir = scratch_("sweep");
-    let file = one_trip_file(&dir);
+    let file = common::one_trip(&dir);
     let mut csv = Vec::new();
     for threads in ["1", "2"] {
         let out = Command::new(env!("CARGO_BIN_EXE_crane"))
@@ -183,25 +174,10 @@ fn sweep_results_do_not_depend_on_the_number_of_threads() {
 #[test]
 fn ctrl_c_stops_a_sweep_and_keeps_the_finished_runs() {
     let dir = scratch_("sigint");
-    let file = one_trip_file(&dir);
-    let child = Command::new(env!("CARGO_BIN_EXE_crane"))
-        .args(["sweep", file.to_str().unwrap(), "--runs", "1000000", "--out", "s"])
-        .current_dir(&dir)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
+    let (out, rows, v) = common::interrupted_sweep(&dir, "INT");
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
-    let csv = std::fs::read_to_string(dir.join("s/runs.csv")).unwrap();
-    let rows = csv.lines().count() - 1;
     assert!(rows > 0 && rows < 1_000_000, "{rows} rows");
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("s/summary.json")).unwrap()).unwrap();
     assert_eq!(v["interrupted"], true);
     assert_eq!(v["runs_done"].as_u64().unwrap() as usize, rows);
 }

@@ -9,7 +9,7 @@ fn scratch_(name: &str) -> std::path::PathBuf {
 }
 
 use std::io::Read as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
 fn bin() -> Command {
@@ -18,16 +18,6 @@ fn bin() -> Command {
 
 fn fast() -> PathBuf {
     experiments().join("fast.toml")
-}
-
-fn one_trip(dir: &Path) -> PathBuf {
-    let p = dir.join("trip.toml");
-    std::fs::write(
-        &p,
-        std::fs::read_to_string(fast()).unwrap().replace("repetitions = 3", "repetitions = 1"),
-    )
-    .unwrap();
-    p
 }
 
 #[test]
@@ -63,30 +53,16 @@ fn a_closed_pipe_is_quiet_and_a_full_disk_is_an_error() {
 #[test]
 fn sigterm_stops_a_sweep_and_keeps_the_finished_runs() {
     let dir = scratch_("sigterm");
-    let file = one_trip(&dir);
-    let child = bin()
-        .args(["sweep", file.to_str().unwrap(), "--runs", "1000000", "--out", "s"])
-        .current_dir(&dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    assert!(Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
-    let out = child.wait_with_output().unwrap();
+    let (out, rows, v) = common::interrupted_sweep(&dir, "TERM");
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
-    let csv = std::fs::read_to_string(dir.join("s/runs.csv")).unwrap();
-    let rows = csv.lines().count() - 1;
     assert!(rows > 0 && rows < 1_000_000, "{rows} rows");
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("s/summary.json")).unwrap()).unwrap();
     assert_eq!(v["interrupted"], true);
 }
 
 #[test]
 fn a_second_ctrl_c_forces_the_exit() {
     let dir = scratch_("second");
-    let file = one_trip(&dir);
+    let file = common::one_trip(&dir);
     let child = bin()
         .args(["sweep", file.to_str().unwrap(), "--runs", "1000000", "--out", "s"])
         .current_dir(&dir)

@@ -21,3 +21,34 @@ pub fn scratch(suite: &str, name: &str) -> PathBuf {
 pub fn experiments() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments")
 }
+
+/// The fast experiment with one round trip, written into `dir`.
+pub fn one_trip(dir: &Path) -> PathBuf {
+    let src = std::fs::read_to_string(experiments().join("fast.toml"))
+        .unwrap()
+        .replace("repetitions = 3", "repetitions = 1");
+    let p = dir.join("trip.toml");
+    std::fs::write(&p, src).unwrap();
+    p
+}
+
+/// A long sweep in `dir` sent `signal` (`INT`, `TERM`) after 1.5 s: its output, the rows of its
+/// `runs.csv` and its `summary.json`.
+pub fn interrupted_sweep(dir: &Path, signal: &str) -> (Output, usize, serde_json::Value) {
+    let file = one_trip(dir);
+    let child = Command::new(env!("CARGO_BIN_EXE_crane"))
+        .args(["sweep", file.to_str().unwrap(), "--runs", "1000000", "--out", "s"])
+        .current_dir(dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let sent = Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap();
+    assert!(sent.success());
+    let out = child.wait_with_output().unwrap();
+    let csv = std::fs::read_to_string(dir.join("s/runs.csv")).unwrap();
+    let summary =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("s/summary.json")).unwrap()).unwrap();
+    (out, csv.lines().count() - 1, summary)
+}
