@@ -71,8 +71,14 @@ fn a_second_ctrl_c_forces_the_exit() {
         .spawn()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(800));
-    for _ in 0..2 {
-        assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    // Two signals sent close together can merge into one pending signal (POSIX signals do not
+    // queue), so keep sending until the process has gone: the second one delivered must end it.
+    let mut child = child;
+    for _ in 0..200 {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
     let out = child.wait_with_output().unwrap();

@@ -35,6 +35,7 @@ pub mod method;
 pub mod model;
 pub mod planner;
 pub mod reference;
+pub mod shaper;
 pub mod signals;
 pub mod supervisor;
 pub mod swing;

@@ -254,7 +254,7 @@ impl ReferenceSource for Planner {
     }
 }
 
-const NOMINAL: [[Signal; 3]; 3] = [
+pub(crate) const NOMINAL: [[Signal; 3]; 3] = [
     [
         Signal::new("x_nom", "m", "original LSPB reference, before correction and re-plan"),
         Signal::new("y_nom", "m", "original LSPB reference, before correction and re-plan"),

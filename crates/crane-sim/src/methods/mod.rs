@@ -7,6 +7,7 @@
 
 mod open_loop;
 mod paper;
+mod shaped;
 mod zero;
 
 pub use open_loop::Schedule;
@@ -14,7 +15,7 @@ pub use open_loop::Schedule;
 use crane_control::method::Control;
 use crane_control::planner::{Plan, Planner};
 use crane_control::supervisor::Supervisor;
-use crane_control::{ControlMethod, ControllerError};
+use crane_control::{ControlMethod, ControllerError, ReferenceSource};
 
 use crate::experiment::Experiment;
 
@@ -25,6 +26,15 @@ pub type BoxedMethod = Box<dyn ControlMethodSend>;
 /// How a registered method is built for an experiment's crane and controller configuration, at
 /// the plan's start.
 pub type Build = fn(&Experiment, &Plan) -> Result<BoxedMethod, ControllerError>;
+/// A reference source the registry builds.
+pub type BoxedSource = Box<dyn ReferenceSourceSend>;
+/// How a registered method's reference source is built for an experiment's plan.
+pub type SourceBuild = fn(&Experiment, &Plan) -> BoxedSource;
+
+/// The paper's planner (section 5): LSPB references with the decelerating-zone re-plan.
+pub fn planner(_exp: &Experiment, plan: &Plan) -> BoxedSource {
+    Box::new(Planner::new(*plan))
+}
 
 /// A registered method.
 #[derive(Clone, Copy)]
@@ -37,6 +47,8 @@ pub struct MethodSpec {
     pub compared: bool,
     /// Builds it.
     pub build: Build,
+    /// Builds the reference source it follows ([`planner`] for most).
+    pub source: SourceBuild,
 }
 
 impl PartialEq for MethodSpec {
@@ -54,6 +66,10 @@ impl std::fmt::Debug for MethodSpec {
 /// A control method that can move to another thread (sweeps run in parallel).
 pub trait ControlMethodSend: ControlMethod + Send {}
 impl<T: ControlMethod + Send> ControlMethodSend for T {}
+
+/// A reference source that can move to another thread.
+pub trait ReferenceSourceSend: ReferenceSource + Send {}
+impl<T: ReferenceSource + Send> ReferenceSourceSend for T {}
 
 impl ControlMethod for BoxedMethod {
     fn step(&mut self, m: &crane_control::Measurement, c: &crane_control::ReferenceCommand) -> [f64; 3] {
@@ -73,8 +89,24 @@ impl crane_control::Signals for BoxedMethod {
     }
 }
 
+impl ReferenceSource for BoxedSource {
+    fn next(&mut self, reference: &crane_control::Reference) -> crane_control::reference::ReferenceOutput {
+        (**self).next(reference)
+    }
+    fn finished(&self) -> bool {
+        (**self).finished()
+    }
+}
+
+impl crane_control::Signals for BoxedSource {
+    fn visit(&self, f: &mut dyn FnMut(&crane_control::Signal, crane_control::Value)) {
+        (**self).visit(f)
+    }
+}
+
 /// Every method, in the order comparisons list them.
-pub const METHODS: &[MethodSpec] = &[paper::I, paper::II, paper::III, paper::DAMPED, zero::ZERO];
+pub const METHODS: &[MethodSpec] =
+    &[paper::I, paper::II, paper::III, paper::DAMPED, shaped::ZV, shaped::ZVD, shaped::EI, zero::ZERO];
 
 /// The method called `name`.
 pub fn find(name: &str) -> Option<&'static MethodSpec> {
@@ -93,6 +125,6 @@ pub fn supervised(
     method: &MethodSpec,
 ) -> Result<BoxedControl, ControllerError> {
     let m = (method.build)(exp, plan)?;
-    let sup = Supervisor::new(exp.supervisor, exp.ts, Planner::new(*plan), m)?;
+    let sup = Supervisor::new(exp.supervisor, exp.ts, (method.source)(exp, plan), m)?;
     Ok(Box::new(sup))
 }

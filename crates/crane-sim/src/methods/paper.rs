@@ -29,6 +29,7 @@ pub const I: MethodSpec = MethodSpec {
     summary: "the paper's Scenario I: state feedback and observer, no feedforward, no swing control",
     compared: true,
     build: |e, p| build(e, p, false, false, false),
+    source: super::planner,
 };
 /// Scenario II.
 pub const II: MethodSpec = MethodSpec {
@@ -36,6 +37,7 @@ pub const II: MethodSpec = MethodSpec {
     summary: "the paper's Scenario II: with the computed-torque feedforward (27)",
     compared: true,
     build: |e, p| build(e, p, true, false, false),
+    source: super::planner,
 };
 /// Scenario III.
 pub const III: MethodSpec = MethodSpec {
@@ -43,6 +45,7 @@ pub const III: MethodSpec = MethodSpec {
     summary: "the paper's Scenario III: feedforward and load-swing control (39)",
     compared: true,
     build: |e, p| build(e, p, true, true, false),
+    source: super::planner,
 };
 
 /// Scenario III with swing damping in the dwells and at rest.
@@ -51,4 +54,5 @@ pub const DAMPED: MethodSpec = MethodSpec {
     summary: "Scenario III plus swing damping in the dwells and at rest (ζ = 0.5, the reference pulled back to the target)",
     compared: false,
     build: |e, p| build(e, p, true, true, true),
+    source: super::planner,
 };

@@ -41,4 +41,5 @@ pub const ZERO: MethodSpec = MethodSpec {
     summary: "no control: 0 V on every motor (a baseline, and the template of a new method)",
     compared: false,
     build,
+    source: super::planner,
 };

@@ -1,0 +1,315 @@
+//! Input shaping beyond the paper: the planned references convolved with a shaper whose period
+//! follows the rope length.
+//!
+//! A shaper is a few impulses `A_n` at times `t_n`; convolving a reference with it leaves no
+//! residual vibration of a mode of period `T` (`K = exp(−ζπ/√(1−ζ²))`, `K = 1` for ζ = 0):
+//!
+//! | shaper | amplitudes | times |
+//! |---|---|---|
+//! | ZV (Singer & Seering 1990) | `1/(1+K)`, `K/(1+K)` | `0, T/2` |
+//! | ZVD | `1, 2K, K²` over `(1+K)²` | `0, T/2, T` |
+//! | EI (Singhose et al.), tolerance `V` | `(1+V)/4, (1−V)/2, (1+V)/4` | `0, T/2, T` |
+//!
+//! The mode here is the load's pendulum with the trolley held on its reference by the tracking
+//! loop, `T = 2π·√(l/g)`. While hoisting, `l` changes and so does `T`: the shaped reference is
+//! formed in the position domain with the delays of the current rope length,
+//!
+//! ```text
+//! p_s(t) = Σ A_n·p(t − c_n·T(l(t))),   Σ A_n = 1
+//! ```
+//!
+//! so that whatever the delays do in between, `p_s` ends exactly on the target once every delayed
+//! copy has (the time-varying delays would otherwise shift where an acceleration-domain
+//! convolution ends). `l(t)` is the plan's own hoisting reference. [`ShapedPlanner`] feeds the
+//! reference model (24)–(25) the accelerations that make `x_rm[k] = p_s(k·Ts)`; there is no
+//! decelerating-zone re-plan (section 5), because without load-swing control (39) the reference
+//! never leaves its path.
+
+use crate::planner::{Move, Plan, MAX_MOVES, NOMINAL};
+use crate::reference::{Progress, Reference, ReferenceCommand, ReferenceOutput, ReferenceSource, Zone};
+use crate::signals::{visit_each, Signal, Signals, Value};
+
+/// Largest number of impulses of a shaper.
+pub const MAX_IMPULSES: usize = 3;
+
+/// The shapers of this module.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShaperKind {
+    /// Zero vibration: two impulses, half a period long.
+    Zv,
+    /// Zero vibration and derivative: three impulses, a period long.
+    Zvd,
+    /// Extra insensitive with a 5 % tolerance: three impulses, a period long.
+    Ei,
+}
+
+/// A shaper: impulses with amplitudes `A_n` at times `c_n·T` for a mode of period `T`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shaper {
+    /// Amplitudes `A_n`, summing to 1; unused entries are 0.
+    pub amplitudes: [f64; MAX_IMPULSES],
+    /// Times as fractions `c_n` of the damped period.
+    pub fractions: [f64; MAX_IMPULSES],
+    /// Number of impulses.
+    pub len: usize,
+}
+
+/// EI's residual-vibration tolerance at the design frequency (Singhose's usual 5 %).
+pub const EI_TOLERANCE: f64 = 0.05;
+
+impl Shaper {
+    /// ZV for a mode of damping ratio `zeta` in `[0, 1)`.
+    pub fn zv(zeta: f64) -> Self {
+        let k = decay(zeta);
+        Shaper { amplitudes: [1.0 / (1.0 + k), k / (1.0 + k), 0.0], fractions: [0.0, 0.5, 0.0], len: 2 }
+    }
+    /// ZVD for a mode of damping ratio `zeta` in `[0, 1)`.
+    pub fn zvd(zeta: f64) -> Self {
+        let k = decay(zeta);
+        let s = (1.0 + k) * (1.0 + k);
+        Shaper { amplitudes: [1.0 / s, 2.0 * k / s, k * k / s], fractions: [0.0, 0.5, 1.0], len: 3 }
+    }
+    /// EI for an undamped mode with residual tolerance `v` in `[0, 1)` at the design frequency.
+    pub fn ei(v: f64) -> Self {
+        Shaper {
+            amplitudes: [(1.0 + v) / 4.0, (1.0 - v) / 2.0, (1.0 + v) / 4.0],
+            fractions: [0.0, 0.5, 1.0],
+            len: 3,
+        }
+    }
+    /// The shaper of `kind` for an undamped mode (the pendulum's).
+    pub fn of(kind: ShaperKind) -> Self {
+        match kind {
+            ShaperKind::Zv => Shaper::zv(0.0),
+            ShaperKind::Zvd => Shaper::zvd(0.0),
+            ShaperKind::Ei => Shaper::ei(EI_TOLERANCE),
+        }
+    }
+    /// Duration as a fraction of the period.
+    pub fn duration_fraction(&self) -> f64 {
+        self.fractions[self.len - 1]
+    }
+    /// The residual-vibration ratio of an undamped mode of frequency `ratio·ω_design` (the
+    /// sensitivity curve): `|Σ A_n·exp(i·2π·ratio·c_n)|`, 1 for no shaping.
+    pub fn residual(&self, ratio: f64) -> f64 {
+        let (mut re, mut im) = (0.0, 0.0);
+        for n in 0..self.len {
+            let (s, c) = libm::sincos(2.0 * core::f64::consts::PI * ratio * self.fractions[n]);
+            re += self.amplitudes[n] * c;
+            im += self.amplitudes[n] * s;
+        }
+        libm::sqrt(re * re + im * im)
+    }
+}
+
+fn decay(zeta: f64) -> f64 {
+    let z = zeta.clamp(0.0, 0.99);
+    libm::exp(-z * core::f64::consts::PI / libm::sqrt(1.0 - z * z))
+}
+
+/// The pendulum's period `2π·√(l/g)` \[s\] at rope length `l` \[m\].
+pub fn pendulum_period(rope: f64, gravity: f64) -> f64 {
+    2.0 * core::f64::consts::PI * libm::sqrt(rope.max(1e-3) / gravity)
+}
+
+/// Natural frequency \[rad/s\] of the pull that brings the reference onto the shaped path when a
+/// move starts off it (the rest damping of the dwell leaves it a little off the target).
+const JOIN_OMEGA: f64 = 2.0;
+
+/// Runs a [`Plan`] with every trolley reference shaped.
+#[derive(Clone, Copy, Debug)]
+pub struct ShapedPlanner {
+    // parameters
+    plan: Plan,
+    shaper: Shaper,
+    gravity: f64,
+    /// Start time of each move on the plan's clock \[s\].
+    starts: [f64; MAX_MOVES],
+    // state
+    k: u64,
+    index: usize,
+    arrived: bool,
+    finished: bool,
+    snap: Option<Reference>,
+    // signals of the last sample
+    nominal: [[f64; 3]; 3],
+    period: f64,
+}
+
+impl ShapedPlanner {
+    /// A shaped planner at the start of `plan`, for a pendulum under gravity `gravity` \[m/s²\].
+    pub fn new(plan: Plan, shaper: Shaper, gravity: f64) -> Self {
+        let mut starts = [0.0; MAX_MOVES];
+        let mut t = 0.0;
+        for (i, m) in plan.moves().iter().enumerate() {
+            starts[i] = t;
+            t += m.t_f + m.dwell;
+        }
+        ShapedPlanner {
+            plan,
+            shaper,
+            gravity,
+            starts,
+            k: 0,
+            index: 0,
+            arrived: false,
+            finished: false,
+            snap: None,
+            nominal: [[0.0; 3]; 3],
+            period: 0.0,
+        }
+    }
+
+    /// The shaper.
+    pub fn shaper(&self) -> &Shaper {
+        &self.shaper
+    }
+
+    /// The plan's unshaped `[position, velocity, acceleration]` of x, y, l at time `t` on the
+    /// plan's clock (before the first move: its start; after the last: its end).
+    pub fn nominal(&self, t: f64) -> [[f64; 3]; 3] {
+        let moves = self.plan.moves();
+        let j = self.move_at(t);
+        let m: &Move = &moves[j];
+        let tm = (t - self.starts[j]).max(0.0);
+        if tm < m.t_f {
+            m.nominal(tm)
+        } else {
+            [[m.to[0], 0.0, 0.0], [m.to[1], 0.0, 0.0], [m.rope_end, 0.0, 0.0]]
+        }
+    }
+
+    fn move_at(&self, t: f64) -> usize {
+        let n = self.plan.moves().len();
+        let mut j = 0;
+        while j + 1 < n && t >= self.starts[j + 1] {
+            j += 1;
+        }
+        j
+    }
+
+    /// The pendulum's angular frequency `√(g/l(t))` on the plan's rope length \[rad/s\].
+    fn omega(&self, t: f64) -> f64 {
+        2.0 * core::f64::consts::PI / pendulum_period(self.nominal(t)[2][0], self.gravity)
+    }
+
+    /// The time `s ≤ t` at which the pendulum's phase was `phase` \[rad\] behind its phase at
+    /// `t`: `∫ₛᵗ ω(τ) dτ = phase`, by a fixed point on the mean frequency over `[s, t]` (Simpson's
+    /// rule, the rope length being smooth). Constant rope: `s = t − phase/ω`.
+    fn phase_delay(&self, t: f64, phase: f64) -> f64 {
+        if phase <= 0.0 {
+            return t;
+        }
+        let mut s = t - phase / self.omega(t);
+        for _ in 0..4 {
+            const N: usize = 8;
+            let h = (t - s) / N as f64;
+            let mut sum = self.omega(s) + self.omega(t);
+            for i in 1..N {
+                sum += if i % 2 == 1 { 4.0 } else { 2.0 } * self.omega(s + i as f64 * h);
+            }
+            let mean = sum * h / 3.0 / (t - s);
+            s = t - phase / mean;
+        }
+        s
+    }
+
+    /// The shaped positions `[x, y, l]` at time `t` and the period at `t` \[m, s\]. Impulse `n`
+    /// is delayed by the phase `2π·c_n` of the pendulum on the plan's rope length, so that a copy
+    /// and the original are half a swing apart however the rope changes in between.
+    pub fn shaped(&self, t: f64) -> ([f64; 3], f64) {
+        let here = self.nominal(t);
+        let period = pendulum_period(here[2][0], self.gravity);
+        let mut p = [0.0, 0.0, here[2][0]];
+        for n in 0..self.shaper.len {
+            let s = self.phase_delay(t, 2.0 * core::f64::consts::PI * self.shaper.fractions[n]);
+            let delayed = self.nominal(s);
+            p[0] += self.shaper.amplitudes[n] * delayed[0][0];
+            p[1] += self.shaper.amplitudes[n] * delayed[1][0];
+        }
+        (p, period)
+    }
+
+    /// True when every delayed copy of move `j` has reached its end at time `t`.
+    fn arrived_at(&self, j: usize, t: f64) -> bool {
+        let m = &self.plan.moves()[j];
+        let last = self.phase_delay(t, 2.0 * core::f64::consts::PI * self.shaper.duration_fraction());
+        last >= self.starts[j] + m.t_f - 1e-9
+    }
+}
+
+impl ReferenceSource for ShapedPlanner {
+    fn next(&mut self, reference: &Reference) -> ReferenceOutput {
+        let ts = self.plan.ts();
+        let t = self.k as f64 * ts;
+        self.k += 1;
+        let reset = self.snap.take();
+        let r = crate::reference::ReferenceModel::with_reset(reference, reset);
+        let moves = self.plan.moves();
+        let next_due = self.index + 1 < moves.len() && t >= self.starts[self.index + 1] - 1e-9;
+        // A move still shaping when the next one is due counts as arrived there.
+        let forced = next_due && !self.arrived;
+        if next_due && self.arrived {
+            self.index += 1;
+            self.arrived = false;
+        }
+        let j = self.index;
+        let m = moves[j];
+        let (p0, period) = self.shaped(t);
+        self.nominal = self.nominal(t);
+        self.period = period;
+        let mut out = ReferenceOutput {
+            command: ReferenceCommand { reset, ..Default::default() },
+            progress: Progress { move_index: Some(j), arrived: false, replan: None },
+        };
+        if self.arrived {
+            // Dwell: the reference holds (the method may damp the swing).
+            out.command.zone = Zone::Dwell;
+            self.finished = j + 1 == moves.len() && t + ts >= self.plan.nominal_duration() - 1e-9;
+            return out;
+        }
+        let (p1, _) = self.shaped(t + ts);
+        let (p2, _) = self.shaped(t + 2.0 * ts);
+        let limits = self.plan.limits();
+        let bound = [limits.a_max, limits.a_max, limits.a_hoist_max];
+        let w = JOIN_OMEGA;
+        for i in 0..3 {
+            // x_rm[k+1] = p_s[k+1] and v_rm[k+1] = (p_s[k+2] − p_s[k+1])/Ts under (24)–(25).
+            let ff = (p2[i] - 2.0 * p1[i] + p0[i]) / (ts * ts);
+            let v = (p1[i] - p0[i]) / ts;
+            let pull = (-w * w * (r[i][0] - p0[i]) - 2.0 * w * (r[i][1] - v)).clamp(-bound[i], bound[i]);
+            out.command.accel[i] = ff + pull;
+        }
+        let tm = t - self.starts[j];
+        out.command.zone = if tm < m.t_b {
+            Zone::Accelerating
+        } else if tm < m.t_f - m.t_b {
+            Zone::ConstantVelocity
+        } else {
+            Zone::Decelerating
+        };
+        if forced || self.arrived_at(j, t + ts) {
+            out.progress.arrived = true;
+            self.arrived = true;
+            if !forced {
+                self.snap = Some([[m.to[0], 0.0], [m.to[1], 0.0], [m.rope_end, 0.0]]);
+            }
+        }
+        out
+    }
+
+    fn finished(&self) -> bool {
+        self.finished
+    }
+}
+
+const PERIOD: [Signal; 1] = [Signal::new("shaper_period", "s", "pendulum period 2π·√(l/g) the shaper uses")];
+
+impl Signals for ShapedPlanner {
+    fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
+        for (j, s) in NOMINAL.iter().enumerate() {
+            visit_each(f, s, self.nominal.map(|r| r[j]));
+        }
+        visit_each(f, &PERIOD, [self.period]);
+    }
+}

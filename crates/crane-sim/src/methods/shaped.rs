@@ -1,0 +1,47 @@
+//! Input-shaped references (`zv`, `zvd`, `ei`): the plan's trolley references convolved with a
+//! shaper whose period follows the rope length ([`crane_control::shaper`]), tracked by the
+//! paper's loop (feedback, observer and the feedforward (27), no load-swing control (39)), with
+//! swing damping in the dwells and at rest.
+
+use crane_control::controller::RestDamping;
+use crane_control::planner::Plan;
+use crane_control::shaper::{ShapedPlanner, Shaper, ShaperKind};
+use crane_control::{Controller, ControllerConfig, ControllerError};
+
+use super::{BoxedMethod, BoxedSource, MethodSpec};
+use crate::experiment::Experiment;
+
+fn build(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> {
+    let rest_damping = Some(RestDamping { accel_limit: exp.limits.a_max, ..RestDamping::default() });
+    let cfg = ControllerConfig { rest_damping, ..exp.controller.with_switches(true, false) };
+    Ok(Box::new(Controller::new(cfg, plan.start())?))
+}
+
+fn source(exp: &Experiment, plan: &Plan, kind: ShaperKind) -> BoxedSource {
+    Box::new(ShapedPlanner::new(*plan, Shaper::of(kind), exp.controller.params.gravity))
+}
+
+/// ZV-shaped references.
+pub const ZV: MethodSpec = MethodSpec {
+    name: "zv",
+    summary: "ZV-shaped references (Singer-Seering; period 2*pi*sqrt(l/g) following the rope) on the paper's tracking loop, damping at rest",
+    compared: true,
+    build,
+    source: |e, p| source(e, p, ShaperKind::Zv),
+};
+/// ZVD-shaped references.
+pub const ZVD: MethodSpec = MethodSpec {
+    name: "zvd",
+    summary: "ZVD-shaped references (robust to the period, a whole period long) on the paper's tracking loop, damping at rest",
+    compared: true,
+    build,
+    source: |e, p| source(e, p, ShaperKind::Zvd),
+};
+/// EI-shaped references.
+pub const EI: MethodSpec = MethodSpec {
+    name: "ei",
+    summary: "EI-shaped references (Singhose, 5 % tolerance, the widest insensitivity) on the paper's tracking loop, damping at rest",
+    compared: true,
+    build,
+    source: |e, p| source(e, p, ShaperKind::Ei),
+};
