@@ -362,10 +362,27 @@ fn error_panel<'a>(title: &str, s: &View) -> Panel<'a> {
     )
 }
 
-/// Fig. 11 and Fig. 13 with every method of a comparison on one figure each.
+fn trolley_panel<'a>(title: &str, s: &View) -> Panel<'a> {
+    let mm = |x: &[f64]| x[0] * MM;
+    panel(
+        title.to_string(),
+        "position [mm]",
+        vec![
+            dashed(curve("x_ref", s, &["x_ref"], mm)),
+            curve("x", s, &["x"], mm),
+            dashed(curve("y_ref", s, &["y_ref"], mm)),
+            curve("y", s, &["y"], mm),
+        ],
+    )
+}
+
+/// Fig. 11, the trolley positions (Fig. 8) and Fig. 13 with every method of a comparison on one
+/// figure each, on one column up to four methods and on two beyond.
 pub fn compare_figures(dir: &Path, name: &str, runs: &[(&str, &RunResult)]) -> Result<Vec<PathBuf>, String> {
     let views: Vec<View> = runs.iter().map(|(_, r)| View::all(&r.log)).collect();
     let names = runs.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ");
+    let cols = if runs.len() > 4 { 2 } else { 1 };
+    let rows = runs.len().div_ceil(cols);
     let mut swing: Vec<Panel> =
         runs.iter().zip(&views).map(|((n, _), s)| swing_panel(&format!("method {n}"), s)).collect();
     let common = range(&swing.iter().collect::<Vec<_>>());
@@ -373,7 +390,11 @@ pub fn compare_figures(dir: &Path, name: &str, runs: &[(&str, &RunResult)]) -> R
         p.y_range = Some(common);
     }
     let p1 = dir.join("fig11_swing_compare.png");
-    figure(&p1, &format!("{name}: load swing under {names} (Fig. 11)"), runs.len(), 1, &swing)?;
+    figure(&p1, &format!("{name}: load swing under {names} (Fig. 11)"), rows, cols, &swing)?;
+    let trolley: Vec<Panel> =
+        runs.iter().zip(&views).map(|((n, _), s)| trolley_panel(&format!("method {n}"), s)).collect();
+    let p0 = dir.join("fig08_trolley_compare.png");
+    figure(&p0, &format!("{name}: trolley positions under {names} (Fig. 8)"), rows, cols, &trolley)?;
     // Each method on its own scale: with feedforward the errors are a hundred times smaller.
     let err: Vec<Panel> = runs
         .iter()
@@ -381,8 +402,8 @@ pub fn compare_figures(dir: &Path, name: &str, runs: &[(&str, &RunResult)]) -> R
         .map(|((n, _), s)| error_panel(&format!("method {n} (own scale)"), s))
         .collect();
     let p2 = dir.join("fig13_tracking_error_compare.png");
-    figure(&p2, &format!("{name}: tracking error under {names} (Fig. 13)"), runs.len(), 1, &err)?;
-    Ok(vec![p1, p2])
+    figure(&p2, &format!("{name}: tracking error under {names} (Fig. 13)"), rows, cols, &err)?;
+    Ok(vec![p0, p1, p2])
 }
 
 /// A histogram of `values` with `bins` bins, `x_label` with units.

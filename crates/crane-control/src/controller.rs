@@ -90,7 +90,7 @@ pub struct ControllerConfig {
 pub struct RestDamping {
     /// ζ, the damping ratio the correction gives the pendulum \[-\]; default 0.5.
     pub zeta: f64,
-    /// ω_r of the pull back to the move's end \[rad/s\]; default 0.8.
+    /// ω_r of the pull back to the move's end [rad/s]; default 1.5.
     pub restore: f64,
     /// Largest correction acceleration \[m/s²\] (the planner's `a_max`).
     pub accel_limit: f64,
@@ -98,7 +98,7 @@ pub struct RestDamping {
 
 impl Default for RestDamping {
     fn default() -> Self {
-        RestDamping { zeta: 0.5, restore: 0.8, accel_limit: 0.2 }
+        RestDamping { zeta: 0.5, restore: 1.5, accel_limit: 0.2 }
     }
 }
 
@@ -153,6 +153,11 @@ pub enum ControllerError {
         /// `1.5·|l̇|max` [m/s].
         required: f64,
     },
+    /// A gain design found no stabilising solution (the Riccati equation did not converge).
+    Design {
+        /// What was designed: `"lqr x"`, `"lqr y"`, `"lqr l"`, …
+        what: &'static str,
+    },
 }
 
 impl From<ParamError> for ControllerError {
@@ -176,6 +181,9 @@ impl fmt::Display for ControllerError {
                  (short by {:.4})",
                 required - gain
             ),
+            ControllerError::Design { what } => {
+                write!(f, "{what}: the Riccati equation has no stabilising solution for this crane and these weights")
+            }
         }
     }
 }
@@ -231,7 +239,7 @@ pub fn check_swing_gain(config: &ControllerConfig, max_hoist_speed: f64) -> Resu
     Ok(())
 }
 
-fn axis_models(config: &ControllerConfig) -> [AxisModel; 3] {
+pub(crate) fn axis_models(config: &ControllerConfig) -> [AxisModel; 3] {
     let p = &config.params;
     [
         AxisModel::discretize(&p.x, config.ts),
@@ -394,28 +402,6 @@ impl Controller {
         self.state = state;
     }
 
-    /// Valid measurement channels update `last_valid`; the others (non-finite, absurd, or flagged
-    /// stale) keep the last valid value and are reported in the returned mask.
-    fn sanitize(&mut self, m: &Measurement) -> ([f64; 5], u8) {
-        let raw = m.to_array();
-        let mut rejected = 0u8;
-        for (i, v) in raw.iter().enumerate() {
-            let ok = m.stale & (1 << i) == 0
-                && v.is_finite()
-                && match i {
-                    0 | 1 => libm::fabs(*v) <= MAX_POSITION,
-                    2 => *v >= MIN_ROPE && *v <= MAX_POSITION,
-                    _ => libm::fabs(*v) <= MAX_ANGLE,
-                };
-            if ok {
-                self.state.last_valid[i] = *v;
-            } else {
-                rejected |= 1 << i;
-            }
-        }
-        (self.state.last_valid, rejected)
-    }
-
     /// One sample: measurement `y[k]` and the planner's command → voltages `u[k]`.
     pub fn step(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> Output {
         let volts = self.advance(measurement, command);
@@ -424,7 +410,7 @@ impl Controller {
 
     /// One sample, the signals kept in [`Controller::telemetry`] only.
     fn advance(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> [f64; 3] {
-        let (y, rejected) = self.sanitize(measurement);
+        let (y, rejected) = sanitize(measurement, &mut self.state.last_valid);
         if let Some(reset) = command.reset {
             self.state.reference.reset(reset);
         }
@@ -533,6 +519,28 @@ impl Controller {
     pub fn telemetry(&self) -> &Telemetry {
         &self.last
     }
+}
+
+/// Valid measurement channels update `last_valid`; the others (non-finite, absurd, or flagged
+/// stale) keep the last valid value and are reported in the returned mask.
+pub(crate) fn sanitize(m: &Measurement, last_valid: &mut [f64; 5]) -> ([f64; 5], u8) {
+    let raw = m.to_array();
+    let mut rejected = 0u8;
+    for (i, v) in raw.iter().enumerate() {
+        let ok = m.stale & (1 << i) == 0
+            && v.is_finite()
+            && match i {
+                0 | 1 => libm::fabs(*v) <= MAX_POSITION,
+                2 => *v >= MIN_ROPE && *v <= MAX_POSITION,
+                _ => libm::fabs(*v) <= MAX_ANGLE,
+            };
+        if ok {
+            last_valid[i] = *v;
+        } else {
+            rejected |= 1 << i;
+        }
+    }
+    (*last_valid, rejected)
 }
 
 impl ControlMethod for Controller {

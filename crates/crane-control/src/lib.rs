@@ -30,6 +30,7 @@ pub mod controller;
 pub mod design;
 pub mod disturbance;
 pub mod linalg;
+pub mod lqr;
 pub mod measurement;
 pub mod method;
 pub mod model;

@@ -115,6 +115,9 @@ pub fn pendulum_period(rope: f64, gravity: f64) -> f64 {
 /// Natural frequency \[rad/s\] of the pull that brings the reference onto the shaped path when a
 /// move starts off it (the rest damping of the dwell leaves it a little off the target).
 const JOIN_OMEGA: f64 = 2.0;
+/// Offset from the shaped path beyond which the reference is pulled onto it rather than put on
+/// it in one step \[m\].
+const JOIN_DEADBAND: f64 = 1e-4;
 
 /// Runs a [`Plan`] with every trolley reference shaped.
 #[derive(Clone, Copy, Debug)]
@@ -214,18 +217,23 @@ impl ShapedPlanner {
         s
     }
 
-    /// The shaped positions `[x, y, l]` at time `t` and the period at `t` \[m, s\]. Impulse `n`
-    /// is delayed by the phase `2π·c_n` of the pendulum on the plan's rope length, so that a copy
-    /// and the original are half a swing apart however the rope changes in between.
-    pub fn shaped(&self, t: f64) -> ([f64; 3], f64) {
+    /// The shaped positions and velocities `[[x, v_x], [y, v_y], [l, v_l]]` at time `t` and the
+    /// period at `t` \[m, m/s, s\]. Impulse `n` is delayed by the phase `2π·c_n` of the pendulum
+    /// on the plan's rope length, so that a copy and the original are half a swing apart however
+    /// the rope changes in between; its time `s_n(t)` then runs at `ṡ_n = ω(t)/ω(s_n)`.
+    pub fn shaped(&self, t: f64) -> (Reference, f64) {
         let here = self.nominal(t);
         let period = pendulum_period(here[2][0], self.gravity);
-        let mut p = [0.0, 0.0, here[2][0]];
+        let w = self.omega(t);
+        let mut p = [[0.0; 2], [0.0; 2], [here[2][0], here[2][1]]];
         for n in 0..self.shaper.len {
             let s = self.phase_delay(t, 2.0 * core::f64::consts::PI * self.shaper.fractions[n]);
+            let rate = if s < t { w / self.omega(s) } else { 1.0 };
             let delayed = self.nominal(s);
-            p[0] += self.shaper.amplitudes[n] * delayed[0][0];
-            p[1] += self.shaper.amplitudes[n] * delayed[1][0];
+            for i in 0..2 {
+                p[i][0] += self.shaper.amplitudes[n] * delayed[i][0];
+                p[i][1] += self.shaper.amplitudes[n] * delayed[i][1] * rate;
+            }
         }
         (p, period)
     }
@@ -274,11 +282,19 @@ impl ReferenceSource for ShapedPlanner {
         let bound = [limits.a_max, limits.a_max, limits.a_hoist_max];
         let w = JOIN_OMEGA;
         for i in 0..3 {
-            // x_rm[k+1] = p_s[k+1] and v_rm[k+1] = (p_s[k+2] − p_s[k+1])/Ts under (24)–(25).
-            let ff = (p2[i] - 2.0 * p1[i] + p0[i]) / (ts * ts);
-            let v = (p1[i] - p0[i]) / ts;
-            let pull = (-w * w * (r[i][0] - p0[i]) - 2.0 * w * (r[i][1] - v)).clamp(-bound[i], bound[i]);
-            out.command.accel[i] = ff + pull;
+            let off = r[i][0] - p0[i][0];
+            let a = if i == 2 {
+                // The hoist is not shaped: the planner's sample-averaged LSPB acceleration.
+                (p1[2][1] - p0[2][1]) / ts
+            } else if libm::fabs(off) <= JOIN_DEADBAND {
+                // On the path: the acceleration that puts x_rm[k+2] on p_s(t_{k+2}) under (24)–(25),
+                // x_rm[k+2] = x_rm[k] + 2·Ts·v_rm[k] + Ts²·a[k] (exact after the first sample).
+                (p2[i][0] - r[i][0] - 2.0 * ts * r[i][1]) / (ts * ts)
+            } else {
+                // Off it (the damping at rest left the reference there): pulled onto it.
+                (p1[i][1] - p0[i][1]) / ts - w * w * off - 2.0 * w * (r[i][1] - p0[i][1])
+            };
+            out.command.accel[i] = a.clamp(-bound[i], bound[i]);
         }
         let tm = t - self.starts[j];
         out.command.zone = if tm < m.t_b {

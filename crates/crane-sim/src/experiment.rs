@@ -883,6 +883,10 @@ fn controller_error(ctx: &Ctx, e: ControllerError) -> ExperimentError {
             }
             err
         }
+        ControllerError::Design { .. } => {
+            let key = if locate_key(ctx.src, "crane").is_some() { "crane" } else { "controller.method" };
+            ctx.error(key, e.to_string())
+        }
         ControllerError::SwingGain { .. } => {
             let mut err = ctx.error("controller.swing_gain", e.to_string());
             if err.line.is_none() {

@@ -60,3 +60,61 @@ fn damped_keeps_the_paper_accuracy_and_swings_less_on_the_fast_experiment() {
     assert!(damped.fault.is_none() && damped.end_stops == 0);
     assert!(damped.max_swing_deg.x < iii.max_swing_deg.x && damped.max_swing_deg.y < iii.max_swing_deg.y);
 }
+
+#[test]
+fn shaped_methods_and_lqr_damp_a_gust_at_rest() {
+    for m in ["zv", "zvd", "ei", "lqr"] {
+        let (gust, later, off) = swing_after(m);
+        println!(
+            "{m}: {gust:.2} deg after the gust, {later:.3} deg 5 s later, trolley {:.1} mm off",
+            off * 1e3
+        );
+        assert!(gust > 5.0, "{m}: the gust swings the load: {gust}");
+        assert!(later < 0.3, "{m}: {later} deg 5 s after the gust");
+        assert!(off < 0.05, "{m}: the trolley is {off} m off the target");
+    }
+}
+
+#[test]
+fn every_compared_method_completes_the_fast_experiment_within_the_limits() {
+    for spec in crane_sim::methods::METHODS.iter().filter(|m| m.compared) {
+        let exp = parse(crane_sim::FAST_TOML, "fast.toml", "fast").unwrap().with_method(spec.name).unwrap();
+        let r = run(&exp).unwrap();
+        let m = &r.metrics;
+        println!(
+            "{}: max swing {:.2}/{:.2} deg, arrival {:?} deg, settled error {:?} mm",
+            spec.name, m.max_swing_deg.x, m.max_swing_deg.y, m.arrival_swing_deg, m.settled_error_mm
+        );
+        assert!(r.fault.is_none() && m.end_stops == 0, "{}: {:?}", spec.name, r.fault);
+        assert_eq!(m.moves_completed, m.moves, "{}", spec.name);
+        for v in [m.max_voltage_v.x, m.max_voltage_v.y, m.max_voltage_v.l] {
+            assert!(v <= 24.0 + 1e-9, "{}: {v} V", spec.name);
+        }
+        // Every method but the paper's Scenario I (no feedforward: friction leaves it 1.4 mm off
+        // on x) brings the trolley and the rope within 1 mm by the end of each dwell.
+        if spec.name == "I" {
+            continue;
+        }
+        for e in [m.settled_error_mm.x, m.settled_error_mm.y, m.settled_error_mm.l] {
+            assert!(e < 1.0, "{}: settled error {e} mm", spec.name);
+        }
+    }
+}
+
+#[test]
+fn shaped_references_swing_less_than_the_paper_on_the_fast_experiment() {
+    let fast = |m: &str| {
+        let exp = parse(crane_sim::FAST_TOML, "fast.toml", "fast").unwrap().with_method(m).unwrap();
+        run(&exp).unwrap().metrics
+    };
+    let iii = fast("III");
+    for m in ["zv", "zvd", "ei"] {
+        let s = fast(m);
+        // The shaper removes the swing the LSPB excites: under half the paper's, on the way and
+        // at the arrival; 0.42° per axis is the least a 5 s move can swing (reading notes §7).
+        assert!(s.max_swing_deg.x < 0.5 * iii.max_swing_deg.x, "{m}: {:?}", s.max_swing_deg);
+        assert!(s.max_swing_deg.y < 0.5 * iii.max_swing_deg.y, "{m}: {:?}", s.max_swing_deg);
+        let (a, b) = (s.arrival_swing_deg.unwrap(), iii.arrival_swing_deg.unwrap());
+        assert!(a < 0.25 * b, "{m}: arrival swing {a} vs III {b}");
+    }
+}

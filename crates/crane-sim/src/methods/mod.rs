@@ -5,6 +5,7 @@
 //! `crane run --method NAME`, `[controller] method = "NAME"`, sweeps and comparisons, under the
 //! same supervisor, sensors, plant and metrics as every other method.
 
+mod lqr;
 mod open_loop;
 mod paper;
 mod shaped;
@@ -105,8 +106,17 @@ impl crane_control::Signals for BoxedSource {
 }
 
 /// Every method, in the order comparisons list them.
-pub const METHODS: &[MethodSpec] =
-    &[paper::I, paper::II, paper::III, paper::DAMPED, shaped::ZV, shaped::ZVD, shaped::EI, zero::ZERO];
+pub const METHODS: &[MethodSpec] = &[
+    paper::I,
+    paper::II,
+    paper::III,
+    paper::DAMPED,
+    shaped::ZV,
+    shaped::ZVD,
+    shaped::EI,
+    lqr::LQR,
+    zero::ZERO,
+];
 
 /// The method called `name`.
 pub fn find(name: &str) -> Option<&'static MethodSpec> {

@@ -52,7 +52,7 @@ pub const III: MethodSpec = MethodSpec {
 pub const DAMPED: MethodSpec = MethodSpec {
     name: "damped",
     summary: "Scenario III plus swing damping in the dwells and at rest (ζ = 0.5, the reference pulled back to the target)",
-    compared: false,
+    compared: true,
     build: |e, p| build(e, p, true, true, true),
     source: super::planner,
 };

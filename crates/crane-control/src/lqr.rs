@@ -1,0 +1,386 @@
+//! Full-state discrete LQR per axis, beyond the paper: trolley and swing together, with the
+//! integral of the position error, gain-scheduled on the rope length.
+//!
+//! Each trolley axis with its swing angle, linearised about the hanging load (reading notes §1,
+//! eqs. (1)–(5) with (7)–(9) in force units: `M = J_e/(r_g·R_p)`, `b = B_e/(r_g·R_p)`,
+//! `k = K_e/(r_g·R_p)`, Coulomb friction left to the feedforward):
+//!
+//! ```text
+//! M·ẍ = k·u − b·ẋ + m·g·θ          l·θ̈ = −ẍ − g·θ
+//! ```
+//!
+//! on the tracking error `z = [x − x_r, ẋ − ẋ_r, θ, θ̇, ∫(x − x_r) dt]`, discretised with a zero-order
+//! hold at `Ts` (the integral by the rectangle rule), gives `z[k+1] = A(l)·z[k] + B(l)·u[k]`. The
+//! gain `K(l)` minimises `Σ zᵀQz + r·u²` (the discrete algebraic Riccati equation, solved by the
+//! structure-preserving doubling algorithm) on a grid of rope lengths and is interpolated
+//! linearly in `l`. The hoist is the same without the swing: `(M_l + m)·l̈ = k·u − b·l̇ + m·g`.
+//!
+//! The voltage is `u = u_ff − K(l)·z`, with the feedforward `u_ff = (M·a_r + b·v_r + f̂_d)/k` of
+//! the reference accelerations and the computed disturbance (12)–(15) at zero swing (the swing's
+//! own coupling is in the model). The states come from the paper's observers: position and velocity
+//! from (23), swing angle and rate from the high-gain observer (29).
+
+use crane_model::dynamics::Coefficients;
+
+use crate::controller::{sanitize, ControllerConfig, ControllerError, Telemetry};
+use crate::disturbance::{disturbance, DisturbanceInput};
+use crate::linalg::{expm, mat_add, mat_inverse, mat_mul, mat_transpose, Mat};
+use crate::measurement::Measurement;
+use crate::method::ControlMethod;
+use crate::model::AxisModel;
+use crate::reference::{Reference, ReferenceCommand, ReferenceModel};
+use crate::signals::{Signal, Signals, Value};
+use crate::swing;
+
+/// Rope lengths of the gain schedule.
+pub const GRID: usize = 12;
+
+/// The weights of the quadratic cost.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LqrWeights {
+    /// Diagonal of `Q` for a trolley axis, `[position, velocity, angle, angular rate, integral]`
+    /// in SI units (1/m², s²/m², 1/rad², s²/rad², 1/(m·s)²).
+    pub trolley: [f64; 5],
+    /// Diagonal of `Q` for the hoist, `[position, velocity, integral]`.
+    pub hoist: [f64; 3],
+    /// `r` on the voltage \[1/V²\], trolley and hoist.
+    pub r: [f64; 2],
+}
+
+impl Default for LqrWeights {
+    /// Bryson's rule: 1 mm of position, 20 mm/s of velocity, 0.2° of swing, 0.02 rad/s of swing
+    /// rate, 0.5 mm·s of integral, 12 V of voltage.
+    fn default() -> Self {
+        let inv2 = |v: f64| 1.0 / (v * v);
+        LqrWeights {
+            trolley: [inv2(1e-3), inv2(0.02), inv2(0.2f64.to_radians()), inv2(0.02), inv2(5e-4)],
+            hoist: [inv2(1e-3), inv2(0.02), inv2(5e-4)],
+            r: [inv2(12.0), inv2(12.0)],
+        }
+    }
+}
+
+/// The linear trolley-and-swing model of axis `i` of `coef` at rope length `rope` \[m\],
+/// discretised at `ts` \[s\]: `(A, B)` on `z = [e, ė, θ, θ̇, ∫e]`.
+pub fn trolley_model(coef: &Coefficients, i: usize, rope: f64, ts: f64) -> (Mat<5>, [f64; 5]) {
+    let (m_t, b, k) = (coef.mass[i], coef.damping[i], coef.force_per_volt[i]);
+    let (m, g, l) = (coef.load_mass, coef.gravity, rope);
+    // Continuous [A_c B_c; 0 0] on [e, ė, θ, θ̇, u], exponentiated for the zero-order hold.
+    let mut c = [[0.0; 5]; 5];
+    c[0][1] = 1.0;
+    c[1][1] = -b / m_t;
+    c[1][2] = m * g / m_t;
+    c[1][4] = k / m_t;
+    c[2][3] = 1.0;
+    c[3][1] = b / (m_t * l);
+    c[3][2] = -(m * g / m_t + g) / l;
+    c[3][4] = -k / (m_t * l);
+    let scaled: Mat<5> = core::array::from_fn(|r| core::array::from_fn(|s| c[r][s] * ts));
+    let e = expm(&scaled);
+    let mut a = [[0.0; 5]; 5];
+    let mut bd = [0.0; 5];
+    for r in 0..4 {
+        a[r][..4].copy_from_slice(&e[r][..4]);
+        bd[r] = e[r][4];
+    }
+    a[4][0] = ts;
+    a[4][4] = 1.0;
+    (a, bd)
+}
+
+/// The linear hoist model of `coef` discretised at `ts`: `(A, B)` on `[e, ė, ∫e]`.
+pub fn hoist_model(coef: &Coefficients, ts: f64) -> (Mat<3>, [f64; 3]) {
+    let m_h = coef.mass[2] + coef.load_mass;
+    let (b, k) = (coef.damping[2], coef.force_per_volt[2]);
+    let mut c = [[0.0; 3]; 3];
+    c[0][1] = 1.0;
+    c[1][1] = -b / m_h;
+    c[1][2] = k / m_h;
+    let scaled: Mat<3> = core::array::from_fn(|r| core::array::from_fn(|s| c[r][s] * ts));
+    let e = expm(&scaled);
+    let a = [[e[0][0], e[0][1], 0.0], [e[1][0], e[1][1], 0.0], [ts, 0.0, 1.0]];
+    (a, [e[0][2], e[1][2], 0.0])
+}
+
+/// The discrete LQR gain `K = (r + BᵀPB)⁻¹·BᵀPA` of a single-input system, with `P` the
+/// stabilising solution of the discrete algebraic Riccati equation
+/// `P = Q + AᵀPA − AᵀPB·(r + BᵀPB)⁻¹·BᵀPA`, by the structure-preserving doubling algorithm
+/// (quadratic convergence). `None` when it does not converge (the pair not stabilisable).
+pub fn dlqr<const N: usize>(a: &Mat<N>, b: &[f64; N], q: &[f64; N], r: f64) -> Option<[f64; N]> {
+    let mut ak = *a;
+    let mut g: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| b[i] * b[j] / r));
+    let mut h: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| if i == j { q[i] } else { 0.0 }));
+    let eye: Mat<N> = crate::linalg::identity();
+    let mut converged = false;
+    for _ in 0..100 {
+        let w = mat_inverse(&mat_add(&eye, &mat_mul(&g, &h)))?;
+        let wa = mat_mul(&w, &ak);
+        let at = mat_transpose(&ak);
+        let a_next = mat_mul(&ak, &wa);
+        let g_next = mat_add(&g, &mat_mul(&mat_mul(&ak, &mat_mul(&w, &g)), &at));
+        let h_next = mat_add(&h, &mat_mul(&mat_mul(&at, &h), &wa));
+        let (mut diff, mut size) = (0.0f64, 0.0f64);
+        for i in 0..N {
+            for j in 0..N {
+                diff = diff.max(libm::fabs(h_next[i][j] - h[i][j]));
+                size = size.max(libm::fabs(h_next[i][j]));
+            }
+        }
+        (ak, g, h) = (a_next, g_next, h_next);
+        if !size.is_finite() {
+            return None;
+        }
+        if diff <= 1e-13 * size {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return None;
+    }
+    // Symmetrise P against rounding, then K.
+    let p: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| 0.5 * (h[i][j] + h[j][i])));
+    let pb: [f64; N] = core::array::from_fn(|i| (0..N).map(|j| p[i][j] * b[j]).sum());
+    let denom = r + (0..N).map(|i| b[i] * pb[i]).sum::<f64>();
+    let k: [f64; N] = core::array::from_fn(|j| (0..N).map(|i| pb[i] * a[i][j]).sum::<f64>() / denom);
+    k.iter().all(|v| v.is_finite()).then_some(k)
+}
+
+/// Spectral radius of `A − B·K` estimated by power iteration on its square (for checks).
+pub fn closed_loop_radius<const N: usize>(a: &Mat<N>, b: &[f64; N], k: &[f64; N]) -> f64 {
+    let cl: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| a[i][j] - b[i] * k[j]));
+    // ‖(A−BK)ⁿ‖^(1/n) for n = 512 bounds the spectral radius from above and tends to it.
+    let mut m = cl;
+    let mut log_scale = 0.0;
+    for _ in 0..9 {
+        m = mat_mul(&m, &m);
+        let norm = m.iter().flatten().fold(0.0f64, |s, v| s.max(libm::fabs(*v)));
+        if !(norm > 0.0 && norm.is_finite()) {
+            return if norm == 0.0 { 0.0 } else { f64::INFINITY };
+        }
+        for row in m.iter_mut() {
+            for v in row.iter_mut() {
+                *v /= norm;
+            }
+        }
+        log_scale = 2.0 * log_scale + libm::log(norm);
+    }
+    libm::exp(log_scale / 512.0)
+}
+
+/// The LQR method: observers of the paper, the gain schedule, the integral states.
+#[derive(Clone, Copy, Debug)]
+pub struct Lqr {
+    // parameters
+    config: ControllerConfig,
+    coef: Coefficients,
+    models: [AxisModel; 3],
+    grid: [f64; GRID],
+    trolley_gains: [[[f64; 5]; GRID]; 2],
+    hoist_gain: [f64; 3],
+    // state
+    reference: ReferenceModel,
+    estimate: [[f64; 2]; 3],
+    swing: [[f64; 2]; 2],
+    integral: [f64; 3],
+    last_valid: [f64; 5],
+    last: Telemetry,
+}
+
+impl Lqr {
+    /// Designs the gains for `config`'s crane over the rope lengths `rope_range = [min, max]`
+    /// \[m\] with `weights`, at rest at `start = [x, y, l]`.
+    pub fn new(
+        config: ControllerConfig,
+        weights: LqrWeights,
+        rope_range: [f64; 2],
+        start: [f64; 3],
+    ) -> Result<Self, ControllerError> {
+        config.params.validate()?;
+        crane_model::params::require_in(
+            "simulation.ts",
+            config.ts,
+            crate::TS_MIN,
+            crate::TS_MAX,
+            crate::TS_ALLOWED,
+        )?;
+        let coef = Coefficients::from_params(&config.params);
+        let (lo, hi) = (rope_range[0].max(1e-3), rope_range[1].max(rope_range[0].max(1e-3)));
+        let grid: [f64; GRID] = core::array::from_fn(|j| lo + (hi - lo) * j as f64 / (GRID - 1) as f64);
+        let mut trolley_gains = [[[0.0; 5]; GRID]; 2];
+        for (i, gains) in trolley_gains.iter_mut().enumerate() {
+            for (j, l) in grid.iter().enumerate() {
+                let (a, b) = trolley_model(&coef, i, *l, config.ts);
+                gains[j] = dlqr(&a, &b, &weights.trolley, weights.r[0])
+                    .ok_or(ControllerError::Design { what: if i == 0 { "lqr x" } else { "lqr y" } })?;
+            }
+        }
+        let (a, b) = hoist_model(&coef, config.ts);
+        let hoist_gain =
+            dlqr(&a, &b, &weights.hoist, weights.r[1]).ok_or(ControllerError::Design { what: "lqr l" })?;
+        let models = crate::controller::axis_models(&config);
+        Ok(Lqr {
+            config,
+            coef,
+            models,
+            grid,
+            trolley_gains,
+            hoist_gain,
+            reference: ReferenceModel::at_rest(start, config.ts),
+            estimate: start.map(|p| [p, 0.0]),
+            swing: [[0.0; 2]; 2],
+            integral: [0.0; 3],
+            last_valid: [start[0], start[1], start[2], 0.0, 0.0],
+            last: Telemetry::default(),
+        })
+    }
+
+    /// The gain `K(l)` of trolley axis `i` (0 = x, 1 = y) at rope length `l`, interpolated.
+    pub fn gain(&self, i: usize, l: f64) -> [f64; 5] {
+        let g = &self.grid;
+        if l.is_nan() || l <= g[0] || g[GRID - 1] <= g[0] {
+            return self.trolley_gains[i][0];
+        }
+        if l >= g[GRID - 1] {
+            return self.trolley_gains[i][GRID - 1];
+        }
+        let pos = (l - g[0]) / (g[GRID - 1] - g[0]) * (GRID - 1) as f64;
+        let j = (pos as usize).min(GRID - 2);
+        let f = pos - j as f64;
+        let (a, b) = (&self.trolley_gains[i][j], &self.trolley_gains[i][j + 1]);
+        core::array::from_fn(|n| a[n] + f * (b[n] - a[n]))
+    }
+
+    /// The hoist's gain `[position, velocity, integral]`.
+    pub fn hoist_gain(&self) -> [f64; 3] {
+        self.hoist_gain
+    }
+
+    /// The rope lengths of the schedule.
+    pub fn grid(&self) -> &[f64; GRID] {
+        &self.grid
+    }
+}
+
+impl ControlMethod for Lqr {
+    fn step(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> [f64; 3] {
+        let (y, rejected) = sanitize(measurement, &mut self.last_valid);
+        if let Some(r) = command.reset {
+            self.reference.reset(r);
+        }
+        let cfg = &self.config;
+        let ts = cfg.ts;
+        let accel = command.accel.map(|a| if a.is_finite() { a } else { 0.0 });
+        let xr = self.reference.state();
+        let theta = [self.swing[0][0], self.swing[1][0]];
+        let omega = [self.swing[0][1], self.swing[1][1]];
+        let rope = y[2];
+        // Feedforward of the reference at zero swing; the swing's coupling is in the model.
+        let fd_ff = disturbance(
+            &self.coef,
+            &DisturbanceInput {
+                accel,
+                velocity: [xr[0][1], xr[1][1], xr[2][1]],
+                rope,
+                theta: [0.0; 2],
+                omega: [0.0; 2],
+            },
+        );
+        let mut volts = [0.0; 3];
+        let mut feedback = [0.0; 3];
+        let mut feedforward = [0.0; 3];
+        let mut unsaturated = [0.0; 3];
+        for i in 0..3 {
+            let c = &self.coef;
+            feedforward[i] =
+                (c.mass[i] * accel[i] + c.damping[i] * xr[i][1] + fd_ff[i]) / c.force_per_volt[i];
+            let e = [self.estimate[i][0] - xr[i][0], self.estimate[i][1] - xr[i][1]];
+            feedback[i] = if i < 2 {
+                let k = self.gain(i, rope);
+                -(k[0] * e[0] + k[1] * e[1] + k[2] * theta[i] + k[3] * omega[i] + k[4] * self.integral[i])
+            } else {
+                let k = self.hoist_gain;
+                -(k[0] * e[0] + k[1] * e[1] + k[2] * self.integral[2])
+            };
+            unsaturated[i] = feedforward[i] + feedback[i];
+            let lim = cfg.voltage_limit[i];
+            volts[i] = if unsaturated[i].is_finite() { unsaturated[i].clamp(-lim, lim) } else { 0.0 };
+            // Integral of the position error: only while the reference rests (during a move the
+            // swing makes tracking errors that would wind it up) and not while the drive saturates.
+            let err = y[i] - xr[i][0];
+            if xr[i][1] == 0.0 && volts[i] == unsaturated[i] && err.is_finite() {
+                self.integral[i] += ts * err;
+            }
+        }
+        // Observers (23) and (29), as in the paper's controller.
+        let fd = disturbance(
+            &self.coef,
+            &DisturbanceInput {
+                accel,
+                velocity: [xr[0][1], xr[1][1], xr[2][1]],
+                rope,
+                theta: [y[3], y[4]],
+                omega,
+            },
+        );
+        let estimate = self.estimate;
+        for i in 0..3 {
+            let m = &self.models[i];
+            let l = cfg.gains[i].observer;
+            let innovation = if rejected & (1 << i) == 0 { y[i] - estimate[i][0] } else { 0.0 };
+            let next = m.step(estimate[i], volts[i], fd[i]);
+            let next = [next[0] + l[0] * innovation, next[1] + l[1] * innovation];
+            self.estimate[i] = if next[0].is_finite() && next[1].is_finite() { next } else { [y[i], 0.0] };
+        }
+        let swing_estimate = self.swing;
+        for j in 0..2 {
+            if rejected & (1 << (3 + j)) == 0 {
+                let next = swing::observer_step(self.swing[j], y[3 + j], cfg.swing_observer, ts);
+                self.swing[j] =
+                    if next[0].is_finite() && next[1].is_finite() { next } else { [y[3 + j], 0.0] };
+            }
+        }
+        self.reference.step(accel);
+        self.last = Telemetry {
+            reference: xr,
+            accel_ref: accel,
+            accel_corr: [0.0; 2],
+            command: accel,
+            estimate,
+            swing_estimate,
+            disturbance: fd,
+            feedback,
+            feedforward,
+            unsaturated,
+            zone: command.zone,
+            rejected,
+        };
+        volts
+    }
+
+    fn reference(&self) -> Reference {
+        self.reference.state()
+    }
+
+    fn reset(&mut self, at: [f64; 3]) {
+        self.reference = ReferenceModel::at_rest(at, self.config.ts);
+        self.estimate = at.map(|p| [p, 0.0]);
+        self.swing = [[0.0; 2]; 2];
+        self.integral = [0.0; 3];
+        self.last_valid = [at[0], at[1], at[2], 0.0, 0.0];
+        self.last = Telemetry::default();
+    }
+}
+
+const INTEGRAL: [Signal; 3] = [
+    Signal::new("int_x", "m*s", "LQR integral of the position error"),
+    Signal::new("int_y", "m*s", "LQR integral of the position error"),
+    Signal::new("int_l", "m*s", "LQR integral of the rope-length error"),
+];
+
+impl Signals for Lqr {
+    fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
+        self.last.visit(f);
+        crate::signals::visit_each(f, &INTEGRAL, self.integral);
+    }
+}

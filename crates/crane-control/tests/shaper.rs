@@ -1,0 +1,151 @@
+//! Input shapers against their definitions: the sensitivity curves by an oscillator integrated
+//! numerically (not by the shaper's own formula), zero residual vibration at the design frequency
+//! on a pendulum of any rope length, and a shaped reference that ends exactly on its target.
+
+use crane_control::planner::{design_move, Limits, Plan, Planner};
+use crane_control::reference::{ReferenceModel, ReferenceSource};
+use crane_control::shaper::{ShapedPlanner, Shaper, ShaperKind, EI_TOLERANCE};
+use crane_model::Workspace;
+
+const TS: f64 = 0.01;
+const G: f64 = 9.81;
+
+/// Residual vibration of an undamped oscillator of frequency `ratio` × the design frequency (design
+/// period 1 s) after the shaper's impulses, relative to one unit impulse: the oscillator is
+/// integrated with RK4 between the impulses.
+fn oscillator_residual(s: &Shaper, ratio: f64) -> f64 {
+    let w = 2.0 * std::f64::consts::PI * ratio;
+    let (mut q, mut v, mut t) = (0.0f64, 0.0f64, 0.0f64);
+    let f = |q: f64, v: f64| (v, -w * w * q);
+    for n in 0..s.len {
+        let t_n = s.fractions[n];
+        let steps = ((t_n - t) / 1e-4).ceil() as usize;
+        if steps > 0 {
+            let h = (t_n - t) / steps as f64;
+            for _ in 0..steps {
+                let (k1q, k1v) = f(q, v);
+                let (k2q, k2v) = f(q + h / 2.0 * k1q, v + h / 2.0 * k1v);
+                let (k3q, k3v) = f(q + h / 2.0 * k2q, v + h / 2.0 * k2v);
+                let (k4q, k4v) = f(q + h * k3q, v + h * k3v);
+                q += h / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
+                v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+            }
+        }
+        t = t_n;
+        v += s.amplitudes[n];
+    }
+    (w * q).hypot(v)
+}
+
+#[test]
+fn sensitivity_curves_match_their_closed_forms() {
+    let pi = std::f64::consts::PI;
+    let v = EI_TOLERANCE;
+    for i in 0..=40 {
+        let r = 0.5 + i as f64 * 0.025;
+        let closed = [
+            (pi * r / 2.0).cos().abs(),
+            (pi * r / 2.0).cos().powi(2),
+            ((1.0 + v) / 2.0 * (pi * r).cos() + (1.0 - v) / 2.0).abs(),
+        ];
+        for (kind, expected) in [ShaperKind::Zv, ShaperKind::Zvd, ShaperKind::Ei].into_iter().zip(closed) {
+            let s = Shaper::of(kind);
+            let simulated = oscillator_residual(&s, r);
+            assert!(
+                (simulated - expected).abs() < 1e-6,
+                "{kind:?} at {r}: simulated {simulated}, closed form {expected}"
+            );
+            assert!((s.residual(r) - expected).abs() < 1e-12, "{kind:?} at {r}: {}", s.residual(r));
+        }
+    }
+    // At the design frequency: ZV and ZVD leave nothing, EI its tolerance.
+    assert!(Shaper::of(ShaperKind::Zv).residual(1.0) < 1e-12);
+    assert!(Shaper::of(ShaperKind::Zvd).residual(1.0) < 1e-12);
+    assert!((Shaper::of(ShaperKind::Ei).residual(1.0) - v).abs() < 1e-12);
+    // Insensitivity: ±10 % off the frequency ZVD and EI stay below 5 % where ZV does not.
+    for r in [0.9, 1.1] {
+        assert!(Shaper::of(ShaperKind::Zv).residual(r) > 0.15);
+        assert!(Shaper::of(ShaperKind::Zvd).residual(r) < 0.05);
+        assert!(Shaper::of(ShaperKind::Ei).residual(r) < 0.05);
+    }
+    // Damped ZV: zero residual for a damped mode at its damped frequency, amplitudes summing to 1.
+    let z = Shaper::zv(0.1);
+    assert!((z.amplitudes.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+}
+
+fn plan(rope: [f64; 3], to: [f64; 2]) -> Plan {
+    let lim = Limits::default();
+    let m = design_move([0.05, 0.05], to, rope, &lim, TS, 3.0).unwrap();
+    Plan::new(&[m], lim, &Workspace::default(), TS).unwrap()
+}
+
+/// Runs `source` through the reference model and a pendulum `l·θ̈ + 2·l̇·θ̇ + g·θ = −ẍ` driven by
+/// the reference's accelerations on the reference's rope length: the swing amplitude left at the
+/// end \[rad\], the reference at the end, and the largest reference speed and acceleration of x.
+fn pendulum(source: &mut dyn ReferenceSource, start: [f64; 3]) -> (f64, [[f64; 2]; 3], f64, f64) {
+    let mut r = ReferenceModel::at_rest(start, TS);
+    let (mut th, mut om) = (0.0f64, 0.0f64);
+    let (mut vmax, mut amax) = (0.0f64, 0.0f64);
+    let mut k = 0;
+    while !source.finished() && k < 100_000 {
+        let out = source.next(&r.state());
+        if let Some(reset) = out.command.reset {
+            r.reset(reset);
+        }
+        let [l, vl] = r.state()[2];
+        let a = out.command.accel[0];
+        let h = TS / 20.0;
+        for _ in 0..20 {
+            let dd = (-a - 2.0 * vl * om - G * th) / l;
+            om += h * dd;
+            th += h * om;
+        }
+        amax = amax.max(a.abs());
+        r.step(out.command.accel);
+        vmax = vmax.max(r.state()[0][1].abs());
+        k += 1;
+    }
+    let l = r.state()[2][0];
+    (th.hypot(om / (G / l).sqrt()), r.state(), vmax, amax)
+}
+
+#[test]
+fn a_zv_shaped_move_leaves_no_swing_at_any_rope_length_and_ends_on_its_target() {
+    for rope in [0.08, 0.2, 0.5] {
+        let p = plan([rope; 3], [0.5, 0.3]);
+        let (unshaped, ..) = pendulum(&mut Planner::new(p), p.start());
+        let mut zv = ShapedPlanner::new(p, Shaper::of(ShaperKind::Zv), G);
+        let (shaped, end, vmax, amax) = pendulum(&mut zv, p.start());
+        // A shaper designed for another period (gravity off by 4×: half or twice the period).
+        let (wrong, ..) =
+            pendulum(&mut ShapedPlanner::new(p, Shaper::of(ShaperKind::Zv), 4.0 * G), p.start());
+        println!(
+            "l = {rope}: unshaped {unshaped:.2e}, ZV {shaped:.2e}, ZV for the wrong period {wrong:.2e} rad"
+        );
+        assert!(unshaped > 1e-3, "the LSPB move swings: {unshaped}");
+        assert!(shaped < 0.01 * unshaped, "l = {rope}: ZV leaves {shaped} of {unshaped}");
+        assert!(wrong > 0.3 * unshaped, "l = {rope}: a wrong period still cancels: {wrong}");
+        assert!((end[0][0] - 0.5).abs() < 1e-12 && (end[1][0] - 0.3).abs() < 1e-12, "{end:?}");
+        assert!(end.iter().all(|r| r[1].abs() < 1e-12), "{end:?}");
+        let lim = Limits::default();
+        assert!(vmax <= lim.v_max * (1.0 + 1e-9) && amax <= lim.a_max * (1.0 + 1e-6), "{vmax} {amax}");
+    }
+}
+
+#[test]
+fn while_hoisting_the_shaper_follows_the_rope_and_zvd_beats_zv() {
+    // Lifted from 0.4 m to 0.15 m and lowered back to 0.3 m on the way: the period changes by
+    // 40 %. Every shaper, its delays following the rope, still removes most of the swing.
+    let p = plan([0.4, 0.15, 0.3], [0.6, 0.05]);
+    let (unshaped, ..) = pendulum(&mut Planner::new(p), p.start());
+    let mut left = Vec::new();
+    for kind in [ShaperKind::Zv, ShaperKind::Zvd, ShaperKind::Ei] {
+        let (shaped, end, ..) = pendulum(&mut ShapedPlanner::new(p, Shaper::of(kind), G), p.start());
+        println!("{kind:?}: {shaped:.2e} of {unshaped:.2e} rad");
+        assert!(shaped < 0.2 * unshaped, "{kind:?}: {shaped} of {unshaped}");
+        assert!((end[0][0] - 0.6).abs() < 1e-12 && (end[2][0] - 0.3).abs() < 1e-12, "{end:?}");
+        left.push(shaped);
+    }
+    // The time-varying period is where robustness to it pays: ZVD leaves less than ZV.
+    assert!(left[1] < left[0], "ZVD {} vs ZV {}", left[1], left[0]);
+}
