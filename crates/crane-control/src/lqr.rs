@@ -63,10 +63,23 @@ impl Default for LqrWeights {
 /// The linear trolley-and-swing model of axis `i` of `coef` at rope length `rope` \[m\],
 /// discretised at `ts` \[s\]: `(A, B)` on `z = [e, ė, θ, θ̇, ∫e]`.
 pub fn trolley_model(coef: &Coefficients, i: usize, rope: f64, ts: f64) -> (Mat<5>, [f64; 5]) {
+    let (a, b, _) = trolley_model_with_reference(coef, i, rope, ts);
+    (a, b)
+}
+
+/// [`trolley_model`] with the column `E` of the reference acceleration `a_r`, which swings the
+/// load (`l·θ̈ = −a_r − ë − g·θ`) while the feedforward moves the trolley:
+/// `z[k+1] = A·z[k] + B·u[k] + E·a_r[k]`.
+pub fn trolley_model_with_reference(
+    coef: &Coefficients,
+    i: usize,
+    rope: f64,
+    ts: f64,
+) -> (Mat<5>, [f64; 5], [f64; 5]) {
     let (m_t, b, k) = (coef.mass[i], coef.damping[i], coef.force_per_volt[i]);
     let (m, g, l) = (coef.load_mass, coef.gravity, rope);
-    // Continuous [A_c B_c; 0 0] on [e, ė, θ, θ̇, u], exponentiated for the zero-order hold.
-    let mut c = [[0.0; 5]; 5];
+    // Continuous [A_c B_c E_c; 0 0 0] on [e, ė, θ, θ̇, u, a_r], exponentiated for the zero-order hold.
+    let mut c = [[0.0; 6]; 6];
     c[0][1] = 1.0;
     c[1][1] = -b / m_t;
     c[1][2] = m * g / m_t;
@@ -75,17 +88,20 @@ pub fn trolley_model(coef: &Coefficients, i: usize, rope: f64, ts: f64) -> (Mat<
     c[3][1] = b / (m_t * l);
     c[3][2] = -(m * g / m_t + g) / l;
     c[3][4] = -k / (m_t * l);
-    let scaled: Mat<5> = core::array::from_fn(|r| core::array::from_fn(|s| c[r][s] * ts));
+    c[3][5] = -1.0 / l;
+    let scaled: Mat<6> = core::array::from_fn(|r| core::array::from_fn(|s| c[r][s] * ts));
     let e = expm(&scaled);
     let mut a = [[0.0; 5]; 5];
     let mut bd = [0.0; 5];
+    let mut ed = [0.0; 5];
     for r in 0..4 {
         a[r][..4].copy_from_slice(&e[r][..4]);
         bd[r] = e[r][4];
+        ed[r] = e[r][5];
     }
     a[4][0] = ts;
     a[4][4] = 1.0;
-    (a, bd)
+    (a, bd, ed)
 }
 
 /// The linear hoist model of `coef` discretised at `ts`: `(A, B)` on `[e, ė, ∫e]`.
@@ -102,16 +118,25 @@ pub fn hoist_model(coef: &Coefficients, ts: f64) -> (Mat<3>, [f64; 3]) {
     (a, [e[0][2], e[1][2], 0.0])
 }
 
-/// The discrete LQR gain `K = (r + BᵀPB)⁻¹·BᵀPA` of a single-input system, with `P` the
-/// stabilising solution of the discrete algebraic Riccati equation
-/// `P = Q + AᵀPA − AᵀPB·(r + BᵀPB)⁻¹·BᵀPA`, by the structure-preserving doubling algorithm
-/// (quadratic convergence). `None` when it does not converge (the pair not stabilisable).
+/// The discrete LQR gain `K = (r + BᵀPB)⁻¹·BᵀPA` of a single-input system, with `P` from
+/// [`dare`]. `None` when the Riccati equation has no stabilising solution.
 pub fn dlqr<const N: usize>(a: &Mat<N>, b: &[f64; N], q: &[f64; N], r: f64) -> Option<[f64; N]> {
+    let p = dare(a, b, q, r)?;
+    let pb: [f64; N] = core::array::from_fn(|i| (0..N).map(|j| p[i][j] * b[j]).sum());
+    let denom = r + (0..N).map(|i| b[i] * pb[i]).sum::<f64>();
+    let k: [f64; N] = core::array::from_fn(|j| (0..N).map(|i| pb[i] * a[i][j]).sum::<f64>() / denom);
+    k.iter().all(|v| v.is_finite()).then_some(k)
+}
+
+/// The stabilising solution `P` of the discrete algebraic Riccati equation
+/// `P = Q + AᵀPA − AᵀPB·(r + BᵀPB)⁻¹·BᵀPA` for `Q = diag(q)`, by the structure-preserving
+/// doubling algorithm (quadratic convergence). `None` when it does not converge (the pair not
+/// stabilisable).
+pub fn dare<const N: usize>(a: &Mat<N>, b: &[f64; N], q: &[f64; N], r: f64) -> Option<Mat<N>> {
     let mut ak = *a;
     let mut g: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| b[i] * b[j] / r));
     let mut h: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| if i == j { q[i] } else { 0.0 }));
     let eye: Mat<N> = crate::linalg::identity();
-    let mut converged = false;
     for _ in 0..100 {
         let w = mat_inverse(&mat_add(&eye, &mat_mul(&g, &h)))?;
         let wa = mat_mul(&w, &ak);
@@ -131,19 +156,11 @@ pub fn dlqr<const N: usize>(a: &Mat<N>, b: &[f64; N], q: &[f64; N], r: f64) -> O
             return None;
         }
         if diff <= 1e-13 * size {
-            converged = true;
-            break;
+            // Symmetrised against rounding.
+            return Some(core::array::from_fn(|i| core::array::from_fn(|j| 0.5 * (h[i][j] + h[j][i]))));
         }
     }
-    if !converged {
-        return None;
-    }
-    // Symmetrise P against rounding, then K.
-    let p: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| 0.5 * (h[i][j] + h[j][i])));
-    let pb: [f64; N] = core::array::from_fn(|i| (0..N).map(|j| p[i][j] * b[j]).sum());
-    let denom = r + (0..N).map(|i| b[i] * pb[i]).sum::<f64>();
-    let k: [f64; N] = core::array::from_fn(|j| (0..N).map(|i| pb[i] * a[i][j]).sum::<f64>() / denom);
-    k.iter().all(|v| v.is_finite()).then_some(k)
+    None
 }
 
 /// Spectral radius of `A − B·K` estimated by power iteration on its square (for checks).
@@ -262,14 +279,32 @@ impl Lqr {
     }
 }
 
-impl ControlMethod for Lqr {
-    fn step(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> [f64; 3] {
+/// What [`Lqr::begin`] prepared for one sample: the inputs of a law on the LQR's states.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepInput {
+    /// The sanitised measurement `[x, y, l, θx, θy]` and the mask of rejected channels.
+    pub y: [f64; 5],
+    rejected: u8,
+    /// The reference command's accelerations \[m/s²\].
+    pub accel: [f64; 3],
+    /// The reference `x_rm[k]` tracked at this sample.
+    pub reference: Reference,
+    /// The feedforward `u_ff` per axis \[V\].
+    pub feedforward: [f64; 3],
+    /// The LQR's feedback `−K·z` per axis \[V\] (the hoist's on `[e, ė, ∫e]`).
+    pub lqr: [f64; 3],
+    /// The trolley axes' states `z = [e, ė, θ, θ̇, ∫e]`.
+    pub state: [[f64; 5]; 2],
+}
+
+impl Lqr {
+    /// The first half of a sample: measurement and command in, the states, the feedforward and
+    /// the LQR's feedback out. A law then chooses the voltages and hands them to [`Lqr::finish`].
+    pub fn begin(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> StepInput {
         let (y, rejected) = sanitize(measurement, &mut self.last_valid);
         if let Some(r) = command.reset {
             self.reference.reset(r);
         }
-        let cfg = &self.config;
-        let ts = cfg.ts;
         let accel = command.accel.map(|a| if a.is_finite() { a } else { 0.0 });
         let xr = self.reference.state();
         let theta = [self.swing[0][0], self.swing[1][0]];
@@ -286,23 +321,40 @@ impl ControlMethod for Lqr {
                 omega: [0.0; 2],
             },
         );
-        let mut volts = [0.0; 3];
-        let mut feedback = [0.0; 3];
         let mut feedforward = [0.0; 3];
-        let mut unsaturated = [0.0; 3];
+        let mut lqr = [0.0; 3];
+        let mut state = [[0.0; 5]; 2];
         for i in 0..3 {
             let c = &self.coef;
             feedforward[i] =
                 (c.mass[i] * accel[i] + c.damping[i] * xr[i][1] + fd_ff[i]) / c.force_per_volt[i];
             let e = [self.estimate[i][0] - xr[i][0], self.estimate[i][1] - xr[i][1]];
-            feedback[i] = if i < 2 {
+            lqr[i] = if i < 2 {
+                let z = [e[0], e[1], theta[i], omega[i], self.integral[i]];
+                state[i] = z;
                 let k = self.gain(i, rope);
-                -(k[0] * e[0] + k[1] * e[1] + k[2] * theta[i] + k[3] * omega[i] + k[4] * self.integral[i])
+                -(0..5).map(|n| k[n] * z[n]).sum::<f64>()
             } else {
                 let k = self.hoist_gain;
                 -(k[0] * e[0] + k[1] * e[1] + k[2] * self.integral[2])
             };
-            unsaturated[i] = feedforward[i] + feedback[i];
+        }
+        StepInput { y, rejected, accel, reference: xr, feedforward, lqr, state }
+    }
+
+    /// The second half of a sample: the law's voltages `unsaturated` \[V\] limited, the integral
+    /// states and the observers (23), (29) advanced with what was applied.
+    pub fn finish(
+        &mut self,
+        input: &StepInput,
+        command: &ReferenceCommand,
+        unsaturated: [f64; 3],
+    ) -> [f64; 3] {
+        let cfg = &self.config;
+        let ts = cfg.ts;
+        let StepInput { y, rejected, accel, reference: xr, feedforward, .. } = *input;
+        let mut volts = [0.0; 3];
+        for i in 0..3 {
             let lim = cfg.voltage_limit[i];
             volts[i] = if unsaturated[i].is_finite() { unsaturated[i].clamp(-lim, lim) } else { 0.0 };
             // Integral of the position error: only while the reference rests (during a move the
@@ -312,13 +364,13 @@ impl ControlMethod for Lqr {
                 self.integral[i] += ts * err;
             }
         }
-        // Observers (23) and (29), as in the paper's controller.
+        let omega = [self.swing[0][1], self.swing[1][1]];
         let fd = disturbance(
             &self.coef,
             &DisturbanceInput {
                 accel,
                 velocity: [xr[0][1], xr[1][1], xr[2][1]],
-                rope,
+                rope: y[2],
                 theta: [y[3], y[4]],
                 omega,
             },
@@ -349,13 +401,31 @@ impl ControlMethod for Lqr {
             estimate,
             swing_estimate,
             disturbance: fd,
-            feedback,
+            feedback: core::array::from_fn(|i| unsaturated[i] - feedforward[i]),
             feedforward,
             unsaturated,
             zone: command.zone,
             rejected,
         };
         volts
+    }
+
+    /// The crane's coefficients in force units.
+    pub fn coefficients(&self) -> &Coefficients {
+        &self.coef
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+}
+
+impl ControlMethod for Lqr {
+    fn step(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> [f64; 3] {
+        let input = self.begin(measurement, command);
+        let u = core::array::from_fn(|i| input.feedforward[i] + input.lqr[i]);
+        self.finish(&input, command, u)
     }
 
     fn reference(&self) -> Reference {

@@ -25,7 +25,7 @@
 //! decelerating-zone re-plan (section 5), because without load-swing control (39) the reference
 //! never leaves its path.
 
-use crate::planner::{Move, Plan, MAX_MOVES, NOMINAL};
+use crate::planner::{Plan, MAX_MOVES, NOMINAL};
 use crate::reference::{Progress, Reference, ReferenceCommand, ReferenceOutput, ReferenceSource, Zone};
 use crate::signals::{visit_each, Signal, Signals, Value};
 
@@ -169,26 +169,9 @@ impl ShapedPlanner {
     }
 
     /// The plan's unshaped `[position, velocity, acceleration]` of x, y, l at time `t` on the
-    /// plan's clock (before the first move: its start; after the last: its end).
+    /// plan's clock ([`Plan::nominal_at`]).
     pub fn nominal(&self, t: f64) -> [[f64; 3]; 3] {
-        let moves = self.plan.moves();
-        let j = self.move_at(t);
-        let m: &Move = &moves[j];
-        let tm = (t - self.starts[j]).max(0.0);
-        if tm < m.t_f {
-            m.nominal(tm)
-        } else {
-            [[m.to[0], 0.0, 0.0], [m.to[1], 0.0, 0.0], [m.rope_end, 0.0, 0.0]]
-        }
-    }
-
-    fn move_at(&self, t: f64) -> usize {
-        let n = self.plan.moves().len();
-        let mut j = 0;
-        while j + 1 < n && t >= self.starts[j + 1] {
-            j += 1;
-        }
-        j
+        self.plan.nominal_at(t)
     }
 
     /// The pendulum's angular frequency `√(g/l(t))` on the plan's rope length \[rad/s\].

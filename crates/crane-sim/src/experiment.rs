@@ -173,6 +173,8 @@ struct ControllerSection {
     swing_gain: Option<[f64; 2]>,
     #[serde(default, deserialize_with = "exact::opt")]
     voltage_limit: Option<[f64; 3]>,
+    /// The `mpc` method's swing bound \[deg\].
+    mpc_swing_limit: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -323,6 +325,8 @@ pub struct Experiment {
     pub faults: Faults,
     /// Fault detection thresholds.
     pub supervisor: SupervisorConfig,
+    /// The `mpc` method's swing bound (`[controller] mpc_swing_limit`) \[deg\]; `None`: its default.
+    pub mpc_swing_limit_deg: Option<f64>,
 }
 
 impl Experiment {
@@ -670,7 +674,17 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
     // Controller.
     let mut controller = ControllerConfig { params, ts, ..Default::default() };
     let mut method = &methods::METHODS[2];
+    let mut mpc_swing_limit_deg = None;
     if let Some(c) = &f.controller {
+        if let Some(v) = c.mpc_swing_limit {
+            if !(v.is_finite() && v > 0.0 && v <= 30.0) {
+                return Err(ctx.error(
+                    "controller.mpc_swing_limit",
+                    format!("{} is invalid: must be in (0, 30] deg", Num(v)),
+                ));
+            }
+            mpc_swing_limit_deg = Some(v);
+        }
         if c.method.is_some() && c.scenario.is_some() {
             return Err(
                 ctx.error("controller.scenario", "give method or scenario (its alias), not both".into())
@@ -817,6 +831,7 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         ts,
         faults,
         supervisor,
+        mpc_swing_limit_deg,
     };
     if let Drive::ClosedLoop(plan) = &exp.drive {
         methods::supervised(&exp, plan, method).map_err(|e| controller_error(ctx, e))?;

@@ -362,6 +362,26 @@ impl Plan {
     pub fn max_hoist_speed(&self) -> f64 {
         self.moves().iter().map(Move::max_hoist_speed).fold(0.0, f64::max)
     }
+    /// The plan's unshaped `[position, velocity, acceleration]` of x, y, l at time `t` \[s\] from
+    /// its start, moves and dwells in sequence (before the start: the start; after the end: the
+    /// end). A reference that is not re-planned off its path follows it.
+    pub fn nominal_at(&self, t: f64) -> [[f64; 3]; 3] {
+        let moves = self.moves();
+        let mut start = 0.0;
+        let mut j = 0;
+        while j + 1 < moves.len() && t >= start + moves[j].t_f + moves[j].dwell {
+            start += moves[j].t_f + moves[j].dwell;
+            j += 1;
+        }
+        let m = &moves[j];
+        let tm = (t - start).max(0.0);
+        if tm < m.t_f {
+            m.nominal(tm)
+        } else {
+            [[m.to[0], 0.0, 0.0], [m.to[1], 0.0, 0.0], [m.rope_end, 0.0, 0.0]]
+        }
+    }
+
     /// Nominal duration, moves and dwells \[s\].
     pub fn nominal_duration(&self) -> f64 {
         self.moves().iter().map(|m| m.t_f + m.dwell).sum()

@@ -6,6 +6,7 @@
 //! same supervisor, sensors, plant and metrics as every other method.
 
 mod lqr;
+mod mpc;
 mod open_loop;
 mod paper;
 mod shaped;
@@ -115,6 +116,7 @@ pub const METHODS: &[MethodSpec] = &[
     shaped::ZVD,
     shaped::EI,
     lqr::LQR,
+    mpc::MPC,
     zero::ZERO,
 ];
 

@@ -1,0 +1,422 @@
+//! `mpc`: linear model-predictive control of each trolley axis with its swing, with the voltage
+//! limit, the travel limits and a swing bound as constraints, solved every sample by Clarabel.
+//!
+//! The prediction model is the LQR's ([`crane_control::lqr::trolley_model_with_reference`]): the
+//! tracking error, the swing angle and rate and the integral of the error, linearised about the
+//! hanging load at the measured rope length, here discretised at `N_BLOCK·Ts` (0.05 s at 100 Hz)
+//! so that `HORIZON` steps cover a second, longer than a swing period. Over the horizon the
+//! reference keeps its present acceleration; the voltage moves by `δu_j` around the feedforward,
+//! held for a block each. The quadratic program per axis, on `w = [δu_0 … δu_{N−1}, ε]`:
+//!
+//! ```text
+//! min  Σ_{j<N} z_jᵀ·Q·z_j + z_Nᵀ·P·z_N + Σ_j r·δu_j² + ρ·ε²
+//! s.t. |u_ff + δu_j| ≤ U                                   (hard: the drive's limit)
+//!      |θ_j| ≤ θ_max + ε,  x_min ≤ x_r,j + e_j ≤ x_max + …ε    (soft, one slack ε ≥ 0)
+//! ```
+//!
+//! with `Q`, `r` the LQR's weights and `P` the Riccati solution at the prediction step (the
+//! unconstrained problem is the LQR). The first `δu_0` is applied and the problem solved again at
+//! the next sample. Clarabel (an interior-point solver for convex cone programs, pure Rust, the
+//! maintained successor of ECOS; OSQP's Rust crate builds C code) solves it; a solve that does not
+//! converge within [`MAX_ITERATIONS`] falls back to the LQR's own gain for that sample, and says so
+//! in `mpc_fallback`.
+//!
+//! The method needs `std` and a heap (the solver's): it is for the simulator and a runtime on a
+//! computer, not for the `no_std` controller of a microcontroller.
+
+use std::time::Instant;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use crane_control::linalg::Mat;
+use crane_control::lqr::{dare, trolley_model_with_reference, Lqr, LqrWeights, GRID};
+use crane_control::planner::Plan;
+use crane_control::signals::{Signal, Signals, Value};
+use crane_control::{ControlMethod, ControllerError, Measurement, Reference, ReferenceCommand};
+
+use super::{BoxedMethod, MethodSpec};
+use crate::experiment::Experiment;
+
+/// Steps of the prediction.
+pub const HORIZON: usize = 20;
+/// Samples per prediction step.
+pub const N_BLOCK: usize = 5;
+/// Interior-point iterations a solve may take before the LQR's gain is used instead for the
+/// sample. The budget is an iteration count, not a clock, so that a simulated run reproduces
+/// exactly whatever the machine's load; 30 iterations of this program take about 2 ms here
+/// (`mpc_solve_us` logs the measured time of every step).
+pub const MAX_ITERATIONS: u32 = 30;
+/// Default swing bound \[deg\].
+pub const SWING_LIMIT_DEG: f64 = 0.6;
+/// Weight of the slack squared (the soft constraints give way when they cannot be met: the swing
+/// already beyond the bound, a gust).
+const SLACK_WEIGHT: f64 = 1e8;
+/// The first prediction step with state constraints: the trolley cannot change the swing within
+/// the first steps, and a bound there only asks for violent action (a classic MPC remedy).
+const FIRST_CONSTRAINED: usize = 1;
+/// Distance from an end of the travel within which its constraint is in the program \[m\].
+const TRAVEL_WATCH: f64 = 0.1;
+/// Weight of the voltage's changes from one prediction step to the next, relative to `r`.
+const MOVE_SUPPRESSION: f64 = 4.0;
+
+/// The reference over the horizon, per prediction step and trolley axis.
+#[derive(Debug)]
+struct Horizon {
+    /// Reference acceleration over step `j` \[m/s²\].
+    accel: [[f64; 2]; HORIZON],
+    /// Feedforward over step `j` \[V\].
+    feedforward: [[f64; 2]; HORIZON],
+    /// Reference position at the end of step `j` (index `j + 1`; index 0 now) \[m\].
+    position: [[f64; 2]; HORIZON + 1],
+    /// Rope length over step `j` \[m\].
+    rope: [f64; HORIZON],
+}
+
+/// The prediction model `(A, B, E)` at one rope length, and the Riccati solution `P` there.
+type Model = (Mat<5>, [f64; 5], [f64; 5], Mat<5>);
+
+/// The constraints of the MPC.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MpcLimits {
+    /// `θ_max` \[rad\].
+    pub swing: f64,
+    /// Travel `[min, max]` of x and of y \[m\].
+    pub travel: [[f64; 2]; 2],
+}
+
+/// The MPC method.
+#[derive(Debug)]
+pub struct Mpc {
+    lqr: Lqr,
+    weights: LqrWeights,
+    limits: MpcLimits,
+    plan: Plan,
+    /// Per trolley axis, the prediction models on the LQR's rope grid.
+    models: Vec<[Model; GRID]>,
+    // state
+    k: u64,
+    last_du: [f64; 2],
+    // signals of the last step
+    solve_us: f64,
+    iterations: u32,
+    fallbacks: u32,
+    slack: [f64; 2],
+}
+
+impl Mpc {
+    /// The MPC for `lqr`'s crane with `limits`.
+    pub fn new(
+        lqr: Lqr,
+        weights: LqrWeights,
+        limits: MpcLimits,
+        plan: Plan,
+    ) -> Result<Self, ControllerError> {
+        let tp = lqr.config().ts * N_BLOCK as f64;
+        let mut models = Vec::with_capacity(2);
+        for i in 0..2 {
+            let mut axis = [([[0.0; 5]; 5], [0.0; 5], [0.0; 5], [[0.0; 5]; 5]); GRID];
+            for (j, l) in lqr.grid().iter().enumerate() {
+                let (a, b, e) = trolley_model_with_reference(lqr.coefficients(), i, *l, tp);
+                let p = dare(&a, &b, &weights.trolley, weights.r[0])
+                    .ok_or(ControllerError::Design { what: if i == 0 { "mpc x" } else { "mpc y" } })?;
+                axis[j] = (a, b, e, p);
+            }
+            models.push(axis);
+        }
+        Ok(Mpc {
+            lqr,
+            models,
+            weights,
+            limits,
+            plan,
+            k: 0,
+            last_du: [0.0; 2],
+            solve_us: 0.0,
+            iterations: 0,
+            fallbacks: 0,
+            slack: [0.0; 2],
+        })
+    }
+
+    /// Axis `i`'s prediction model at rope length `l`, interpolated on the grid.
+    fn model(&self, i: usize, l: f64) -> Model {
+        let g = self.lqr.grid();
+        let pos =
+            if g[GRID - 1] > g[0] { (l - g[0]) / (g[GRID - 1] - g[0]) * (GRID - 1) as f64 } else { 0.0 };
+        let pos = if pos.is_finite() { pos.clamp(0.0, (GRID - 1) as f64) } else { 0.0 };
+        let j = (pos as usize).min(GRID - 2);
+        let f = pos - j as f64;
+        let (m0, m1) = (&self.models[i][j], &self.models[i][j + 1]);
+        let mix = |a: f64, b: f64| a + f * (b - a);
+        (
+            std::array::from_fn(|r| std::array::from_fn(|c| mix(m0.0[r][c], m1.0[r][c]))),
+            std::array::from_fn(|r| mix(m0.1[r], m1.1[r])),
+            std::array::from_fn(|r| mix(m0.2[r], m1.2[r])),
+            std::array::from_fn(|r| std::array::from_fn(|c| mix(m0.3[r][c], m1.3[r][c]))),
+        )
+    }
+
+    /// The reference over the horizon: the plan's own while the reference is on it (the
+    /// paper's planner without swing correction follows it, re-plans included), else the
+    /// present acceleration held (a stop, a reference off its path).
+    fn horizon(&self, input: &crane_control::lqr::StepInput, zone: crane_control::Zone) -> Horizon {
+        let ts = self.lqr.config().ts;
+        let tp = ts * N_BLOCK as f64;
+        let t = self.k as f64 * ts;
+        let now = self.plan.nominal_at(t);
+        let on_plan = zone != crane_control::Zone::Stopping
+            && (0..2).all(|i| {
+                (now[i][0] - input.reference[i][0]).abs() < 1e-3
+                    && (now[i][1] - input.reference[i][1]).abs() < 1e-3
+            });
+        let c = self.lqr.coefficients();
+        let ff = |i: usize, a: f64, v: f64| {
+            let coulomb = crane_control::disturbance::coulomb(c, i, v);
+            (c.mass[i] * a + c.damping[i] * v + coulomb) / c.force_per_volt[i]
+        };
+        let mut h = Horizon {
+            accel: [[0.0; 2]; HORIZON],
+            feedforward: [[0.0; 2]; HORIZON],
+            position: [[0.0; 2]; HORIZON + 1],
+            rope: [input.y[2]; HORIZON],
+        };
+        if on_plan {
+            for j in 0..HORIZON {
+                h.rope[j] = self.plan.nominal_at(t + (j as f64 + 0.5) * tp)[2][0];
+            }
+        }
+        for i in 0..2 {
+            let [p, v] = input.reference[i];
+            h.position[0][i] = p;
+            for j in 0..HORIZON {
+                let (a, vj, pj) = if on_plan {
+                    let mid = self.plan.nominal_at(t + (j as f64 + 0.5) * tp);
+                    let end = self.plan.nominal_at(t + (j + 1) as f64 * tp);
+                    (mid[i][2], mid[i][1], end[i][0])
+                } else {
+                    let a = input.accel[i];
+                    let tj = (j as f64 + 0.5) * tp;
+                    let te = (j + 1) as f64 * tp;
+                    (a, v + a * tj, p + v * te + 0.5 * a * te * te)
+                };
+                h.accel[j][i] = a;
+                h.feedforward[j][i] = ff(i, a, vj);
+                h.position[j + 1][i] = pj;
+            }
+        }
+        h
+    }
+
+    /// Solves axis `i`'s program: `δu_0` and the slack, or `None` (fall back).
+    fn solve(&mut self, i: usize, z0: [f64; 5], horizon: &Horizon) -> Option<(f64, f64)> {
+        let q = self.weights.trolley;
+        let r = self.weights.r[0];
+        let p = self.model(i, horizon.rope[HORIZON - 1]).3;
+        let n = HORIZON;
+        // z_j = c_j + Σ_i g[j][i]·δu_i, j = 1..N.
+        let mut c = vec![[0.0; 5]; n + 1];
+        let mut g = vec![vec![[0.0; 5]; n]; n + 1];
+        c[0] = z0;
+        for j in 0..n {
+            let prev = c[j];
+            let accel = horizon.accel[j][i];
+            let (a, b, e, _) = self.model(i, horizon.rope[j]);
+            c[j + 1] = std::array::from_fn(|s| (0..5).map(|t| a[s][t] * prev[t]).sum::<f64>() + e[s] * accel);
+            for k in 0..n {
+                let gk = g[j][k];
+                let mut next: [f64; 5] =
+                    std::array::from_fn(|s| (0..5).map(|t| a[s][t] * gk[t]).sum::<f64>());
+                if k == j {
+                    for s in 0..5 {
+                        next[s] += b[s];
+                    }
+                }
+                g[j + 1][k] = next;
+            }
+        }
+        // Cost ½·wᵀHw + fᵀw (Clarabel's form), w = [δu_0 … δu_{N−1}, ε].
+        let nv = n + 1;
+        let mut h = vec![vec![0.0; nv]; nv];
+        let mut f = vec![0.0; nv];
+        for j in 1..=n {
+            let weight = |s: usize, t: usize| {
+                if j == n {
+                    p[s][t]
+                } else if s == t {
+                    q[s]
+                } else {
+                    0.0
+                }
+            };
+            for k1 in 0..n {
+                let g1 = g[j][k1];
+                for s in 0..5 {
+                    for t in 0..5 {
+                        let wst = weight(s, t);
+                        if wst == 0.0 {
+                            continue;
+                        }
+                        f[k1] += 2.0 * g1[s] * wst * c[j][t];
+                        for k2 in k1..n {
+                            h[k1][k2] += 2.0 * g1[s] * wst * g[j][k2][t];
+                        }
+                    }
+                }
+            }
+        }
+        for k in 0..n {
+            h[k][k] += 2.0 * r;
+        }
+        // Move suppression: r_Δ·Σ (δu_j − δu_{j−1})², δu_{−1} the last sample's.
+        let rd = MOVE_SUPPRESSION * r;
+        for k in 0..n {
+            h[k][k] += 2.0 * rd * if k + 1 < n { 2.0 } else { 1.0 };
+            if k + 1 < n {
+                h[k][k + 1] -= 2.0 * rd;
+            }
+        }
+        f[0] -= 2.0 * rd * self.last_du[i];
+        h[n][n] = 2.0 * SLACK_WEIGHT;
+        // Constraints A·w + s = b, s ≥ 0.
+        let lim = self.lqr.config().voltage_limit[i];
+        let mut rows: Vec<Vec<f64>> = Vec::with_capacity(6 * n + 1);
+        let mut rhs: Vec<f64> = Vec::with_capacity(6 * n + 1);
+        for k in 0..n {
+            let u_ff = horizon.feedforward[k][i];
+            let mut row = vec![0.0; nv];
+            row[k] = 1.0;
+            rows.push(row.clone());
+            rhs.push(lim - u_ff);
+            row[k] = -1.0;
+            rows.push(row);
+            rhs.push(lim + u_ff);
+        }
+        let [lo, hi] = self.limits.travel[i];
+        for j in FIRST_CONSTRAINED..=n {
+            let xr = horizon.position[j][i];
+            // The travel rows only where the reference comes near an end (they never bind elsewhere).
+            let near = xr > hi - TRAVEL_WATCH || xr < lo + TRAVEL_WATCH;
+            let rows_here: &[(usize, f64, f64)] = if near {
+                &[(2, self.limits.swing, -self.limits.swing), (0, hi - xr, lo - xr)]
+            } else {
+                &[(2, self.limits.swing, -self.limits.swing)]
+            };
+            for &(state, bound_hi, bound_lo) in rows_here {
+                let mut row: Vec<f64> = (0..n).map(|k| g[j][k][state]).collect();
+                row.push(-1.0);
+                rows.push(row.clone());
+                rhs.push(bound_hi - c[j][state]);
+                for v in row.iter_mut().take(n) {
+                    *v = -*v;
+                }
+                rows.push(row);
+                rhs.push(c[j][state] - bound_lo);
+            }
+        }
+        let mut row = vec![0.0; nv];
+        row[n] = -1.0;
+        rows.push(row);
+        rhs.push(0.0);
+        let upper: Vec<Vec<f64>> =
+            (0..nv).map(|s| (0..nv).map(|t| if t >= s { h[s][t] } else { 0.0 }).collect()).collect();
+        let pm = CscMatrix::from(&upper);
+        let am = CscMatrix::from(&rows);
+        let settings = DefaultSettings {
+            verbose: false,
+            max_iter: MAX_ITERATIONS,
+            presolve_enable: false,
+            ..DefaultSettings::default()
+        };
+        let cones = [NonnegativeConeT(rows.len())];
+        let mut solver = DefaultSolver::new(&pm, &f, &am, &rhs, &cones, settings).ok()?;
+        solver.solve();
+        self.iterations = self.iterations.max(solver.solution.iterations);
+        match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                let x = &solver.solution.x;
+                (x[0].is_finite() && x[n].is_finite()).then(|| (x[0], x[n].max(0.0)))
+            }
+            _ => None,
+        }
+    }
+}
+
+impl ControlMethod for Mpc {
+    fn step(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> [f64; 3] {
+        let start = Instant::now();
+        let input = self.lqr.begin(measurement, command);
+        let mut u: [f64; 3] = std::array::from_fn(|i| input.feedforward[i] + input.lqr[i]);
+        self.iterations = 0;
+        self.fallbacks = 0;
+        let horizon = self.horizon(&input, command.zone);
+        for i in 0..2 {
+            let solved = self.solve(i, input.state[i], &horizon);
+            match solved {
+                Some((du, slack)) => {
+                    u[i] = input.feedforward[i] + du;
+                    self.slack[i] = slack;
+                }
+                _ => {
+                    self.fallbacks += 1;
+                    self.slack[i] = f64::NAN;
+                }
+            }
+            self.last_du[i] = u[i] - input.feedforward[i];
+        }
+        let volts = self.lqr.finish(&input, command, u);
+        self.k += 1;
+        self.solve_us = start.elapsed().as_secs_f64() * 1e6;
+        volts
+    }
+    fn reference(&self) -> Reference {
+        self.lqr.reference()
+    }
+    fn reset(&mut self, at: [f64; 3]) {
+        self.lqr.reset(at);
+        self.last_du = [0.0; 2];
+    }
+}
+
+const SOLVE: Signal =
+    Signal::new("mpc_solve_us", "us", "wall-clock time of the step's two solves and the step");
+const ITERATIONS: Signal =
+    Signal::new("mpc_iterations", "-", "most interior-point iterations of the step's solves");
+const FALLBACK: Signal = Signal::new("mpc_fallback", "-", "axes that fell back to the LQR gain this step");
+const SLACK: [Signal; 2] = [
+    Signal::new("mpc_slack_x", "rad", "slack of the soft swing and travel constraints (0: met)"),
+    Signal::new("mpc_slack_y", "rad", "slack of the soft swing and travel constraints (0: met)"),
+];
+
+impl Signals for Mpc {
+    fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
+        self.lqr.visit(f);
+        f(&SOLVE, Value::Real(self.solve_us));
+        f(&ITERATIONS, Value::Int(self.iterations as i64));
+        f(&FALLBACK, Value::Int(self.fallbacks as i64));
+        for j in 0..2 {
+            f(&SLACK[j], Value::Real(self.slack[j]));
+        }
+    }
+}
+
+fn build(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> {
+    let ws = plan.workspace();
+    let cfg = exp.controller.with_switches(true, false);
+    let weights = LqrWeights::default();
+    let lqr = Lqr::new(cfg, weights, [ws.l.min, ws.l.max], plan.start())?;
+    // The plan's workspace already keeps the supervisor's margin from the ends.
+    let limits = MpcLimits {
+        swing: exp.mpc_swing_limit_deg.unwrap_or(SWING_LIMIT_DEG).to_radians(),
+        travel: [[ws.x.min, ws.x.max], [ws.y.min, ws.y.max]],
+    };
+    Ok(Box::new(Mpc::new(lqr, weights, limits, *plan)?))
+}
+
+/// The registration.
+pub const MPC: MethodSpec = MethodSpec {
+    name: "mpc",
+    summary: "linear MPC per trolley axis (1 s horizon) with the voltage, travel and a swing bound as constraints, Clarabel QP, LQR fallback",
+    compared: true,
+    build,
+    source: super::planner,
+};
