@@ -119,6 +119,45 @@ const JOIN_OMEGA: f64 = 2.0;
 /// it in one step \[m\].
 const JOIN_DEADBAND: f64 = 1e-4;
 
+/// Two smooth bumps in the position reference near a move's arrival that cancel the residual
+/// swing the shaper leaves while hoisting. A shaper cancels the swing of a pendulum of one period;
+/// while the rope changes length, the delays that follow the phase ([`ShapedPlanner`]) leave a
+/// small residual (0.1° on the paper's fast move) because the pendulum's amplitude changes with
+/// its length too. The plan is known in advance, so the nominal pendulum's response to the shaped
+/// move is computed once per move, and so are two bumps of displacement `b(t) = sin²(π·(t −
+/// t₀)/W)` over one period `W` before the arrival, a quarter period apart, whose amplitudes
+/// leave the pendulum at rest there. The bumps start and end at rest: the move still ends exactly
+/// on its target. Per unit displacement of the move.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Correction {
+    /// The arrival on the plan's clock \[s\].
+    pub end: f64,
+    /// `W`, the pendulum's period at the arrival \[s\].
+    pub width: f64,
+    /// Amplitudes of the bumps ending at the arrival and a quarter period before it \[m per m\].
+    pub coef: [f64; 2],
+}
+
+impl Correction {
+    /// Bump `n` (0: ending at the arrival, 1: a quarter period earlier) and its rate at `t`.
+    fn basis(&self, n: usize, t: f64) -> [f64; 2] {
+        let t1 = self.end - n as f64 * self.width / 4.0;
+        let t0 = t1 - self.width;
+        if t <= t0 || t >= t1 || self.width <= 0.0 {
+            return [0.0; 2];
+        }
+        let w = core::f64::consts::PI / self.width;
+        let (s, c) = libm::sincos(w * (t - t0));
+        [s * s, 2.0 * w * s * c]
+    }
+
+    /// The correction and its rate at `t`, per unit displacement.
+    fn at(&self, t: f64) -> [f64; 2] {
+        let (a, b) = (self.basis(0, t), self.basis(1, t));
+        [self.coef[0] * a[0] + self.coef[1] * b[0], self.coef[0] * a[1] + self.coef[1] * b[1]]
+    }
+}
+
 /// Runs a [`Plan`] with every trolley reference shaped.
 #[derive(Clone, Copy, Debug)]
 pub struct ShapedPlanner {
@@ -128,6 +167,9 @@ pub struct ShapedPlanner {
     gravity: f64,
     /// Start time of each move on the plan's clock \[s\].
     starts: [f64; MAX_MOVES],
+    /// Per move, the correction that cancels the shaped move's residual swing on the nominal
+    /// pendulum while hoisting.
+    corrections: [Correction; MAX_MOVES],
     // state
     k: u64,
     index: usize,
@@ -140,8 +182,19 @@ pub struct ShapedPlanner {
 }
 
 impl ShapedPlanner {
-    /// A shaped planner at the start of `plan`, for a pendulum under gravity `gravity` \[m/s²\].
+    /// A shaped planner at the start of `plan`, for a pendulum under gravity `gravity` \[m/s²\],
+    /// each move's residual swing on the nominal pendulum cancelled ([`Correction`]).
     pub fn new(plan: Plan, shaper: Shaper, gravity: f64) -> Self {
+        let mut p = Self::uncorrected(plan, shaper, gravity);
+        for j in 0..plan.moves().len() {
+            p.corrections[j] = p.correction(j);
+        }
+        p
+    }
+
+    /// The shaper alone, without the residual corrections (they are zero without hoisting, up to
+    /// the sampling).
+    pub fn uncorrected(plan: Plan, shaper: Shaper, gravity: f64) -> Self {
         let mut starts = [0.0; MAX_MOVES];
         let mut t = 0.0;
         for (i, m) in plan.moves().iter().enumerate() {
@@ -153,6 +206,7 @@ impl ShapedPlanner {
             shaper,
             gravity,
             starts,
+            corrections: [Correction::default(); MAX_MOVES],
             k: 0,
             index: 0,
             arrived: false,
@@ -161,6 +215,11 @@ impl ShapedPlanner {
             nominal: [[0.0; 3]; 3],
             period: 0.0,
         }
+    }
+
+    /// The residual correction of move `j`.
+    pub fn correction_of(&self, j: usize) -> Correction {
+        self.corrections[j]
     }
 
     /// The shaper.
@@ -218,7 +277,116 @@ impl ShapedPlanner {
                 p[i][1] += self.shaper.amplitudes[n] * delayed[i][1] * rate;
             }
         }
+        for (j, m) in self.plan.moves().iter().enumerate() {
+            let c = &self.corrections[j];
+            if c.coef == [0.0; 2] || t <= c.end - 2.0 * c.width || t >= c.end {
+                continue;
+            }
+            let [b, db] = c.at(t);
+            for i in 0..2 {
+                let d = m.to[i] - m.from[i];
+                p[i][0] += d * b;
+                p[i][1] += d * db;
+            }
+        }
         (p, period)
+    }
+
+    /// The shaped motion of move `j` alone for a unit displacement, without correction: `Σ A_n·σ(s_n(t))`
+    /// with `σ` the move's LSPB from 0 to 1.
+    fn unit_shaped(&self, j: usize, t: f64) -> f64 {
+        let m = &self.plan.moves()[j];
+        let unit = crate::planner::Lspb { start: 0.0, end: 1.0, blend: m.t_b, duration: m.t_f };
+        let mut p = 0.0;
+        for n in 0..self.shaper.len {
+            let s = self.phase_delay(t, 2.0 * core::f64::consts::PI * self.shaper.fractions[n]);
+            let tm = s - self.starts[j];
+            p += self.shaper.amplitudes[n]
+                * if tm <= 0.0 {
+                    0.0
+                } else if tm >= m.t_f {
+                    1.0
+                } else {
+                    unit.position(tm)
+                };
+        }
+        p
+    }
+
+    /// The correction of move `j`: the nominal pendulum `l·θ̈ + 2·l̇·θ̇ + g·θ = −ẍ` on the plan's
+    /// rope length, driven by the sampled accelerations the reference model will get, is
+    /// integrated over the shaped move and the two bumps' responses; the bumps' amplitudes are
+    /// those that leave it at rest on the arrival.
+    fn correction(&self, j: usize) -> Correction {
+        let ts = self.plan.ts();
+        let m = &self.plan.moves()[j];
+        let end_of_plan = self.starts[j] + m.t_f;
+        // The arrival: the first sample at which the last delayed copy has passed the end.
+        let phase = 2.0 * core::f64::consts::PI * self.shaper.duration_fraction();
+        let mut k_end = libm::ceil(end_of_plan / ts - 1e-9) as u64;
+        while self.phase_delay(k_end as f64 * ts, phase) < end_of_plan - 1e-9 {
+            k_end += 1;
+        }
+        let end = k_end as f64 * ts;
+        let width = pendulum_period(self.nominal(end)[2][0], self.gravity);
+        let mut c = Correction { end, width, coef: [0.0; 2] };
+        // From two samples before the move, where everything is at rest, so that the second
+        // differences carry every change of velocity.
+        let k0 = libm::floor(self.starts[j] / ts) as i64 - 2;
+        let k_end = k_end as i64;
+        // Pendulum states: the shaped move and each bump alone.
+        let mut states = [[0.0f64; 2]; 3];
+        let sample = |k: i64, which: usize, c: &Correction| -> f64 {
+            let t = k as f64 * ts;
+            match which {
+                0 => self.unit_shaped(j, t),
+                n => c.basis(n - 1, t)[0],
+            }
+        };
+        let mut window = [[0.0f64; 3]; 3];
+        for (w, row) in window.iter_mut().enumerate() {
+            for (i, v) in row.iter_mut().enumerate() {
+                *v = sample(k0 + i as i64, w, &c);
+            }
+        }
+        let g = self.gravity;
+        for k in k0..k_end {
+            let t = k as f64 * ts;
+            for w in 0..3 {
+                let a = (window[w][2] - 2.0 * window[w][1] + window[w][0]) / (ts * ts);
+                // RK4 over the sample with the acceleration held, the rope from the plan.
+                let f = |tt: f64, x: [f64; 2]| {
+                    let r = self.nominal(tt)[2];
+                    let l = r[0].max(1e-3);
+                    [x[1], (-a - 2.0 * r[1] * x[1] - g * x[0]) / l]
+                };
+                let x = states[w];
+                let k1 = f(t, x);
+                let k2 = f(t + ts / 2.0, [x[0] + ts / 2.0 * k1[0], x[1] + ts / 2.0 * k1[1]]);
+                let k3 = f(t + ts / 2.0, [x[0] + ts / 2.0 * k2[0], x[1] + ts / 2.0 * k2[1]]);
+                let k4 = f(t + ts, [x[0] + ts * k3[0], x[1] + ts * k3[1]]);
+                states[w] = [
+                    x[0] + ts / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+                    x[1] + ts / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+                ];
+                window[w] = [window[w][1], window[w][2], sample(k + 3, w, &c)];
+            }
+        }
+        // Solve [r1 r2]·c = −r0 on (θ, θ̇/ω).
+        let w_end = 2.0 * core::f64::consts::PI / width;
+        let r = states.map(|x| [x[0], x[1] / w_end]);
+        let det = r[1][0] * r[2][1] - r[2][0] * r[1][1];
+        let scale =
+            libm::fabs(r[1][0]).max(libm::fabs(r[1][1])).max(libm::fabs(r[2][0])).max(libm::fabs(r[2][1]));
+        if !(det.is_finite() && libm::fabs(det) > 1e-6 * scale * scale) {
+            return Correction::default();
+        }
+        c.coef =
+            [(-r[0][0] * r[2][1] + r[2][0] * r[0][1]) / det, (-r[1][0] * r[0][1] + r[0][0] * r[1][1]) / det];
+        if !(c.coef[0].is_finite() && c.coef[1].is_finite()) {
+            return Correction::default();
+        }
+        c
     }
 
     /// True when every delayed copy of move `j` has reached its end at time `t`.

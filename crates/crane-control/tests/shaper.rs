@@ -140,10 +140,18 @@ fn while_hoisting_the_shaper_follows_the_rope_and_zvd_beats_zv() {
     let (unshaped, ..) = pendulum(&mut Planner::new(p), p.start());
     let mut left = Vec::new();
     for kind in [ShaperKind::Zv, ShaperKind::Zvd, ShaperKind::Ei] {
-        let (shaped, end, ..) = pendulum(&mut ShapedPlanner::new(p, Shaper::of(kind), G), p.start());
-        println!("{kind:?}: {shaped:.2e} of {unshaped:.2e} rad");
+        let (shaped, end, ..) = pendulum(&mut ShapedPlanner::uncorrected(p, Shaper::of(kind), G), p.start());
+        let (corrected, end_c, vmax, amax) =
+            pendulum(&mut ShapedPlanner::new(p, Shaper::of(kind), G), p.start());
+        println!("{kind:?}: {shaped:.2e}, corrected {corrected:.2e} of {unshaped:.2e} rad");
         assert!(shaped < 0.2 * unshaped, "{kind:?}: {shaped} of {unshaped}");
-        assert!((end[0][0] - 0.6).abs() < 1e-12 && (end[2][0] - 0.3).abs() < 1e-12, "{end:?}");
+        // The residual correction computed on this pendulum cancels what the shaper leaves.
+        assert!(corrected < 0.002 * unshaped, "{kind:?}: corrected {corrected} of {unshaped}");
+        for e in [end, end_c] {
+            assert!((e[0][0] - 0.6).abs() < 1e-12 && (e[2][0] - 0.3).abs() < 1e-12, "{e:?}");
+        }
+        let lim = Limits::default();
+        assert!(vmax <= lim.v_max * (1.0 + 1e-9) && amax <= lim.a_max * (1.0 + 1e-9), "{vmax} {amax}");
         left.push(shaped);
     }
     // The time-varying period is where robustness to it pays: ZVD leaves less than ZV.
