@@ -37,7 +37,7 @@ def inv2(v):
 
 
 # The defaults of crane_control::lqr::LqrWeights (Bryson's rule).
-Q = [inv2(1e-3), inv2(0.02), inv2(math.radians(0.2)), inv2(0.02), inv2(5e-4)]
+Q = [inv2(2e-3), inv2(0.02), inv2(math.radians(0.5)), inv2(0.1), inv2(2e-3)]
 R = inv2(12.0)
 
 

@@ -214,7 +214,12 @@ fn with_method(exp: Experiment, method: Option<&'static MethodSpec>) -> Result<E
 fn default_job() -> Result<(), Failure> {
     let exp = crane_sim::parse(crane_sim::FAST_TOML, "experiments/fast.toml (built in)", "fast")
         .map_err(|e| Failure::Other(format!("the built-in experiment is invalid: {e}")))?;
-    compare(&exp, &[], Some(PathBuf::from("out").join("fast")), false)
+    // The paper's comparison and the method the README recommends.
+    let chosen: Vec<&'static MethodSpec> = ["I", "II", "III", methods::RECOMMENDED]
+        .iter()
+        .map(|n| methods::find(n).ok_or_else(|| Failure::Other(format!("method {n} is not registered"))))
+        .collect::<Result<_, _>>()?;
+    compare(&exp, &chosen, Some(PathBuf::from("out").join("fast")), false)
 }
 
 fn simulate(exp: &Experiment) -> Result<(RunResult, Metrics), Failure> {
@@ -299,17 +304,26 @@ fn compare(
     let target = out.unwrap_or_else(|| PathBuf::from("out").join(&exp.name));
     let set = outdir::OutputSet::begin(&target)?;
     let dir = set.path().to_path_buf();
+    // The methods run side by side, one thread each (each run is independent and deterministic).
+    let exps: Vec<Experiment> =
+        chosen.iter().map(|spec| with_method(exp.clone(), Some(spec))).collect::<Result<_, _>>()?;
+    let results: Vec<Result<(RunResult, Metrics), Failure>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = exps.iter().map(|e| scope.spawn(move || simulate(e))).collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|_| Err(Failure::Other("a simulation thread panicked".into()))))
+            .collect()
+    });
+    if interrupted() {
+        return Err(Failure::Other(format!("interrupted: {} left as it was", target.display())));
+    }
     let mut runs = Vec::new();
-    for spec in chosen {
-        let e = with_method(exp.clone(), Some(spec))?;
-        let (r, m) = simulate(&e)?;
+    for ((spec, e), result) in chosen.iter().zip(&exps).zip(results) {
+        let (r, m) = result?;
         if !json {
-            errln!("method {:>5}: simulated {:.1} s", spec.name, m.duration_s);
+            errln!("method {:>6}: simulated {:.1} s", spec.name, m.duration_s);
         }
-        if interrupted() {
-            return Err(Failure::Other(format!("interrupted: {} left as it was", target.display())));
-        }
-        write_run(&dir.join(spec.name), &e, &r, &m)?;
+        write_run(&dir.join(spec.name), e, &r, &m)?;
         runs.push((spec.name, r, m));
     }
     let named: Vec<(&str, &RunResult)> = runs.iter().map(|(s, r, _)| (*s, r)).collect();

@@ -52,10 +52,24 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
         &m.iter().map(|m| opt(m.settle_time_s, 2)).collect::<Vec<_>>(),
         "- : some dwell ends above",
     );
+    row(
+        &mut s,
+        "longest move [s]",
+        &m.iter()
+            .map(|m| opt(m.move_time_s.iter().filter_map(|t| t.actual).reduce(f64::max), 2))
+            .collect::<Vec<_>>(),
+        "",
+    );
     for (label, get) in [
         ("final error x [mm]", (|m: &Metrics| m.final_error_mm.x) as fn(&Metrics) -> f64),
         ("final error y [mm]", |m| m.final_error_mm.y),
         ("final error l [mm]", |m| m.final_error_mm.l),
+        ("settled error x [mm]", |m| m.settled_error_mm.x),
+        ("settled error y [mm]", |m| m.settled_error_mm.y),
+        ("load error at arrival x [mm]", |m| m.final_load_error_mm.x),
+        ("load error at arrival y [mm]", |m| m.final_load_error_mm.y),
+        ("load error settled x [mm]", |m| m.settled_load_error_mm.x),
+        ("load error settled y [mm]", |m| m.settled_load_error_mm.y),
         ("max tracking error x [mm]", |m| m.max_tracking_error_mm.x),
         ("max tracking error y [mm]", |m| m.max_tracking_error_mm.y),
         ("max tracking error l [mm]", |m| m.max_tracking_error_mm.l),
@@ -63,6 +77,8 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
         ("max |u_x| [V]", |m| m.max_voltage_v.x),
         ("max |u_y| [V]", |m| m.max_voltage_v.y),
         ("max |u_l| [V]", |m| m.max_voltage_v.l),
+        ("effort x, int u^2 dt [V^2 s]", |m| m.effort_v2s.x),
+        ("effort y, int u^2 dt [V^2 s]", |m| m.effort_v2s.y),
     ] {
         let paper = match label {
             "final error x [mm]" | "final error y [mm]" => "< 1 with feedforward (II, III)",
@@ -70,6 +86,19 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
             _ => "",
         };
         row(&mut s, label, &m.iter().map(|m| f(get(m), 3)).collect::<Vec<_>>(), paper);
+    }
+    if m.iter().any(|m| m.solve_time_us.is_some()) {
+        row(
+            &mut s,
+            "solve time median / max [ms]",
+            &m.iter()
+                .map(|m| {
+                    m.solve_time_us
+                        .map_or("-".into(), |t| format!("{}/{}", f(t.median / 1e3, 1), f(t.max / 1e3, 1)))
+                })
+                .collect::<Vec<_>>(),
+            "wall clock, this machine",
+        );
     }
     row(
         &mut s,
@@ -113,6 +142,18 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
         "  final error        x {:.3} mm, y {:.3} mm, l {:.3} mm",
         m.final_error_mm.x, m.final_error_mm.y, m.final_error_mm.l
     );
+    let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
+    let _ = writeln!(
+        s,
+        "  arrival swing      {} deg, settled under 0.3 deg after {} s",
+        opt(m.arrival_swing_deg),
+        opt(m.settle_time_s)
+    );
+    let _ = writeln!(
+        s,
+        "  settled error      x {:.3} mm, y {:.3} mm, l {:.3} mm (end of the dwells)",
+        m.settled_error_mm.x, m.settled_error_mm.y, m.settled_error_mm.l
+    );
     let _ = writeln!(
         s,
         "  max tracking error x {:.3} mm, y {:.3} mm, l {:.3} mm",
@@ -123,6 +164,17 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
         "  max voltage        x {:.2} V, y {:.2} V, l {:.2} V",
         m.max_voltage_v.x, m.max_voltage_v.y, m.max_voltage_v.l
     );
+    if let Some(t) = m.solve_time_us {
+        let _ = writeln!(
+            s,
+            "  solve time         median {:.2} ms, p99 {:.2} ms, max {:.2} ms, {} steps over 10 ms, {} fallbacks",
+            t.median / 1e3,
+            t.p99 / 1e3,
+            t.max / 1e3,
+            t.over_10ms,
+            t.fallback_steps
+        );
+    }
     let _ = writeln!(
         s,
         "  re-plans           {} ({} extended, largest +{:.2} s)",

@@ -94,11 +94,15 @@ pub struct RestDamping {
     pub restore: f64,
     /// Largest correction acceleration \[m/s²\] (the planner's `a_max`).
     pub accel_limit: f64,
+    /// Swing amplitude `√(θ̂² + (θ̇̂/ω)²)` below which an angle is left alone \[rad\]; default
+    /// 0.1°, about one count of the rig's angle encoders: below it the estimate is mostly
+    /// quantisation, and damping it only walks the trolley off its target.
+    pub deadband: f64,
 }
 
 impl Default for RestDamping {
     fn default() -> Self {
-        RestDamping { zeta: 0.5, restore: 1.5, accel_limit: 0.2 }
+        RestDamping { zeta: 0.5, restore: 1.5, accel_limit: 0.2, deadband: 0.1f64.to_radians() }
     }
 }
 
@@ -429,8 +433,16 @@ impl Controller {
             (Some(d), true) => {
                 let r = self.state.reference.state();
                 let anchor = *self.state.anchor.get_or_insert([r[0][0], r[1][0]]);
-                let k = 2.0 * d.zeta * libm::sqrt(self.coef.gravity * y[2].max(MIN_ROPE));
-                let c = swing::correction([k; 2], theta, omega);
+                let rope = y[2].max(MIN_ROPE);
+                let k = 2.0 * d.zeta * libm::sqrt(self.coef.gravity * rope);
+                let mut c = swing::correction([k; 2], theta, omega);
+                let w0 = libm::sqrt(self.coef.gravity / rope);
+                for j in 0..2 {
+                    let amplitude = libm::sqrt(theta[j] * theta[j] + (omega[j] / w0) * (omega[j] / w0));
+                    if amplitude.is_nan() || amplitude <= d.deadband {
+                        c[j] = 0.0;
+                    }
+                }
                 let w = d.restore;
                 for i in 0..2 {
                     let pull = -w * w * (r[i][0] - anchor[i]) - 2.0 * w * r[i][1];

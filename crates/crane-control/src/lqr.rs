@@ -32,6 +32,8 @@ use crate::reference::{Reference, ReferenceCommand, ReferenceModel};
 use crate::signals::{Signal, Signals, Value};
 use crate::swing;
 
+const AXES: [&str; 2] = ["x", "y"];
+
 /// Rope lengths of the gain schedule.
 pub const GRID: usize = 12;
 
@@ -48,12 +50,14 @@ pub struct LqrWeights {
 }
 
 impl Default for LqrWeights {
-    /// Bryson's rule: 1 mm of position, 20 mm/s of velocity, 0.2° of swing, 0.02 rad/s of swing
-    /// rate, 0.5 mm·s of integral, 12 V of voltage.
+    /// Bryson's rule: 2 mm of position, 20 mm/s of velocity, 0.5° of swing, 0.1 rad/s of swing
+    /// rate, 2 mm·s of integral, 12 V of voltage. Tighter swing weights make gains that the
+    /// paper's observers cannot keep stable on a long rope ([`loop_radius`]): Bryson's 0.2° and
+    /// 0.02 rad/s do it on the lab crane's y axis from 0.4 m of rope.
     fn default() -> Self {
         let inv2 = |v: f64| 1.0 / (v * v);
         LqrWeights {
-            trolley: [inv2(1e-3), inv2(0.02), inv2(0.2f64.to_radians()), inv2(0.02), inv2(5e-4)],
+            trolley: [inv2(2e-3), inv2(0.02), inv2(0.5f64.to_radians()), inv2(0.1), inv2(2e-3)],
             hoist: [inv2(1e-3), inv2(0.02), inv2(5e-4)],
             r: [inv2(12.0), inv2(12.0)],
         }
@@ -163,13 +167,77 @@ pub fn dare<const N: usize>(a: &Mat<N>, b: &[f64; N], q: &[f64; N], r: f64) -> O
     None
 }
 
-/// Spectral radius of `A − B·K` estimated by power iteration on its square (for checks).
+/// Spectral radius of `A − B·K` (for checks).
 pub fn closed_loop_radius<const N: usize>(a: &Mat<N>, b: &[f64; N], k: &[f64; N]) -> f64 {
     let cl: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| a[i][j] - b[i] * k[j]));
-    // ‖(A−BK)ⁿ‖^(1/n) for n = 512 bounds the spectral radius from above and tends to it.
-    let mut m = cl;
+    spectral_radius(&cl)
+}
+
+/// Spectral radius of the whole linear loop of trolley axis `i` at rope length `rope`: the plant
+/// (`trolley_model` without the integral), the integral of the measured error, the paper's state
+/// observer (23) with `observer = [l1, l2]` (which sees the swing's coupling `−m·g·θ` through the
+/// computed disturbance) and swing observer (29) with `swing = [l1θ, l2θ]`, under the gain `k`.
+/// Each part can be stable and the loop not: with the observers' lag, a swing-rate gain that a
+/// light trolley on a long rope needs can destabilise it. Below 1: stable.
+pub fn loop_radius(
+    coef: &Coefficients,
+    i: usize,
+    rope: f64,
+    ts: f64,
+    k: &[f64; 5],
+    observer: [f64; 2],
+    swing: [f64; 2],
+) -> f64 {
+    let (a, b) = trolley_model(coef, i, rope, ts);
+    let (m_t, bv) = (coef.mass[i], coef.damping[i]);
+    let a1 = libm::exp(-bv * ts / m_t);
+    let b1 = coef.force_per_volt[i] / bv * (1.0 - a1);
+    let bd1 = (1.0 - a1) / bv;
+    // State [x, v, θ, θ̇, ∫e, x̂, v̂, θ̂, θ̇̂]; u = −K·[x̂, v̂, θ̂, θ̇̂, ∫e].
+    let mut ku = [0.0; 9];
+    ku[5] = -k[0];
+    ku[6] = -k[1];
+    ku[7] = -k[2];
+    ku[8] = -k[3];
+    ku[4] = -k[4];
+    let mut c = [[0.0; 9]; 9];
+    for r in 0..4 {
+        c[r][..4].copy_from_slice(&a[r][..4]);
+        for (col, kv) in ku.iter().enumerate() {
+            c[r][col] += b[r] * kv;
+        }
+    }
+    c[4][0] = ts;
+    c[4][4] = 1.0;
+    let [l1, l2] = observer;
+    c[5][5] = 1.0 - l1;
+    c[5][6] = ts;
+    c[5][0] += l1;
+    c[6][6] = a1;
+    for (col, kv) in ku.iter().enumerate() {
+        c[6][col] += b1 * kv;
+    }
+    c[6][0] += l2;
+    c[6][5] -= l2;
+    // f_d ≈ −m·g·θ for the trolley (12)–(13) at small angles: −bd1·f_d = +bd1·m·g·θ.
+    c[6][2] += bd1 * coef.load_mass * coef.gravity;
+    let [s1, s2] = swing;
+    c[7][7] = 1.0 - s1;
+    c[7][8] = ts;
+    c[7][2] += s1;
+    c[8][8] = 1.0;
+    c[8][2] += s2;
+    c[8][7] -= s2;
+    spectral_radius(&c)
+}
+
+/// Spectral radius of `m` by `‖mⁿ‖^(1/n)` for `n = 2¹⁴` (an upper bound that tends to it; the
+/// excess is `C^(1/n)` for a constant `C` of the matrix, a fraction of a percent here).
+fn spectral_radius<const N: usize>(m: &Mat<N>) -> f64 {
+    const SQUARINGS: u32 = 14;
+    let mut m = *m;
     let mut log_scale = 0.0;
-    for _ in 0..9 {
+    for _ in 0..SQUARINGS {
         m = mat_mul(&m, &m);
         let norm = m.iter().flatten().fold(0.0f64, |s, v| s.max(libm::fabs(*v)));
         if !(norm > 0.0 && norm.is_finite()) {
@@ -182,7 +250,7 @@ pub fn closed_loop_radius<const N: usize>(a: &Mat<N>, b: &[f64; N], k: &[f64; N]
         }
         log_scale = 2.0 * log_scale + libm::log(norm);
     }
-    libm::exp(log_scale / 512.0)
+    libm::exp(log_scale / (1u64 << SQUARINGS) as f64)
 }
 
 /// The LQR method: observers of the paper, the gain schedule, the integral states.
@@ -228,8 +296,25 @@ impl Lqr {
         for (i, gains) in trolley_gains.iter_mut().enumerate() {
             for (j, l) in grid.iter().enumerate() {
                 let (a, b) = trolley_model(&coef, i, *l, config.ts);
-                gains[j] = dlqr(&a, &b, &weights.trolley, weights.r[0])
-                    .ok_or(ControllerError::Design { what: if i == 0 { "lqr x" } else { "lqr y" } })?;
+                let what = if i == 0 { "lqr x" } else { "lqr y" };
+                gains[j] =
+                    dlqr(&a, &b, &weights.trolley, weights.r[0]).ok_or(ControllerError::Design { what })?;
+                let rho = loop_radius(
+                    &coef,
+                    i,
+                    *l,
+                    config.ts,
+                    &gains[j],
+                    config.gains[i].observer,
+                    config.swing_observer,
+                );
+                if rho.is_nan() || rho >= 1.0 {
+                    return Err(ControllerError::Unstable {
+                        axis: AXES[i],
+                        matrix: "the LQR loop with the observers",
+                        radius: rho,
+                    });
+                }
             }
         }
         let (a, b) = hoist_model(&coef, config.ts);
@@ -357,10 +442,14 @@ impl Lqr {
         for i in 0..3 {
             let lim = cfg.voltage_limit[i];
             volts[i] = if unsaturated[i].is_finite() { unsaturated[i].clamp(-lim, lim) } else { 0.0 };
-            // Integral of the position error: only while the reference rests (during a move the
-            // swing makes tracking errors that would wind it up) and not while the drive saturates.
+            // Integral of the position error: only while the reference rests, and from zero at
+            // each rest. It is there for the friction that holds the axis short of its target,
+            // which changes side with the direction of the last move; during a move the swing
+            // makes tracking errors that would wind it up. Held while the drive saturates.
             let err = y[i] - xr[i][0];
-            if xr[i][1] == 0.0 && volts[i] == unsaturated[i] && err.is_finite() {
+            if xr[i][1] != 0.0 {
+                self.integral[i] = 0.0;
+            } else if volts[i] == unsaturated[i] && err.is_finite() {
                 self.integral[i] += ts * err;
             }
         }

@@ -173,6 +173,8 @@ pub struct ShapedPlanner {
     // state
     k: u64,
     index: usize,
+    /// Where the current move's reference started off its plan's start `[x, y]` \[m\].
+    offset: [f64; 2],
     arrived: bool,
     finished: bool,
     snap: Option<Reference>,
@@ -209,6 +211,7 @@ impl ShapedPlanner {
             corrections: [Correction::default(); MAX_MOVES],
             k: 0,
             index: 0,
+            offset: [0.0; 2],
             arrived: false,
             finished: false,
             snap: None,
@@ -287,6 +290,19 @@ impl ShapedPlanner {
                 let d = m.to[i] - m.from[i];
                 p[i][0] += d * b;
                 p[i][1] += d * db;
+            }
+        }
+        (p, period)
+    }
+
+    /// [`ShapedPlanner::shaped`] with the start offset of move `j` fading out over its shaped
+    /// progress.
+    fn shaped_from(&self, j: usize, t: f64) -> (Reference, f64) {
+        let (mut p, period) = self.shaped(t);
+        if self.offset != [0.0; 2] {
+            let remaining = 1.0 - self.unit_shaped(j, t);
+            for i in 0..2 {
+                p[i][0] += self.offset[i] * remaining;
             }
         }
         (p, period)
@@ -408,13 +424,22 @@ impl ReferenceSource for ShapedPlanner {
         let next_due = self.index + 1 < moves.len() && t >= self.starts[self.index + 1] - 1e-9;
         // A move still shaping when the next one is due counts as arrived there.
         let forced = next_due && !self.arrived;
+        let mut start_reset = None;
         if next_due && self.arrived {
             self.index += 1;
             self.arrived = false;
+            // The damping at rest may have left the reference off the target and still moving:
+            // the move starts at rest from where the reference is, the offset fading out with the
+            // shaped progress.
+            let m = &moves[self.index];
+            self.offset = [r[0][0] - m.from[0], r[1][0] - m.from[1]];
+            start_reset = Some([[r[0][0], 0.0], [r[1][0], 0.0], r[2]]);
         }
+        let reset = start_reset.or(reset);
+        let r = crate::reference::ReferenceModel::with_reset(&r, start_reset);
         let j = self.index;
         let m = moves[j];
-        let (p0, period) = self.shaped(t);
+        let (p0, period) = self.shaped_from(j, t);
         self.nominal = self.nominal(t);
         self.period = period;
         let mut out = ReferenceOutput {
@@ -427,8 +452,8 @@ impl ReferenceSource for ShapedPlanner {
             self.finished = j + 1 == moves.len() && t + ts >= self.plan.nominal_duration() - 1e-9;
             return out;
         }
-        let (p1, _) = self.shaped(t + ts);
-        let (p2, _) = self.shaped(t + 2.0 * ts);
+        let (p1, _) = self.shaped_from(j, t + ts);
+        let (p2, _) = self.shaped_from(j, t + 2.0 * ts);
         let limits = self.plan.limits();
         let bound = [limits.a_max, limits.a_max, limits.a_hoist_max];
         let w = JOIN_OMEGA;

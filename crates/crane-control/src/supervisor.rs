@@ -127,13 +127,27 @@ pub struct AxisDrive {
 }
 
 impl AxisDrive {
-    /// Steady speed the drive force `volts` gives beyond the break-away force \[m/s\].
-    fn steady_speed(&self, volts: f64) -> f64 {
+    /// The speed after one sample `ts` \[s\] from speed `v` \[m/s\] with `volts` held: the
+    /// axis's first-order dynamics with the break-away force as its friction, also while it
+    /// coasts, so that the model never moves farther than a healthy axis (an axis that stops
+    /// sooner than modelled would look frozen). Stuck while the drive force is below break-away.
+    fn next_speed(&self, v: f64, volts: f64, ts: f64) -> f64 {
+        if self.damping <= 0.0 || self.mass <= 0.0 {
+            return 0.0;
+        }
         let f = self.force_per_volt * volts + self.load;
-        if libm::fabs(f) <= self.breakaway || self.damping <= 0.0 {
+        if v == 0.0 && libm::fabs(f) <= self.breakaway {
+            return 0.0;
+        }
+        // Semi-implicit in the viscous term (stable for any ts), friction against the motion.
+        let direction = if v != 0.0 { libm::copysign(1.0, v) } else { libm::copysign(1.0, f) };
+        let next =
+            (v + ts / self.mass * (f - direction * self.breakaway)) / (1.0 + ts * self.damping / self.mass);
+        // Friction stops the axis; it does not reverse it.
+        if next * direction < 0.0 {
             0.0
         } else {
-            (f - libm::copysign(self.breakaway, f)) / self.damping
+            next
         }
     }
 }
@@ -499,15 +513,16 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
             if d.force_per_volt <= 0.0 || !self.trusted(i) || m.stale & (1 << i) != 0 {
                 continue;
             }
-            let a = (ts * d.damping / d.mass).min(1.0);
             let v = &mut self.state.model_speed[i];
-            *v += a * (d.steady_speed(self.state.last_volts[i]) - *v);
+            *v = d.next_speed(*v, self.state.last_volts[i], ts);
             if self.state.unchanged[i] == 0 {
                 self.state.expected_travel[i] = 0.0;
                 continue;
             }
-            self.state.expected_travel[i] += libm::fabs(*v) * ts;
-            if self.state.expected_travel[i] >= c.frozen_counts * c.resolution[i] {
+            // Net travel: a voltage that changes sign from sample to sample (a law acting on a
+            // swing or on friction at rest) moves a healthy axis back and forth within a count.
+            self.state.expected_travel[i] += *v * ts;
+            if libm::fabs(self.state.expected_travel[i]) >= c.frozen_counts * c.resolution[i] {
                 self.latch(FaultKind::Frozen, i, self.state.expected_travel[i]);
             }
         }

@@ -80,3 +80,37 @@ fn the_lqr_closed_loop_damps_a_swing_on_the_linear_model() {
         assert!(z[0].abs() < 1e-4, "l = {rope}: trolley {} m off", z[0]);
     }
 }
+
+#[test]
+fn the_loop_with_the_observers_is_checked_and_an_unstable_design_refused() {
+    use crane_control::lqr::{loop_radius, Lqr};
+    use crane_control::ControllerConfig;
+    let cfg = ControllerConfig::default();
+    let c = Coefficients::from_params(&cfg.params);
+    let w = LqrWeights::default();
+    let swing = cfg.swing_observer;
+    for i in 0..2 {
+        for j in 0..=12 {
+            let rope = 0.04 + 0.05 * j as f64;
+            let (a, b) = trolley_model(&c, i, rope, 0.01);
+            let k = dlqr(&a, &b, &w.trolley, w.r[0]).unwrap();
+            let rho = loop_radius(&c, i, rope, 0.01, &k, cfg.gains[i].observer, swing);
+            assert!(rho < 1.0, "axis {i}, l = {rope}: {rho}");
+        }
+    }
+    // Bryson's tighter swing weights (0.2°, 0.02 rad/s): each part stable, the loop with the
+    // paper's observers not, on the light y trolley with a long rope (and Python's eigenvalues
+    // agree: 1.13 at 0.46 m, 1.23 at 0.64 m).
+    let inv2 = |v: f64| 1.0 / (v * v);
+    let tight = LqrWeights {
+        trolley: [inv2(1e-3), inv2(0.02), inv2(0.2f64.to_radians()), inv2(0.02), inv2(5e-4)],
+        ..w
+    };
+    let (a, b) = trolley_model(&c, 1, 0.64, 0.01);
+    let k = dlqr(&a, &b, &tight.trolley, tight.r[0]).unwrap();
+    assert!(closed_loop_radius(&a, &b, &k) < 1.0);
+    let rho = loop_radius(&c, 1, 0.64, 0.01, &k, cfg.gains[1].observer, swing);
+    assert!(rho > 1.1, "{rho}");
+    let err = Lqr::new(cfg, tight, [0.04, 0.64], [0.1, 0.1, 0.2]).unwrap_err();
+    assert!(err.to_string().contains("axis ") && err.to_string().contains("observers"), "{err}");
+}

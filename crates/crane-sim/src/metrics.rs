@@ -74,6 +74,21 @@ pub struct FaultMetrics {
     pub max_swing_after_deg: f64,
 }
 
+/// Wall-clock solve times per control step \[µs\], measured on the machine that ran.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SolveTimes {
+    /// Median.
+    pub median: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Worst.
+    pub max: f64,
+    /// Steps over the 10 ms sample of the paper's rig.
+    pub over_10ms: usize,
+    /// Steps in which the solver did not converge and a fallback law ran.
+    pub fallback_steps: usize,
+}
+
 /// The metrics of one run.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Metrics {
@@ -99,6 +114,15 @@ pub struct Metrics {
     pub final_error_mm: Xyl,
     /// Largest `|true − target|` at the end of each dwell \[mm\].
     pub settled_error_mm: Xyl,
+    /// Largest `|load − target|` horizontally when the reference reached each target \[mm\].
+    pub final_load_error_mm: Xy,
+    /// Largest `|load − target|` horizontally at the end of each dwell \[mm\].
+    pub settled_load_error_mm: Xy,
+    /// Control effort `∫u² dt` of the trolley drives \[V²·s\].
+    pub effort_v2s: Xy,
+    /// Per-step solve times of a method that solves an optimisation online (`mpc`), `null` for
+    /// the others.
+    pub solve_time_us: Option<SolveTimes>,
     /// Largest `|x_ref − x|` \[mm\] (`null` in an open-loop run).
     pub max_tracking_error_mm: Xyl,
     /// RMS of `x_ref − x` \[mm\].
@@ -153,6 +177,12 @@ pub struct SampleStats {
     settle: Option<Option<f64>>,
     /// The last sample's swing amplitude \[deg\].
     amplitude: f64,
+    /// `Σ u²` of x and y.
+    effort: [f64; 2],
+    /// Per-step solve times and fallbacks, once the method is seen to log them.
+    solve: Option<(Vec<f64>, usize)>,
+    /// Whether the first sample was looked at for solve times.
+    looked: bool,
 }
 
 /// The swing amplitude a move must settle under after its arrival \[deg\].
@@ -178,6 +208,9 @@ impl SampleStats {
             arrival: None,
             settle: None,
             amplitude: 0.0,
+            effort: [0.0; 2],
+            solve: None,
+            looked: false,
         }
     }
 
@@ -215,6 +248,26 @@ impl Observer for SampleStats {
             if u >= self.voltage_limit[i] * (1.0 - 1e-9) {
                 self.sat[i] += 1;
             }
+        }
+        for i in 0..2 {
+            let u = r.out.volts[i];
+            if u.is_finite() {
+                self.effort[i] += u * u;
+            }
+        }
+        if !self.looked || self.solve.is_some() {
+            let (mut time, mut fallback) = (None, None);
+            r.control.visit(&mut |s, v| match (s.name, v) {
+                ("mpc_solve_us", crane_control::Value::Real(t)) => time = Some(t),
+                ("mpc_fallback", crane_control::Value::Int(n)) => fallback = Some(n),
+                _ => {}
+            });
+            if let Some(t) = time {
+                let (times, fallbacks) = self.solve.get_or_insert_with(|| (Vec::new(), 0));
+                times.push(t);
+                *fallbacks += usize::from(fallback.is_some_and(|n| n > 0));
+            }
+            self.looked = true;
         }
         if r.out.zone != Zone::Idle {
             self.moved = true;
@@ -294,6 +347,21 @@ impl Metrics {
         }
         m.max_voltage_v = Xyl::from(s.max_u);
         m.saturated_fraction = Xyl::from(s.sat.map(|c| c as f64 / n));
+        m.effort_v2s = Xy { x: s.effort[0] * p.ts, y: s.effort[1] * p.ts };
+        m.solve_time_us = s.solve.as_ref().filter(|(t, _)| !t.is_empty()).map(|(t, fallbacks)| {
+            let mut sorted = t.clone();
+            sorted.sort_by(f64::total_cmp);
+            let q = |f: f64| sorted[((sorted.len() - 1) as f64 * f).round() as usize];
+            SolveTimes {
+                median: q(0.5),
+                p99: q(0.99),
+                max: sorted[sorted.len() - 1],
+                over_10ms: sorted.iter().filter(|&&v| v > 10_000.0).count(),
+                fallback_steps: *fallbacks,
+            }
+        });
+        let mut fin_load = [0.0f64; 2];
+        let mut set_load = [0.0f64; 2];
         let mut fin = [0.0f64; 3];
         let mut set = [0.0f64; 3];
         for mv in p.moves {
@@ -309,6 +377,16 @@ impl Metrics {
             if let Some(e) = mv.settled_error {
                 for i in 0..3 {
                     set[i] = set[i].max(e[i].abs() * 1e3);
+                }
+            }
+            if let Some(e) = mv.final_load_error {
+                for i in 0..2 {
+                    fin_load[i] = fin_load[i].max(e[i].abs() * 1e3);
+                }
+            }
+            if let Some(e) = mv.settled_load_error {
+                for i in 0..2 {
+                    set_load[i] = set_load[i].max(e[i].abs() * 1e3);
                 }
             }
             if let Some(rp) = mv.replan {
@@ -328,6 +406,10 @@ impl Metrics {
         m.final_error_mm = Xyl::from(if all_arrived { fin } else { [f64::NAN; 3] });
         let all_settled = all_arrived && p.moves.iter().all(|mv| mv.settled_error.is_some());
         m.settled_error_mm = Xyl::from(if all_settled { set } else { [f64::NAN; 3] });
+        let [fx, fy] = if all_arrived { fin_load } else { [f64::NAN; 2] };
+        m.final_load_error_mm = Xy { x: fx, y: fy };
+        let [sx, sy] = if all_settled { set_load } else { [f64::NAN; 2] };
+        m.settled_load_error_mm = Xy { x: sx, y: sy };
         m.end_stops = p.events.iter().filter(|e| matches!(e.kind, EventKind::EndStop { .. })).count();
         m.outcome = if p.fault.is_some() {
             "fault_stop"

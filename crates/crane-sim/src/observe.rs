@@ -133,6 +133,10 @@ pub struct MoveRecord {
     pub final_error: Option<[f64; 3]>,
     /// `true − target` at the end of the dwell after the move \[m\].
     pub settled_error: Option<[f64; 3]>,
+    /// The load's horizontal position less the target `[x, y]` on the arrival \[m\].
+    pub final_load_error: Option<[f64; 2]>,
+    /// The same at the end of the dwell \[m\].
+    pub settled_load_error: Option<[f64; 2]>,
 }
 
 /// A planned move as the tracker needs it: target and planned duration.
@@ -159,6 +163,11 @@ fn error_to(target: [f64; 3], s: &State) -> [f64; 3] {
     [s.q[0] - target[0], s.q[1] - target[1], s.q[2] - target[2]]
 }
 
+fn load_error_to(target: [f64; 3], s: &State) -> [f64; 2] {
+    let p = s.load_position();
+    [p[0] - target[0], p[1] - target[1]]
+}
+
 impl MoveTracker {
     /// A tracker for the moves of a plan, sampled every `ts` \[s\].
     pub fn new(plan: Vec<PlannedMove>, ts: f64) -> Self {
@@ -175,6 +184,7 @@ impl MoveTracker {
     fn take_final(&mut self, truth: Option<State>) {
         if let (Some(i), Some(s)) = (self.pending_final.take(), truth) {
             self.moves[i].final_error = Some(error_to(self.moves[i].target, &s));
+            self.moves[i].final_load_error = Some(load_error_to(self.moves[i].target, &s));
         }
     }
 }
@@ -186,6 +196,7 @@ impl Observer for MoveTracker {
         if Some(index) != self.current && r.out.zone != crane_control::Zone::Idle {
             if let (Some(c), Some(s)) = (self.current, r.truth) {
                 self.moves[c].settled_error = Some(error_to(self.moves[c].target, &s));
+                self.moves[c].settled_load_error = Some(load_error_to(self.moves[c].target, &s));
             }
             self.current = Some(index);
             let p = self
@@ -201,6 +212,8 @@ impl Observer for MoveTracker {
                 replan: None,
                 final_error: None,
                 settled_error: None,
+                final_load_error: None,
+                settled_load_error: None,
             });
         }
         // A move record exists once the first move has started.
@@ -220,6 +233,7 @@ impl Observer for MoveTracker {
         if let (Some(m), Some(s)) = (self.moves.last_mut(), end.truth) {
             if m.settled_error.is_none() && m.actual.is_some() {
                 m.settled_error = Some(error_to(m.target, &s));
+                m.settled_load_error = Some(load_error_to(m.target, &s));
             }
         }
     }

@@ -118,3 +118,115 @@ fn shaped_references_swing_less_than_the_paper_on_the_fast_experiment() {
         assert!(a < 0.25 * b, "{m}: arrival swing {a} vs III {b}");
     }
 }
+
+#[test]
+fn the_fastest_moves_arrive_still_in_the_kinematic_minimum_plus_half_a_period() {
+    let src = include_str!("../../../experiments/fastest.toml");
+    let exp = parse(src, "fastest.toml", "fastest").unwrap();
+    assert_eq!(exp.method.name, "zv");
+    let r = run(&exp).unwrap();
+    let m = &r.metrics;
+    assert_eq!(m.outcome, "completed");
+    // 0.45 m within v_max = 0.3 m/s, a_max = 0.2 m/s²: 3.0 s at least; ZV adds half a period at
+    // the 0.2 m rope (reading notes §7).
+    let half_period = std::f64::consts::PI * (0.2f64 / 9.81).sqrt();
+    for t in &m.move_time_s {
+        let actual = t.actual.unwrap();
+        assert!((t.planned - 3.0).abs() < 1e-9, "{t:?}");
+        assert!(actual <= 3.5 && actual >= 3.0 + half_period - 0.011, "{actual} s");
+    }
+    println!("fastest: arrival swing {:?} deg, final error {:?} mm", m.arrival_swing_deg, m.final_error_mm);
+    assert!(m.arrival_swing_deg.unwrap() <= 0.2, "{:?}", m.arrival_swing_deg);
+    assert!(m.final_error_mm.x <= 0.3 && m.final_error_mm.y <= 0.3, "{:?}", m.final_error_mm);
+    assert!(m.max_voltage_v.x <= 24.0 && m.max_voltage_v.y <= 24.0);
+    // The same moves unshaped (the paper's III) swing and arrive swinging.
+    let iii = run(&exp.with_method("III").unwrap()).unwrap().metrics;
+    assert!(
+        iii.arrival_swing_deg.unwrap() > 5.0 * m.arrival_swing_deg.unwrap(),
+        "{:?}",
+        iii.arrival_swing_deg
+    );
+}
+
+/// The fast experiment's first round trip with the drives limited to 13 V (the feedforward needs
+/// 12.5 V at full speed, so little is left to act on the swing) and the MPC's swing bound at 0.5°.
+const TIGHT: &str = "[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n\
+[controller]\nmpc_swing_limit = 0.5\nvoltage_limit = [13.0, 13.0, 24.0]\n[sensors]\nideal = false\n";
+
+#[test]
+fn mpc_keeps_the_constraints_that_the_unconstrained_law_breaks() {
+    let exp = parse(TIGHT, "tight.toml", "tight").unwrap();
+    let column = |r: &crane_sim::RunResult, name: &str| r.log.real(name).unwrap();
+    let lqr = run(&exp.with_method("lqr").unwrap()).unwrap();
+    let mpc = run(&exp.with_method("mpc").unwrap()).unwrap();
+    for r in [&lqr, &mpc] {
+        assert_eq!(r.metrics.outcome, "completed", "{}", r.metrics.method);
+    }
+    let worst = |v: &[f64]| v.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    let fallback = column(&mpc, "mpc_fallback");
+    assert!(fallback.iter().all(|&n| n == 0.0), "the solver converged within its iterations every step");
+    // The voltage limit is a hard constraint of the program: its first move is within it at every
+    // step, before any clipping.
+    for axis in ["x", "y"] {
+        let u = column(&mpc, &format!("u_unsat_{axis}"));
+        assert!(worst(&u) <= 13.0 + 1e-6, "mpc asked {} V of {axis}", worst(&u));
+    }
+    // The swing bound is soft (a slack where it cannot be met); on the true plant with the rig's
+    // 0.088° angle counts and 0.5 V of drive left it holds to within 0.2°, where the LQR goes
+    // further past it.
+    let (sm, sl) = (mpc.metrics.max_swing_deg, lqr.metrics.max_swing_deg);
+    println!("max swing: mpc {sm:?}, lqr {sl:?} deg");
+    assert!(sm.x <= 0.5 + 0.2 && sm.y <= 0.5 + 0.2, "{sm:?}");
+    assert!(sl.x > sm.x + 0.1 && sl.y > sm.y + 0.05, "{sl:?} vs {sm:?}");
+    let solve = mpc.metrics.solve_time_us.unwrap();
+    assert!(solve.median > 0.0 && solve.fallback_steps == 0, "{solve:?}");
+}
+
+#[test]
+fn the_mpc_program_keeps_limits_that_its_unconstrained_optimum_breaks() {
+    use crane_control::lqr::{Lqr, LqrWeights};
+    use crane_sim::methods::mpc::{Mpc, MpcLimits};
+    let exp = parse(crane_sim::FAST_TOML, "fast.toml", "fast").unwrap();
+    let crane_sim::Drive::ClosedLoop(plan) = exp.drive else { panic!() };
+    let cfg = exp.controller.with_switches(true, false);
+    let w = LqrWeights::default();
+    let travel = [[0.01, 0.71], [0.01, 0.87]];
+    let mpc = |swing_deg: f64| {
+        let lqr = Lqr::new(cfg, w, [0.04, 0.64], plan.start()).unwrap();
+        Mpc::new(lqr, w, MpcLimits { swing: swing_deg.to_radians(), travel }, *plan).unwrap()
+    };
+    let rope = 0.2;
+    let worst = |m: &Mpc| m.last_plan().iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    for axis in 0..2 {
+        // 100 mm behind the reference: the unconstrained optimum (the LQR) asks 350 V.
+        let z0 = [-0.1, 0.0, 0.0, 0.0, 0.0];
+        let mut loose = mpc(30.0);
+        let k = loose.lqr().gain(axis, rope);
+        let unconstrained = -(0..5).map(|n| k[n] * z0[n]).sum::<f64>();
+        assert!(unconstrained > 24.0, "{unconstrained}");
+        // With a loose swing bound the voltage limit binds in the plan, and holds in all of it.
+        let (du, _) = loose.solve_at_rest(axis, z0, 0.3, rope).unwrap();
+        println!(
+            "axis {axis}: unconstrained {unconstrained:.1} V; mpc {du:.2} V now, {:.2} V at most planned",
+            worst(&loose)
+        );
+        assert!(du > 0.0 && worst(&loose) <= 24.0 + 1e-6 && worst(&loose) > 23.99, "{du} {}", worst(&loose));
+        // With the 0.5° bound a 30 mm error is closed more gently than without: the swing bound
+        // limits the voltage.
+        let z0 = [-0.03, 0.0, 0.0, 0.0, 0.0];
+        let mut tight = mpc(0.5);
+        tight.solve_at_rest(axis, z0, 0.3, rope).unwrap();
+        loose.solve_at_rest(axis, z0, 0.3, rope).unwrap();
+        assert!(worst(&tight) < 0.8 * worst(&loose), "{} vs {}", worst(&tight), worst(&loose));
+        // A swing at 0.4° growing at 0.05 rad/s would pass 0.5° within the horizon if left
+        // alone; the program meets the bound without slack.
+        let (_, slack) =
+            tight.solve_at_rest(axis, [0.0, 0.0, 0.4f64.to_radians(), 0.05, 0.0], 0.3, rope).unwrap();
+        assert!(slack < 1e-6, "axis {axis}: slack {slack}");
+    }
+    // 10 mm from the end of the travel, the trolley running at it at 0.1 m/s: the program brakes
+    // at once and keeps it inside without slack.
+    let mut m = mpc(30.0);
+    let (du, slack) = m.solve_at_rest(0, [0.0, 0.1, 0.0, 0.0, 0.0], 0.70, rope).unwrap();
+    assert!(du < -5.0 && slack < 1e-5, "{du} {slack}");
+}

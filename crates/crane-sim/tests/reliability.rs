@@ -84,6 +84,57 @@ proptest! {
     }
 }
 
+/// What every method must do on an ordinary plan: no fault, no end stop, every move arriving,
+/// the trolley back within 2 mm of each target by the end of its 2 s dwell (5 mm for `damped`,
+/// which moves the trolley to drain the swing III leaves and pulls it back at 1.5 rad/s), within
+/// ±24 V.
+fn check_method(text: &str, n: usize, method: &str) -> Result<(), TestCaseError> {
+    let exp = match parse(text, "moves.toml", "moves") {
+        Ok(e) => e,
+        Err(e) => {
+            prop_assert!(e.to_string().starts_with("moves.toml"), "{e}");
+            return Ok(());
+        }
+    };
+    let exp = exp.with_method(method).unwrap();
+    let r = run(&exp).unwrap();
+    prop_assert!(r.fault.is_none(), "{method}\n{text}\nfault {:?}", r.fault);
+    prop_assert_eq!(r.metrics.end_stops, 0, "{}\n{}", method, text);
+    prop_assert_eq!(r.metrics.moves_completed, n, "{}\n{}", method, text);
+    let bound = if method == "damped" { 5e-3 } else { 2e-3 };
+    for (i, m) in r.moves.iter().enumerate() {
+        let e = m.settled_error.unwrap_or([f64::NAN; 3]);
+        prop_assert!(
+            e.iter().all(|e| e.abs() <= bound),
+            "{method}\n{text}\nmove {}: settled error {:?} m",
+            i + 1,
+            e
+        );
+    }
+    let v = r.metrics.max_voltage_v;
+    prop_assert!(v.x <= 24.0 + 1e-9 && v.y <= 24.0 + 1e-9 && v.l <= 24.0 + 1e-9, "{method}: {v:?}");
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn every_method_beyond_the_paper_runs_ordinary_moves_anywhere((text, n) in plans(), which in 0usize..5) {
+        check_method(&text, n, ["damped", "zv", "zvd", "ei", "lqr"][which])?;
+    }
+}
+
+proptest! {
+    // The MPC solves two quadratic programs a sample: fewer cases.
+    #![proptest_config(ProptestConfig { cases: 4, ..ProptestConfig::default() })]
+
+    #[test]
+    fn mpc_runs_ordinary_moves_anywhere((text, n) in plans()) {
+        check_method(&text, n, "mpc")?;
+    }
+}
+
 #[test]
 fn single_axis_moves_of_the_issue_do_not_fault() {
     for to in ["[0.4, 0.1]", "[0.1, 0.6]", "[0.1, 0.1]"] {

@@ -6,7 +6,7 @@
 //! same supervisor, sensors, plant and metrics as every other method.
 
 mod lqr;
-mod mpc;
+pub mod mpc;
 mod open_loop;
 mod paper;
 mod shaped;
@@ -119,6 +119,12 @@ pub const METHODS: &[MethodSpec] = &[
     mpc::MPC,
     zero::ZERO,
 ];
+
+/// The method the README recommends and bare `crane` runs beside the paper's three: `zvd`.
+/// On the paper's fast experiment it arrives with the least swing of the methods whose final
+/// error stays within the paper's (ZVD-shaped references, robust to the pendulum's period), its
+/// reference never leaves the planned path, and it needs no more voltage than the paper's III.
+pub const RECOMMENDED: &str = "zvd";
 
 /// The method called `name`.
 pub fn find(name: &str) -> Option<&'static MethodSpec> {

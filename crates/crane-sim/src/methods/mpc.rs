@@ -46,8 +46,12 @@ pub const N_BLOCK: usize = 5;
 /// exactly whatever the machine's load; 30 iterations of this program take about 2 ms here
 /// (`mpc_solve_us` logs the measured time of every step).
 pub const MAX_ITERATIONS: u32 = 30;
-/// Default swing bound \[deg\].
+/// Default swing bound \[deg\], or [`HANGING_MARGIN`] times the angle at which the load hangs
+/// while the plan accelerates, whichever is larger (0.6° on the paper's fast experiment; 1.46°
+/// for moves at `a_max = 0.2 m/s²`).
 pub const SWING_LIMIT_DEG: f64 = 0.6;
+/// The default bound's margin over the hanging angle `atan(a/g)`.
+pub const HANGING_MARGIN: f64 = 1.25;
 /// Weight of the slack squared (the soft constraints give way when they cannot be met: the swing
 /// already beyond the bound, a gust).
 const SLACK_WEIGHT: f64 = 1e8;
@@ -96,6 +100,8 @@ pub struct Mpc {
     // state
     k: u64,
     last_du: [f64; 2],
+    /// The voltages `u_ff,j + δu_j` of the last solved program over its horizon \[V\].
+    last_plan: [f64; HORIZON],
     // signals of the last step
     solve_us: f64,
     iterations: u32,
@@ -131,11 +137,38 @@ impl Mpc {
             plan,
             k: 0,
             last_du: [0.0; 2],
+            last_plan: [0.0; HORIZON],
             solve_us: 0.0,
             iterations: 0,
             fallbacks: 0,
             slack: [0.0; 2],
         })
+    }
+
+    /// The program of axis `i` (0 = x, 1 = y) for a crane at rest on its reference at `position`
+    /// \[m\] and rope length `rope` \[m\], from the state `z0 = [e, ė, θ, θ̇, ∫e]`: the first
+    /// voltage move `δu_0` \[V\] and the slack of the soft constraints, or `None` when the solver
+    /// did not converge. For tests and tools: the controller's own steps go through
+    /// [`ControlMethod::step`].
+    pub fn solve_at_rest(&mut self, i: usize, z0: [f64; 5], position: f64, rope: f64) -> Option<(f64, f64)> {
+        let mut h = Horizon {
+            accel: [[0.0; 2]; HORIZON],
+            feedforward: [[0.0; 2]; HORIZON],
+            position: [[position; 2]; HORIZON + 1],
+            rope: [rope; HORIZON],
+        };
+        h.position[0][i] = position;
+        self.solve(i, z0, &h)
+    }
+
+    /// The voltages the last solved program planned over its horizon \[V\].
+    pub fn last_plan(&self) -> &[f64; HORIZON] {
+        &self.last_plan
+    }
+
+    /// The LQR this MPC falls back to.
+    pub fn lqr(&self) -> &Lqr {
+        &self.lqr
     }
 
     /// Axis `i`'s prediction model at rope length `l`, interpolated on the grid.
@@ -200,7 +233,9 @@ impl Mpc {
                     (a, v + a * tj, p + v * te + 0.5 * a * te * te)
                 };
                 h.accel[j][i] = a;
-                h.feedforward[j][i] = ff(i, a, vj);
+                // The first step's voltage is the one applied now: its feedforward is this
+                // sample's, so that the hard limit holds for what the drive gets.
+                h.feedforward[j][i] = if j == 0 { input.feedforward[i] } else { ff(i, a, vj) };
                 h.position[j + 1][i] = pj;
             }
         }
@@ -334,6 +369,9 @@ impl Mpc {
         match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {
                 let x = &solver.solution.x;
+                for (j, v) in self.last_plan.iter_mut().enumerate() {
+                    *v = horizon.feedforward[j][i] + x[j];
+                }
                 (x[0].is_finite() && x[n].is_finite()).then(|| (x[0], x[n].max(0.0)))
             }
             _ => None,
@@ -404,11 +442,31 @@ fn build(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> 
     let cfg = exp.controller.with_switches(true, false);
     let weights = LqrWeights::default();
     let lqr = Lqr::new(cfg, weights, [ws.l.min, ws.l.max], plan.start())?;
-    // The plan's workspace already keeps the supervisor's margin from the ends.
-    let limits = MpcLimits {
-        swing: exp.mpc_swing_limit_deg.unwrap_or(SWING_LIMIT_DEG).to_radians(),
-        travel: [[ws.x.min, ws.x.max], [ws.y.min, ws.y.max]],
+    // A swing bound below the angle at which the load hangs while the plan accelerates,
+    // `atan(a/g)`, cannot be met on the plan's path: the trolley would have to leave it.
+    let g = exp.controller.params.gravity;
+    let accel = plan
+        .moves()
+        .iter()
+        .flat_map(|m| [m.trolley(0).accel_peak().abs(), m.trolley(1).accel_peak().abs()])
+        .fold(0.0, f64::max);
+    let hanging = (accel / g).atan().to_degrees();
+    let swing = match exp.mpc_swing_limit_deg {
+        Some(v) => {
+            crane_model::params::require_in(
+                "controller.mpc_swing_limit",
+                v,
+                hanging,
+                30.0,
+                "at least the angle atan(a/g) at which the load hangs while the plan accelerates, at most 30 deg",
+            )?;
+            v
+        }
+        None => SWING_LIMIT_DEG.max(HANGING_MARGIN * hanging),
     };
+    // The plan's workspace already keeps the supervisor's margin from the ends.
+    let limits =
+        MpcLimits { swing: swing.to_radians(), travel: [[ws.x.min, ws.x.max], [ws.y.min, ws.y.max]] };
     Ok(Box::new(Mpc::new(lqr, weights, limits, *plan)?))
 }
 
