@@ -70,7 +70,7 @@ pub fn sweep(
     let text = serde_json::to_string_pretty(&value).map_err(|e| Failure::Other(e.to_string()))?;
     let p = dir.join("summary.json");
     write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))?;
-    let figures: Vec<[f64; 4]> =
+    let figures: Vec<[f64; 6]> =
         rows.iter().filter_map(|r| r.result.as_ref().ok().map(key_figures)).collect();
     for (i, (file, title, label)) in [
         ("hist_max_swing.png", "largest swing per run", "max swing [deg]"),
@@ -103,6 +103,8 @@ pub fn sweep(
             ("residual swing [deg]", summary.residual_swing_deg),
             ("final error x/y [mm]", summary.final_error_mm),
             ("max voltage [V]", summary.max_voltage_v),
+            ("arrival swing [deg]", summary.arrival_swing_deg),
+            ("settled error x/y [mm]", summary.settled_error_mm),
         ] {
             match s {
                 Some(s) => {

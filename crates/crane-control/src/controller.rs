@@ -94,6 +94,9 @@ pub struct RestDamping {
     pub restore: f64,
     /// Largest correction acceleration \[m/s²\] (the planner's `a_max`).
     pub accel_limit: f64,
+    /// Damp in the decelerating zone too, the reference pulled back to the source's path at
+    /// `restore` (section 5's re-plan still brings that path exactly to the target); default off.
+    pub decelerating: bool,
     /// Swing amplitude `√(θ̂² + (θ̇̂/ω)²)` below which an angle is left alone \[rad\]; default
     /// 0.1°, about one count of the rig's angle encoders: below it the estimate is mostly
     /// quantisation, and damping it only walks the trolley off its target.
@@ -102,7 +105,13 @@ pub struct RestDamping {
 
 impl Default for RestDamping {
     fn default() -> Self {
-        RestDamping { zeta: 0.5, restore: 1.5, accel_limit: 0.2, deadband: 0.1f64.to_radians() }
+        RestDamping {
+            zeta: 0.5,
+            restore: 1.5,
+            accel_limit: 0.2,
+            decelerating: false,
+            deadband: 0.1f64.to_radians(),
+        }
     }
 }
 
@@ -309,6 +318,9 @@ pub struct ControllerState {
     pub last_valid: [f64; 5],
     /// Where the reference stood when the current dwell began `[x, y]` (rest damping only).
     pub anchor: Option<[f64; 2]>,
+    /// The reference model driven by the source's commands alone, without any correction: the
+    /// path a damping in the decelerating zone pulls the reference back to.
+    pub path: ReferenceModel,
 }
 
 /// The controller: gains and models (immutable), then state.
@@ -371,6 +383,7 @@ impl Controller {
             swing: [[0.0; 2]; 2],
             last_valid: [start[0], start[1], start[2], 0.0, 0.0],
             anchor: None,
+            path: ReferenceModel::at_rest(start, config.ts),
         };
         Ok(Controller {
             coef: Coefficients::from_params(&config.params),
@@ -417,6 +430,7 @@ impl Controller {
         let (y, rejected) = sanitize(measurement, &mut self.state.last_valid);
         if let Some(reset) = command.reset {
             self.state.reference.reset(reset);
+            self.state.path.reset(reset);
         }
         let cfg = &self.config;
         let theta = [y[3], y[4]];
@@ -429,10 +443,19 @@ impl Controller {
         } else {
             [0.0; 2]
         };
-        match (cfg.rest_damping, resting) {
-            (Some(d), true) => {
+        let decelerating = command.zone == Zone::Decelerating;
+        match cfg.rest_damping {
+            Some(d) if resting || (decelerating && d.decelerating) => {
                 let r = self.state.reference.state();
-                let anchor = *self.state.anchor.get_or_insert([r[0][0], r[1][0]]);
+                // At rest: back to where the dwell began. Decelerating: back to the source's path.
+                let target = if resting {
+                    let anchor = *self.state.anchor.get_or_insert([r[0][0], r[1][0]]);
+                    [[anchor[0], 0.0], [anchor[1], 0.0]]
+                } else {
+                    self.state.anchor = None;
+                    let p = self.state.path.state();
+                    [p[0], p[1]]
+                };
                 let rope = y[2].max(MIN_ROPE);
                 let k = 2.0 * d.zeta * libm::sqrt(self.coef.gravity * rope);
                 let mut c = swing::correction([k; 2], theta, omega);
@@ -445,7 +468,7 @@ impl Controller {
                 }
                 let w = d.restore;
                 for i in 0..2 {
-                    let pull = -w * w * (r[i][0] - anchor[i]) - 2.0 * w * r[i][1];
+                    let pull = -w * w * (r[i][0] - target[i][0]) - 2.0 * w * (r[i][1] - target[i][1]);
                     let a = (c[i] + pull).clamp(-d.accel_limit, d.accel_limit);
                     accel_corr[i] = if a.is_finite() { a } else { 0.0 };
                 }
@@ -499,6 +522,7 @@ impl Controller {
                 if next[0].is_finite() && next[1].is_finite() { next } else { [y[i], 0.0] };
         }
         self.state.reference.step(uc);
+        self.state.path.step(accel_ref);
         let swing_estimate = self.state.swing;
         for j in 0..2 {
             if rejected & (1 << (3 + j)) != 0 {
@@ -569,6 +593,7 @@ impl ControlMethod for Controller {
             swing: [[0.0; 2]; 2],
             last_valid: [at[0], at[1], at[2], 0.0, 0.0],
             anchor: None,
+            path: ReferenceModel::at_rest(at, self.config.ts),
         };
         self.last = Telemetry::default();
     }

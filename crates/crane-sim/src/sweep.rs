@@ -137,7 +137,7 @@ impl SweepConfig {
         check_span("initial_swing", self.initial_swing, 0.0, 1.0)?;
         if let (Some([a, b]), Drive::ClosedLoop(plan)) = (self.rope_offset, &exp.drive) {
             for off in [a, b] {
-                shifted(plan, off, exp)
+                shifted(plan, off)
                     .map_err(|e| ("sweep.rope_offset".into(), format!("offset {off} m: {e}")))?;
             }
         }
@@ -217,7 +217,7 @@ impl SweepConfig {
         }
         e.sensors.seed = crane_model::rng::splitmix64(seed ^ d.index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
         if let Drive::ClosedLoop(plan) = &exp.drive {
-            let shifted = shifted(plan, d.rope_offset, exp)?;
+            let shifted = shifted(plan, d.rope_offset)?;
             e.initial.q[2] = shifted.start()[2];
             e.drive = Drive::ClosedLoop(Box::new(shifted));
         }
@@ -228,7 +228,7 @@ impl SweepConfig {
 }
 
 /// The plan with every rope length shifted by `offset` \[m\].
-fn shifted(plan: &Plan, offset: f64, exp: &Experiment) -> Result<Plan, String> {
+fn shifted(plan: &Plan, offset: f64) -> Result<Plan, String> {
     let moves: Vec<Move> = plan
         .moves()
         .iter()
@@ -239,7 +239,8 @@ fn shifted(plan: &Plan, offset: f64, exp: &Experiment) -> Result<Plan, String> {
             ..*m
         })
         .collect();
-    Plan::new(&moves, *plan.limits(), &exp.plant.workspace, plan.ts()).map_err(|e| e.to_string())
+    // In the workspace the plan was validated in (less the supervisor's margin), as the file's was.
+    Plan::new(&moves, *plan.limits(), plan.workspace(), plan.ts()).map_err(|e| e.to_string())
 }
 
 /// Runs sweep run `index` (metrics only, no log).
@@ -336,6 +337,10 @@ pub struct Summary {
     pub final_error_mm: Option<Stats>,
     /// Largest voltage over the axes \[V\].
     pub max_voltage_v: Option<Stats>,
+    /// Arrival swing (worst move, from its arrival to the end of its dwell) \[deg\].
+    pub arrival_swing_deg: Option<Stats>,
+    /// Settled error, larger of x and y at the end of the dwells \[mm\].
+    pub settled_error_mm: Option<Stats>,
     /// Runs whose final error exceeds 1 mm on x or y.
     pub violations_final_error: u64,
     /// Runs that hit a voltage limit.
@@ -347,19 +352,21 @@ pub struct Summary {
 }
 
 /// Per-run numbers the summary and histograms use: `(max swing, residual swing, final error,
-/// max voltage)`.
-pub fn key_figures(m: &Metrics) -> [f64; 4] {
+/// max voltage, arrival swing, settled error)`; NaN where a run has none.
+pub fn key_figures(m: &Metrics) -> [f64; 6] {
     [
         m.max_swing_deg.x.max(m.max_swing_deg.y),
         m.residual_swing_deg.x.max(m.residual_swing_deg.y),
         m.final_error_mm.x.max(m.final_error_mm.y),
         m.max_voltage_v.x.max(m.max_voltage_v.y).max(m.max_voltage_v.l),
+        m.arrival_swing_deg.unwrap_or(f64::NAN),
+        m.settled_error_mm.x.max(m.settled_error_mm.y),
     ]
 }
 
 /// Summarises the rows.
 pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, method: &str) -> Summary {
-    let mut cols: [Vec<f64>; 4] = Default::default();
+    let mut cols: [Vec<f64>; 6] = Default::default();
     let mut s = Summary {
         runs_requested: requested,
         seed,
@@ -393,18 +400,20 @@ pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, method: &str) -> 
             Err(_) => s.runs_failed += 1,
         }
     }
-    let [a, b, c, d] = &mut cols;
+    let [a, b, c, d, e, f] = &mut cols;
     s.max_swing_deg = Stats::of(a);
     s.residual_swing_deg = Stats::of(b);
     s.final_error_mm = Stats::of(c);
     s.max_voltage_v = Stats::of(d);
+    s.arrival_swing_deg = Stats::of(e);
+    s.settled_error_mm = Stats::of(f);
     s
 }
 
 /// Header of `runs.csv`.
 pub const CSV_HEADER: &str = "index,load_mass,rope_offset,friction_x,friction_y,friction_l,damping_scale,gust_fx,gust_fy,\
 gust_start,gust_duration,position_noise,angle_noise,swing0_x,swing0_y,max_swing_deg,residual_swing_deg,final_error_mm,\
-max_voltage_v,saturated,fault,error";
+max_voltage_v,arrival_swing_deg,settled_error_mm,saturated,fault,error";
 
 /// One row of `runs.csv`.
 pub fn csv_row(r: &SweepRow, nominal_mass: f64) -> String {
@@ -434,9 +443,20 @@ pub fn csv_row(r: &SweepRow, nominal_mass: f64) -> String {
             let sat =
                 m.saturated_fraction.x > 0.0 || m.saturated_fraction.y > 0.0 || m.saturated_fraction.l > 0.0;
             let fault = m.fault.as_ref().map(|f| format!("{}:{}", f.kind, f.channel)).unwrap_or_default();
-            s.push_str(&format!(",{},{},{},{},{},{},", k[0], k[1], k[2], k[3], sat, fault));
+            let num = |v: f64| if v.is_finite() { v.to_string() } else { String::new() };
+            s.push_str(&format!(
+                ",{},{},{},{},{},{},{},{},",
+                num(k[0]),
+                num(k[1]),
+                num(k[2]),
+                num(k[3]),
+                num(k[4]),
+                num(k[5]),
+                sat,
+                fault
+            ));
         }
-        Err(e) => s.push_str(&format!(",,,,,,,\"{}\"", e.replace('"', "'"))),
+        Err(e) => s.push_str(&format!(",,,,,,,,,\"{}\"", e.replace('"', "'"))),
     }
     s
 }

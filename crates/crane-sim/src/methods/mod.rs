@@ -5,7 +5,7 @@
 //! `crane run --method NAME`, `[controller] method = "NAME"`, sweeps and comparisons, under the
 //! same supervisor, sensors, plant and metrics as every other method.
 
-mod lqr;
+pub mod lqr;
 pub mod mpc;
 mod open_loop;
 mod paper;
