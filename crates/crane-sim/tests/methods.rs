@@ -211,9 +211,9 @@ fn the_mpc_program_keeps_limits_that_its_unconstrained_optimum_breaks() {
             worst(&loose)
         );
         assert!(du > 0.0 && worst(&loose) <= 24.0 + 1e-6 && worst(&loose) > 23.99, "{du} {}", worst(&loose));
-        // With the 0.5° bound a 30 mm error is closed more gently than without: the swing bound
+        // With the 0.5° bound a 10 mm error is closed more gently than without: the swing bound
         // limits the voltage.
-        let z0 = [-0.03, 0.0, 0.0, 0.0, 0.0];
+        let z0 = [-0.01, 0.0, 0.0, 0.0, 0.0];
         let mut tight = mpc(0.5);
         tight.solve_at_rest(axis, z0, 0.3, rope).unwrap();
         loose.solve_at_rest(axis, z0, 0.3, rope).unwrap();

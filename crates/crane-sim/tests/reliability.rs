@@ -85,9 +85,9 @@ proptest! {
 }
 
 /// What every method must do on an ordinary plan: no fault, no end stop, every move arriving,
-/// the trolley back within 2 mm of each target by the end of its 2 s dwell (5 mm for `damped`,
-/// which moves the trolley to drain the swing III leaves and pulls it back at 1.5 rad/s), within
-/// ±24 V.
+/// the trolley back within 2 mm of each target by the end of its 2 s dwell (10 mm for `damped`,
+/// which moves the trolley to drain the swing, in the decelerating zone too, and pulls it back at
+/// 1.5 rad/s: on a 0.45 m rope 2 s are not enough), within ±24 V.
 fn check_method(text: &str, n: usize, method: &str) -> Result<(), TestCaseError> {
     let exp = match parse(text, "moves.toml", "moves") {
         Ok(e) => e,
@@ -101,7 +101,7 @@ fn check_method(text: &str, n: usize, method: &str) -> Result<(), TestCaseError>
     prop_assert!(r.fault.is_none(), "{method}\n{text}\nfault {:?}", r.fault);
     prop_assert_eq!(r.metrics.end_stops, 0, "{}\n{}", method, text);
     prop_assert_eq!(r.metrics.moves_completed, n, "{}\n{}", method, text);
-    let bound = if method == "damped" { 5e-3 } else { 2e-3 };
+    let bound = if method == "damped" { 10e-3 } else { 2e-3 };
     for (i, m) in r.moves.iter().enumerate() {
         let e = m.settled_error.unwrap_or([f64::NAN; 3]);
         prop_assert!(

@@ -58,8 +58,11 @@ const SLACK_WEIGHT: f64 = 1e8;
 /// The first prediction step with state constraints: the trolley cannot change the swing within
 /// the first steps, and a bound there only asks for violent action (a classic MPC remedy).
 const FIRST_CONSTRAINED: usize = 1;
-/// Distance from an end of the travel within which its constraint is in the program \[m\].
-const TRAVEL_WATCH: f64 = 0.1;
+/// Largest tracking error the program plans \[m\], inside the supervisor's 30 mm follow bound:
+/// damping a swing (an initial one, a gust's) must not take the trolley off its path.
+const TRACKING_BAND: f64 = 0.015;
+/// Weight of the position slack squared.
+const POSITION_SLACK_WEIGHT: f64 = 1e12;
 /// Weight of the voltage's changes from one prediction step to the next, relative to `r`.
 const MOVE_SUPPRESSION: f64 = 4.0;
 
@@ -269,8 +272,8 @@ impl Mpc {
                 g[j + 1][k] = next;
             }
         }
-        // Cost ½·wᵀHw + fᵀw (Clarabel's form), w = [δu_0 … δu_{N−1}, ε].
-        let nv = n + 1;
+        // Cost ½·wᵀHw + fᵀw (Clarabel's form), w = [δu_0 … δu_{N−1}, ε_θ, ε_x].
+        let nv = n + 2;
         let mut h = vec![vec![0.0; nv]; nv];
         let mut f = vec![0.0; nv];
         for j in 1..=n {
@@ -312,6 +315,7 @@ impl Mpc {
         }
         f[0] -= 2.0 * rd * self.last_du[i];
         h[n][n] = 2.0 * SLACK_WEIGHT;
+        h[n + 1][n + 1] = 2.0 * POSITION_SLACK_WEIGHT;
         // Constraints A·w + s = b, s ≥ 0.
         let lim = self.lqr.config().voltage_limit[i];
         let mut rows: Vec<Vec<f64>> = Vec::with_capacity(6 * n + 1);
@@ -329,16 +333,16 @@ impl Mpc {
         let [lo, hi] = self.limits.travel[i];
         for j in FIRST_CONSTRAINED..=n {
             let xr = horizon.position[j][i];
-            // The travel rows only where the reference comes near an end (they never bind elsewhere).
-            let near = xr > hi - TRAVEL_WATCH || xr < lo + TRAVEL_WATCH;
-            let rows_here: &[(usize, f64, f64)] = if near {
-                &[(2, self.limits.swing, -self.limits.swing), (0, hi - xr, lo - xr)]
-            } else {
-                &[(2, self.limits.swing, -self.limits.swing)]
-            };
-            for &(state, bound_hi, bound_lo) in rows_here {
+            // The swing bound (slack ε_θ); the travel and the tracking band (slack ε_x, far
+            // dearer: the swing bound gives way first, the trolley does not run from its path).
+            let position_hi = (hi - xr).min(TRACKING_BAND);
+            let position_lo = (lo - xr).max(-TRACKING_BAND);
+            for (state, bound_hi, bound_lo, slack) in
+                [(2, self.limits.swing, -self.limits.swing, n), (0, position_hi, position_lo, n + 1)]
+            {
                 let mut row: Vec<f64> = (0..n).map(|k| g[j][k][state]).collect();
-                row.push(-1.0);
+                row.extend([0.0, 0.0]);
+                row[slack] = -1.0;
                 rows.push(row.clone());
                 rhs.push(bound_hi - c[j][state]);
                 for v in row.iter_mut().take(n) {
@@ -348,10 +352,12 @@ impl Mpc {
                 rhs.push(c[j][state] - bound_lo);
             }
         }
-        let mut row = vec![0.0; nv];
-        row[n] = -1.0;
-        rows.push(row);
-        rhs.push(0.0);
+        for slack in [n, n + 1] {
+            let mut row = vec![0.0; nv];
+            row[slack] = -1.0;
+            rows.push(row);
+            rhs.push(0.0);
+        }
         let upper: Vec<Vec<f64>> =
             (0..nv).map(|s| (0..nv).map(|t| if t >= s { h[s][t] } else { 0.0 }).collect()).collect();
         let pm = CscMatrix::from(&upper);
