@@ -335,17 +335,23 @@ pub struct Controller {
     last: Telemetry,
 }
 
+/// The crane's parameters and the sampling time of `config`, as every law built on it needs them.
+pub(crate) fn validate_crane_and_ts(config: &ControllerConfig) -> Result<(), ControllerError> {
+    config.params.validate()?;
+    crane_model::params::require_in(
+        "simulation.ts",
+        config.ts,
+        crate::TS_MIN,
+        crate::TS_MAX,
+        crate::TS_ALLOWED,
+    )?;
+    Ok(())
+}
+
 impl Controller {
     /// Builds a controller from a validated configuration, at rest at `start = [x, y, l]` \[m\].
     pub fn new(config: ControllerConfig, start: [f64; 3]) -> Result<Self, ControllerError> {
-        config.params.validate()?;
-        crane_model::params::require_in(
-            "simulation.ts",
-            config.ts,
-            crate::TS_MIN,
-            crate::TS_MAX,
-            crate::TS_ALLOWED,
-        )?;
+        validate_crane_and_ts(&config)?;
         for (i, g) in config.gains.iter().enumerate() {
             const K: [&str; 3] = ["controller.x.feedback", "controller.y.feedback", "controller.l.feedback"];
             const L: [&str; 3] = ["controller.x.observer", "controller.y.observer", "controller.l.observer"];

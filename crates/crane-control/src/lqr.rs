@@ -281,14 +281,7 @@ impl Lqr {
         rope_range: [f64; 2],
         start: [f64; 3],
     ) -> Result<Self, ControllerError> {
-        config.params.validate()?;
-        crane_model::params::require_in(
-            "simulation.ts",
-            config.ts,
-            crate::TS_MIN,
-            crate::TS_MAX,
-            crate::TS_ALLOWED,
-        )?;
+        crate::controller::validate_crane_and_ts(&config)?;
         let coef = Coefficients::from_params(&config.params);
         let (lo, hi) = (rope_range[0].max(1e-3), rope_range[1].max(rope_range[0].max(1e-3)));
         let grid: [f64; GRID] = core::array::from_fn(|j| lo + (hi - lo) * j as f64 / (GRID - 1) as f64);
