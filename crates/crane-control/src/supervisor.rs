@@ -229,6 +229,16 @@ impl SupervisorConfig {
         }
     }
 
+    /// The fallback's voltages limited to the drives' `voltage_limit` \[V\]: a hoist that needs
+    /// more to hold its load gets what the drive can give (the load then sinks, slowly, against
+    /// the hoist's damping; the supervisor reports the axis in open loop).
+    pub fn with_voltage_limit(mut self, voltage_limit: [f64; 3]) -> Self {
+        for (v, lim) in self.hold_volts.iter_mut().zip(voltage_limit) {
+            *v = v.clamp(-lim, lim);
+        }
+        self
+    }
+
     /// The fallback and the drives of a crane: the hoist holds the load's weight,
     /// `u_l = −r_g·R_p·m·g / K_e` (from (9) and (14) at rest), the trolleys are off; an axis must
     /// move when its drive force exceeds 1.5 times its Coulomb friction (a margin for friction

@@ -794,7 +794,8 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
     };
     let sensors_model = crane_model::Sensors::new(sensors, &plant.params).map_err(|e| ctx.param("", e))?;
     let mut supervisor = SupervisorConfig::new(plant.workspace, limits, sensors_model.resolution())
-        .with_crane(&controller.params);
+        .with_crane(&controller.params)
+        .with_voltage_limit(controller.voltage_limit);
     if let Some(s) = &f.supervisor {
         let set = |d: &mut f64, v: Option<f64>| {
             if let Some(v) = v {
