@@ -1,6 +1,7 @@
 //! Speed of the real-time parts and of the simulator (issue 7 targets in brackets):
 //! one controller step [≤ 500 ns], the worst-case re-plan [≤ 10 µs], one plant sample of 10 RK4
-//! substeps [≤ 5 µs], a whole closed-loop run of the fast experiment [≥ 2000× real time].
+//! substeps [≤ 5 µs], one `mpc` step [within the 10 ms sample], a whole closed-loop run of the
+//! fast experiment [≥ 2000× real time].
 //!
 //! `cargo bench -p crane-sim --bench realtime`
 
@@ -78,6 +79,40 @@ fn plant_sample(c: &mut Criterion) {
     });
 }
 
+/// One `mpc` step (two quadratic programs solved by Clarabel) in the middle of a move: the
+/// trolley 2 mm behind a reference accelerating at 0.075 m/s², the load swinging.
+fn mpc_step(c: &mut Criterion) {
+    use crane_control::lqr::{Lqr, LqrWeights};
+    use crane_sim::methods::mpc::{Mpc, MpcLimits};
+    let exp = crane_sim::parse(crane_sim::FAST_TOML, "fast", "fast").unwrap();
+    let crane_sim::Drive::ClosedLoop(plan) = exp.drive else { unreachable!() };
+    let w = LqrWeights::default();
+    let lqr = Lqr::new(exp.controller.with_switches(true, false), w, [0.08, 0.22], plan.start()).unwrap();
+    let limits = MpcLimits { swing: 0.6f64.to_radians(), travel: [[0.01, 0.71], [0.01, 0.87]] };
+    let mut mpc = Mpc::new(lqr, w, limits, *plan).unwrap();
+    let cmd =
+        ReferenceCommand { accel: [0.075, 0.075, -0.1], zone: Zone::Accelerating, ..Default::default() };
+    let mut k = 0u32;
+    c.bench_function("mpc_step", |b| {
+        b.iter(|| {
+            k = k.wrapping_add(1);
+            let t = (k % 100) as f64 * 1e-2;
+            let m = Measurement {
+                x: 0.048 + 1e-3 * t,
+                y: 0.048,
+                l: 0.2,
+                theta_x: 0.008 * (7.0 * t).sin(),
+                theta_y: -0.004,
+                stale: 0,
+            };
+            if k % 100 == 0 {
+                mpc.reset([0.05, 0.05, 0.2]);
+            }
+            black_box(ControlMethod::step(&mut mpc, black_box(&m), black_box(&cmd)))
+        })
+    });
+}
+
 fn fast_run(c: &mut Criterion) {
     let exp = crane_sim::parse(crane_sim::FAST_TOML, "fast", "fast").unwrap();
     let mut g = c.benchmark_group("closed_loop");
@@ -86,5 +121,5 @@ fn fast_run(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, controller_step, planner_step, replan_worst_case, plant_sample, fast_run);
+criterion_group!(benches, controller_step, planner_step, replan_worst_case, plant_sample, mpc_step, fast_run);
 criterion_main!(benches);
