@@ -105,7 +105,7 @@ fn mpc_step(c: &mut Criterion) {
                 theta_y: -0.004,
                 stale: 0,
             };
-            if k % 100 == 0 {
+            if k.is_multiple_of(100) {
                 mpc.reset([0.05, 0.05, 0.2]);
             }
             black_box(ControlMethod::step(&mut mpc, black_box(&m), black_box(&cmd)))
