@@ -5,9 +5,12 @@
 //! swing dynamics are output strictly passive when `k_θ ≥ 1.5·|l̇|max` (43).
 //!
 //! Gains for a new crane: discrete pole placement per axis in closed form (the 2×2 Ackermann
-//! formula), or discrete LQR by iterating the Riccati difference equation to its fixed point.
+//! formula), or discrete LQR from the Riccati equation solved by doubling ([`dare`], which the LQR
+//! method of [`crate::lqr`] uses too).
 
-use crate::linalg::{eigenvalues, spectral_radius, M2};
+use crate::linalg::{
+    eigenvalues, identity, mat_add, mat_inverse, mat_mul, mat_transpose, spectral_radius, Mat, M2,
+};
 use crate::model::AxisModel;
 
 /// A pair of discrete poles, given as the coefficients of `z² + c1·z + c0`.
@@ -64,54 +67,61 @@ pub fn place_observer(m: &AxisModel, poles: Poles) -> [f64; 2] {
     [l1, l2]
 }
 
-/// Most Riccati iterations [`dlqr`] takes.
-pub const DLQR_MAX_ITERATIONS: usize = 100_000;
-
-/// Discrete LQR gain minimising `Σ xᵀQx + r·u²` for one axis: iterates
-/// `P ← Q + AᵀPA − AᵀPB·(r + BᵀPB)⁻¹·BᵀPA` to convergence and returns `K = (r + BᵀPB)⁻¹·BᵀPA`.
-/// `None` when `Q` is not symmetric positive semi-definite, `r ≤ 0`, or it does not converge.
+/// Discrete LQR gain minimising `Σ xᵀQx + r·u²` for one axis: `K = (r + BᵀPB)⁻¹·BᵀPA` with `P`
+/// from [`dare`]. `None` when `Q` is not symmetric positive semi-definite, `r ≤ 0`, or the
+/// Riccati equation has no stabilising solution.
 pub fn dlqr(m: &AxisModel, q: M2, r: f64) -> Option<[f64; 2]> {
     let psd =
         q[0][0] >= 0.0 && q[1][1] >= 0.0 && q[0][1] == q[1][0] && q[0][0] * q[1][1] >= q[0][1] * q[0][1];
     if !psd || r.is_nan() || r <= 0.0 {
         return None;
     }
-    let a = m.a();
-    let b = m.b();
-    let mut p = q;
-    for _ in 0..DLQR_MAX_ITERATIONS {
-        // PB and BᵀPB.
-        let pb = [p[0][0] * b[0] + p[0][1] * b[1], p[1][0] * b[0] + p[1][1] * b[1]];
-        let s = r + b[0] * pb[0] + b[1] * pb[1];
-        // BᵀPA (row vector) = (PB)ᵀA.
-        let bpa = [pb[0] * a[0][0] + pb[1] * a[1][0], pb[0] * a[0][1] + pb[1] * a[1][1]];
-        let k = [bpa[0] / s, bpa[1] / s];
-        // AᵀPA.
-        let pa = crate::linalg::mul(&p, &a);
-        let apa = crate::linalg::mul(&crate::linalg::transpose(&a), &pa);
-        let mut next = [[0.0; 2]; 2];
-        for i in 0..2 {
-            for j in 0..2 {
-                next[i][j] = q[i][j] + apa[i][j] - bpa[i] * k[j];
+    let (a, b) = (m.a(), m.b());
+    lqr_gain(&a, &b, &dare(&a, &b, &q, r)?, r)
+}
+
+/// The stabilising solution `P` of the discrete algebraic Riccati equation of a single-input
+/// system, `P = Q + AᵀPA − AᵀPB·(r + BᵀPB)⁻¹·BᵀPA`, by the structure-preserving doubling
+/// algorithm (quadratic convergence, at most 100 doublings). `None` when it does not converge
+/// (the pair not stabilisable).
+pub fn dare<const N: usize>(a: &Mat<N>, b: &[f64; N], q: &Mat<N>, r: f64) -> Option<Mat<N>> {
+    let mut ak = *a;
+    let mut g: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| b[i] * b[j] / r));
+    let mut h = *q;
+    let eye: Mat<N> = identity();
+    for _ in 0..100 {
+        let w = mat_inverse(&mat_add(&eye, &mat_mul(&g, &h)))?;
+        let wa = mat_mul(&w, &ak);
+        let at = mat_transpose(&ak);
+        let a_next = mat_mul(&ak, &wa);
+        let g_next = mat_add(&g, &mat_mul(&mat_mul(&ak, &mat_mul(&w, &g)), &at));
+        let h_next = mat_add(&h, &mat_mul(&mat_mul(&at, &h), &wa));
+        let (mut diff, mut size) = (0.0f64, 0.0f64);
+        for i in 0..N {
+            for j in 0..N {
+                diff = diff.max(libm::fabs(h_next[i][j] - h[i][j]));
+                size = size.max(libm::fabs(h_next[i][j]));
             }
         }
-        let diff = (0..2)
-            .flat_map(|i| (0..2).map(move |j| (i, j)))
-            .map(|(i, j)| libm::fabs(next[i][j] - p[i][j]))
-            .fold(0.0, f64::max);
-        let scale = libm::fabs(next[0][0]) + libm::fabs(next[1][1]);
-        p = next;
-        if !scale.is_finite() {
+        (ak, g, h) = (a_next, g_next, h_next);
+        if !size.is_finite() {
             return None;
         }
-        if diff <= 1e-13 * scale {
-            let pb = [p[0][0] * b[0] + p[0][1] * b[1], p[1][0] * b[0] + p[1][1] * b[1]];
-            let s = r + b[0] * pb[0] + b[1] * pb[1];
-            let bpa = [pb[0] * a[0][0] + pb[1] * a[1][0], pb[0] * a[0][1] + pb[1] * a[1][1]];
-            return Some([bpa[0] / s, bpa[1] / s]);
+        if diff <= 1e-13 * size {
+            // Symmetrised against rounding.
+            return Some(core::array::from_fn(|i| core::array::from_fn(|j| 0.5 * (h[i][j] + h[j][i]))));
         }
     }
     None
+}
+
+/// `K = (r + BᵀPB)⁻¹·BᵀPA` of a single-input system for the Riccati solution `p`; `None` if not
+/// finite.
+pub fn lqr_gain<const N: usize>(a: &Mat<N>, b: &[f64; N], p: &Mat<N>, r: f64) -> Option<[f64; N]> {
+    let pb: [f64; N] = core::array::from_fn(|i| (0..N).map(|j| p[i][j] * b[j]).sum());
+    let denom = r + (0..N).map(|i| b[i] * pb[i]).sum::<f64>();
+    let k: [f64; N] = core::array::from_fn(|j| (0..N).map(|i| pb[i] * a[i][j]).sum::<f64>() / denom);
+    k.iter().all(|v| v.is_finite()).then_some(k)
 }
 
 /// `A − BK` of one axis.

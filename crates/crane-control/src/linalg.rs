@@ -143,3 +143,25 @@ pub fn expm<const N: usize>(a: &Mat<N>) -> Mat<N> {
     }
     sum
 }
+
+/// Spectral radius of `m` by `‖mⁿ‖^(1/n)` for `n = 2¹⁴` (an upper bound that tends to it; the
+/// excess is `C^(1/n)` for a constant `C` of the matrix, a fraction of a percent here).
+pub fn spectral_radius_bound<const N: usize>(m: &Mat<N>) -> f64 {
+    const SQUARINGS: u32 = 14;
+    let mut m = *m;
+    let mut log_scale = 0.0;
+    for _ in 0..SQUARINGS {
+        m = mat_mul(&m, &m);
+        let norm = m.iter().flatten().fold(0.0f64, |s, v| s.max(libm::fabs(*v)));
+        if !(norm > 0.0 && norm.is_finite()) {
+            return if norm == 0.0 { 0.0 } else { f64::INFINITY };
+        }
+        for row in m.iter_mut() {
+            for v in row.iter_mut() {
+                *v /= norm;
+            }
+        }
+        log_scale = 2.0 * log_scale + libm::log(norm);
+    }
+    libm::exp(log_scale / (1u64 << SQUARINGS) as f64)
+}

@@ -24,7 +24,7 @@ use crane_model::dynamics::Coefficients;
 
 use crate::controller::{sanitize, ControllerConfig, ControllerError, Telemetry};
 use crate::disturbance::{disturbance, DisturbanceInput};
-use crate::linalg::{expm, mat_add, mat_inverse, mat_mul, mat_transpose, Mat};
+use crate::linalg::{expm, spectral_radius_bound, Mat};
 use crate::measurement::Measurement;
 use crate::method::ControlMethod;
 use crate::model::AxisModel;
@@ -122,55 +122,24 @@ pub fn hoist_model(coef: &Coefficients, ts: f64) -> (Mat<3>, [f64; 3]) {
     (a, [e[0][2], e[1][2], 0.0])
 }
 
-/// The discrete LQR gain `K = (r + BᵀPB)⁻¹·BᵀPA` of a single-input system, with `P` from
-/// [`dare`]. `None` when the Riccati equation has no stabilising solution.
+/// The discrete LQR gain of a single-input system for `Q = diag(q)` ([`crate::design::dare`],
+/// [`crate::design::lqr_gain`]). `None` when the Riccati equation has no stabilising solution.
 pub fn dlqr<const N: usize>(a: &Mat<N>, b: &[f64; N], q: &[f64; N], r: f64) -> Option<[f64; N]> {
     let p = dare(a, b, q, r)?;
-    let pb: [f64; N] = core::array::from_fn(|i| (0..N).map(|j| p[i][j] * b[j]).sum());
-    let denom = r + (0..N).map(|i| b[i] * pb[i]).sum::<f64>();
-    let k: [f64; N] = core::array::from_fn(|j| (0..N).map(|i| pb[i] * a[i][j]).sum::<f64>() / denom);
-    k.iter().all(|v| v.is_finite()).then_some(k)
+    crate::design::lqr_gain(a, b, &p, r)
 }
 
-/// The stabilising solution `P` of the discrete algebraic Riccati equation
-/// `P = Q + AᵀPA − AᵀPB·(r + BᵀPB)⁻¹·BᵀPA` for `Q = diag(q)`, by the structure-preserving
-/// doubling algorithm (quadratic convergence). `None` when it does not converge (the pair not
-/// stabilisable).
+/// The stabilising solution `P` of the discrete algebraic Riccati equation for `Q = diag(q)`
+/// ([`crate::design::dare`]).
 pub fn dare<const N: usize>(a: &Mat<N>, b: &[f64; N], q: &[f64; N], r: f64) -> Option<Mat<N>> {
-    let mut ak = *a;
-    let mut g: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| b[i] * b[j] / r));
-    let mut h: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| if i == j { q[i] } else { 0.0 }));
-    let eye: Mat<N> = crate::linalg::identity();
-    for _ in 0..100 {
-        let w = mat_inverse(&mat_add(&eye, &mat_mul(&g, &h)))?;
-        let wa = mat_mul(&w, &ak);
-        let at = mat_transpose(&ak);
-        let a_next = mat_mul(&ak, &wa);
-        let g_next = mat_add(&g, &mat_mul(&mat_mul(&ak, &mat_mul(&w, &g)), &at));
-        let h_next = mat_add(&h, &mat_mul(&mat_mul(&at, &h), &wa));
-        let (mut diff, mut size) = (0.0f64, 0.0f64);
-        for i in 0..N {
-            for j in 0..N {
-                diff = diff.max(libm::fabs(h_next[i][j] - h[i][j]));
-                size = size.max(libm::fabs(h_next[i][j]));
-            }
-        }
-        (ak, g, h) = (a_next, g_next, h_next);
-        if !size.is_finite() {
-            return None;
-        }
-        if diff <= 1e-13 * size {
-            // Symmetrised against rounding.
-            return Some(core::array::from_fn(|i| core::array::from_fn(|j| 0.5 * (h[i][j] + h[j][i]))));
-        }
-    }
-    None
+    let q: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| if i == j { q[i] } else { 0.0 }));
+    crate::design::dare(a, b, &q, r)
 }
 
-/// Spectral radius of `A − B·K` (for checks).
+/// Spectral radius of `A − B·K` (for checks), by [`crate::linalg::spectral_radius_bound`].
 pub fn closed_loop_radius<const N: usize>(a: &Mat<N>, b: &[f64; N], k: &[f64; N]) -> f64 {
     let cl: Mat<N> = core::array::from_fn(|i| core::array::from_fn(|j| a[i][j] - b[i] * k[j]));
-    spectral_radius(&cl)
+    spectral_radius_bound(&cl)
 }
 
 /// Spectral radius of the whole linear loop of trolley axis `i` at rope length `rope`: the plant
@@ -228,29 +197,7 @@ pub fn loop_radius(
     c[8][8] = 1.0;
     c[8][2] += s2;
     c[8][7] -= s2;
-    spectral_radius(&c)
-}
-
-/// Spectral radius of `m` by `‖mⁿ‖^(1/n)` for `n = 2¹⁴` (an upper bound that tends to it; the
-/// excess is `C^(1/n)` for a constant `C` of the matrix, a fraction of a percent here).
-fn spectral_radius<const N: usize>(m: &Mat<N>) -> f64 {
-    const SQUARINGS: u32 = 14;
-    let mut m = *m;
-    let mut log_scale = 0.0;
-    for _ in 0..SQUARINGS {
-        m = mat_mul(&m, &m);
-        let norm = m.iter().flatten().fold(0.0f64, |s, v| s.max(libm::fabs(*v)));
-        if !(norm > 0.0 && norm.is_finite()) {
-            return if norm == 0.0 { 0.0 } else { f64::INFINITY };
-        }
-        for row in m.iter_mut() {
-            for v in row.iter_mut() {
-                *v /= norm;
-            }
-        }
-        log_scale = 2.0 * log_scale + libm::log(norm);
-    }
-    libm::exp(log_scale / (1u64 << SQUARINGS) as f64)
+    spectral_radius_bound(&c)
 }
 
 /// The LQR method: observers of the paper, the gain schedule, the integral states.
