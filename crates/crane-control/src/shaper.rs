@@ -165,8 +165,6 @@ pub struct ShapedPlanner {
     plan: Plan,
     shaper: Shaper,
     gravity: f64,
-    /// Start time of each move on the plan's clock \[s\].
-    starts: [f64; MAX_MOVES],
     /// Per move, the correction that cancels the shaped move's residual swing on the nominal
     /// pendulum while hoisting.
     corrections: [Correction; MAX_MOVES],
@@ -197,17 +195,10 @@ impl ShapedPlanner {
     /// The shaper alone, without the residual corrections (they are zero without hoisting, up to
     /// the sampling).
     pub fn uncorrected(plan: Plan, shaper: Shaper, gravity: f64) -> Self {
-        let mut starts = [0.0; MAX_MOVES];
-        let mut t = 0.0;
-        for (i, m) in plan.moves().iter().enumerate() {
-            starts[i] = t;
-            t += m.t_f + m.dwell;
-        }
         ShapedPlanner {
             plan,
             shaper,
             gravity,
-            starts,
             corrections: [Correction::default(); MAX_MOVES],
             k: 0,
             index: 0,
@@ -316,7 +307,7 @@ impl ShapedPlanner {
         let mut p = 0.0;
         for n in 0..self.shaper.len {
             let s = self.phase_delay(t, 2.0 * core::f64::consts::PI * self.shaper.fractions[n]);
-            let tm = s - self.starts[j];
+            let tm = s - self.plan.move_start(j);
             p += self.shaper.amplitudes[n]
                 * if tm <= 0.0 {
                     0.0
@@ -336,7 +327,7 @@ impl ShapedPlanner {
     fn correction(&self, j: usize) -> Correction {
         let ts = self.plan.ts();
         let m = &self.plan.moves()[j];
-        let end_of_plan = self.starts[j] + m.t_f;
+        let end_of_plan = self.plan.move_start(j) + m.t_f;
         // The arrival: the first sample at which the last delayed copy has passed the end.
         let phase = 2.0 * core::f64::consts::PI * self.shaper.duration_fraction();
         let mut k_end = libm::ceil(end_of_plan / ts - 1e-9) as u64;
@@ -348,7 +339,7 @@ impl ShapedPlanner {
         let mut c = Correction { end, width, coef: [0.0; 2] };
         // From two samples before the move, where everything is at rest, so that the second
         // differences carry every change of velocity.
-        let k0 = libm::floor(self.starts[j] / ts) as i64 - 2;
+        let k0 = libm::floor(self.plan.move_start(j) / ts) as i64 - 2;
         let k_end = k_end as i64;
         // Pendulum states: the shaped move and each bump alone.
         let mut states = [[0.0f64; 2]; 3];
@@ -409,7 +400,7 @@ impl ShapedPlanner {
     fn arrived_at(&self, j: usize, t: f64) -> bool {
         let m = &self.plan.moves()[j];
         let last = self.phase_delay(t, 2.0 * core::f64::consts::PI * self.shaper.duration_fraction());
-        last >= self.starts[j] + m.t_f - 1e-9
+        last >= self.plan.move_start(j) + m.t_f - 1e-9
     }
 }
 
@@ -421,7 +412,7 @@ impl ReferenceSource for ShapedPlanner {
         let reset = self.snap.take();
         let r = crate::reference::ReferenceModel::with_reset(reference, reset);
         let moves = self.plan.moves();
-        let next_due = self.index + 1 < moves.len() && t >= self.starts[self.index + 1] - 1e-9;
+        let next_due = self.index + 1 < moves.len() && t >= self.plan.move_start(self.index + 1) - 1e-9;
         // A move still shaping when the next one is due counts as arrived there.
         let forced = next_due && !self.arrived;
         let mut start_reset = None;
@@ -472,7 +463,7 @@ impl ReferenceSource for ShapedPlanner {
             };
             out.command.accel[i] = a.clamp(-bound[i], bound[i]);
         }
-        let tm = t - self.starts[j];
+        let tm = t - self.plan.move_start(j);
         out.command.zone = if tm < m.t_b {
             Zone::Accelerating
         } else if tm < m.t_f - m.t_b {

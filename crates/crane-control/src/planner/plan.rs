@@ -231,6 +231,8 @@ fn validate_limits(l: &Limits) -> Result<(), PlanError> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Plan {
     moves: [Move; MAX_MOVES],
+    /// When each move starts from the plan's start, moves and dwells in sequence \[s\].
+    starts: [f64; MAX_MOVES],
     len: usize,
     ts: f64,
     limits: Limits,
@@ -314,7 +316,11 @@ impl Plan {
         }
         let mut all = [moves[0]; MAX_MOVES];
         all[..moves.len()].copy_from_slice(moves);
-        Ok(Plan { moves: all, len: moves.len(), ts, limits, workspace: *workspace })
+        let mut starts = [0.0; MAX_MOVES];
+        for i in 1..moves.len() {
+            starts[i] = starts[i - 1] + moves[i - 1].t_f + moves[i - 1].dwell;
+        }
+        Ok(Plan { moves: all, starts, len: moves.len(), ts, limits, workspace: *workspace })
     }
 
     /// The paper's round trip (move, dwell, move back, dwell), `repetitions` times.
@@ -366,20 +372,22 @@ impl Plan {
     /// its start, moves and dwells in sequence (before the start: the start; after the end: the
     /// end). A reference that is not re-planned off its path follows it.
     pub fn nominal_at(&self, t: f64) -> [[f64; 3]; 3] {
-        let moves = self.moves();
-        let mut start = 0.0;
         let mut j = 0;
-        while j + 1 < moves.len() && t >= start + moves[j].t_f + moves[j].dwell {
-            start += moves[j].t_f + moves[j].dwell;
+        while j + 1 < self.len && t >= self.starts[j + 1] {
             j += 1;
         }
-        let m = &moves[j];
-        let tm = (t - start).max(0.0);
+        let m = &self.moves[j];
+        let tm = (t - self.starts[j]).max(0.0);
         if tm < m.t_f {
             m.nominal(tm)
         } else {
             [[m.to[0], 0.0, 0.0], [m.to[1], 0.0, 0.0], [m.rope_end, 0.0, 0.0]]
         }
+    }
+
+    /// When move `j` starts, from the plan's start \[s\].
+    pub fn move_start(&self, j: usize) -> f64 {
+        self.starts[j]
     }
 
     /// Nominal duration, moves and dwells \[s\].
