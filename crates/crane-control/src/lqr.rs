@@ -277,20 +277,34 @@ impl Lqr {
         })
     }
 
+    /// Where rope length `l` falls on the schedule: the cell `j` (between lengths `j` and
+    /// `j + 1`) and the fraction `f` in `[0, 1]` across it; clamped to the schedule's ends.
+    pub fn grid_position(&self, l: f64) -> (usize, f64) {
+        let g = &self.grid;
+        let pos =
+            if g[GRID - 1] > g[0] { (l - g[0]) / (g[GRID - 1] - g[0]) * (GRID - 1) as f64 } else { 0.0 };
+        let pos = if pos.is_finite() { pos.clamp(0.0, (GRID - 1) as f64) } else { 0.0 };
+        let j = (pos as usize).min(GRID - 2);
+        (j, pos - j as f64)
+    }
+
     /// The gain `K(l)` of trolley axis `i` (0 = x, 1 = y) at rope length `l`, interpolated.
     pub fn gain(&self, i: usize, l: f64) -> [f64; 5] {
-        let g = &self.grid;
-        if l.is_nan() || l <= g[0] || g[GRID - 1] <= g[0] {
-            return self.trolley_gains[i][0];
-        }
-        if l >= g[GRID - 1] {
-            return self.trolley_gains[i][GRID - 1];
-        }
-        let pos = (l - g[0]) / (g[GRID - 1] - g[0]) * (GRID - 1) as f64;
-        let j = (pos as usize).min(GRID - 2);
-        let f = pos - j as f64;
+        let (j, f) = self.grid_position(l);
         let (a, b) = (&self.trolley_gains[i][j], &self.trolley_gains[i][j + 1]);
         core::array::from_fn(|n| a[n] + f * (b[n] - a[n]))
+    }
+
+    /// The feedforward `u_ff = (M·a + b·v + f̂_d)/k` per axis \[V\] of reference accelerations
+    /// `accel` and velocities `velocity`, with the computed disturbance (12)–(15) at zero swing
+    /// (the swing's own coupling is in the model) on rope length `rope`.
+    pub fn feedforward(&self, accel: [f64; 3], velocity: [f64; 3], rope: f64) -> [f64; 3] {
+        let c = &self.coef;
+        let fd =
+            disturbance(c, &DisturbanceInput { accel, velocity, rope, theta: [0.0; 2], omega: [0.0; 2] });
+        core::array::from_fn(|i| {
+            (c.mass[i] * accel[i] + c.damping[i] * velocity[i] + fd[i]) / c.force_per_volt[i]
+        })
     }
 
     /// The hoist's gain `[position, velocity, integral]`.
@@ -335,24 +349,10 @@ impl Lqr {
         let theta = [self.swing[0][0], self.swing[1][0]];
         let omega = [self.swing[0][1], self.swing[1][1]];
         let rope = y[2];
-        // Feedforward of the reference at zero swing; the swing's coupling is in the model.
-        let fd_ff = disturbance(
-            &self.coef,
-            &DisturbanceInput {
-                accel,
-                velocity: [xr[0][1], xr[1][1], xr[2][1]],
-                rope,
-                theta: [0.0; 2],
-                omega: [0.0; 2],
-            },
-        );
-        let mut feedforward = [0.0; 3];
+        let feedforward = self.feedforward(accel, [xr[0][1], xr[1][1], xr[2][1]], rope);
         let mut lqr = [0.0; 3];
         let mut state = [[0.0; 5]; 2];
         for i in 0..3 {
-            let c = &self.coef;
-            feedforward[i] =
-                (c.mass[i] * accel[i] + c.damping[i] * xr[i][1] + fd_ff[i]) / c.force_per_volt[i];
             let e = [self.estimate[i][0] - xr[i][0], self.estimate[i][1] - xr[i][1]];
             lqr[i] = if i < 2 {
                 let z = [e[0], e[1], theta[i], omega[i], self.integral[i]];

@@ -174,22 +174,23 @@ impl Mpc {
         &self.lqr
     }
 
-    /// Axis `i`'s prediction model at rope length `l`, interpolated on the grid.
-    fn model(&self, i: usize, l: f64) -> Model {
-        let g = self.lqr.grid();
-        let pos =
-            if g[GRID - 1] > g[0] { (l - g[0]) / (g[GRID - 1] - g[0]) * (GRID - 1) as f64 } else { 0.0 };
-        let pos = if pos.is_finite() { pos.clamp(0.0, (GRID - 1) as f64) } else { 0.0 };
-        let j = (pos as usize).min(GRID - 2);
-        let f = pos - j as f64;
+    /// Axis `i`'s prediction model `(A, B, E)` at rope length `l`, interpolated on the grid.
+    fn model(&self, i: usize, l: f64) -> (Mat<5>, [f64; 5], [f64; 5]) {
+        let (j, f) = self.lqr.grid_position(l);
         let (m0, m1) = (&self.models[i][j], &self.models[i][j + 1]);
         let mix = |a: f64, b: f64| a + f * (b - a);
         (
             std::array::from_fn(|r| std::array::from_fn(|c| mix(m0.0[r][c], m1.0[r][c]))),
             std::array::from_fn(|r| mix(m0.1[r], m1.1[r])),
             std::array::from_fn(|r| mix(m0.2[r], m1.2[r])),
-            std::array::from_fn(|r| std::array::from_fn(|c| mix(m0.3[r][c], m1.3[r][c]))),
         )
+    }
+
+    /// Axis `i`'s terminal weight `P` at rope length `l`, interpolated on the grid.
+    fn terminal(&self, i: usize, l: f64) -> Mat<5> {
+        let (j, f) = self.lqr.grid_position(l);
+        let (p0, p1) = (&self.models[i][j].3, &self.models[i][j + 1].3);
+        std::array::from_fn(|r| std::array::from_fn(|c| p0[r][c] + f * (p1[r][c] - p0[r][c])))
     }
 
     /// The reference over the horizon: the plan's own while the reference is on it (the
@@ -205,41 +206,38 @@ impl Mpc {
                 (now[i][0] - input.reference[i][0]).abs() < 1e-3
                     && (now[i][1] - input.reference[i][1]).abs() < 1e-3
             });
-        let c = self.lqr.coefficients();
-        let ff = |i: usize, a: f64, v: f64| {
-            let coulomb = crane_control::disturbance::coulomb(c, i, v);
-            (c.mass[i] * a + c.damping[i] * v + coulomb) / c.force_per_volt[i]
-        };
         let mut h = Horizon {
             accel: [[0.0; 2]; HORIZON],
             feedforward: [[0.0; 2]; HORIZON],
             position: [[0.0; 2]; HORIZON + 1],
             rope: [input.y[2]; HORIZON],
         };
-        if on_plan {
-            for j in 0..HORIZON {
-                h.rope[j] = self.plan.nominal_at(t + (j as f64 + 0.5) * tp)[2][0];
+        h.position[0] = [input.reference[0][0], input.reference[1][0]];
+        for j in 0..HORIZON {
+            let (tm, te) = ((j as f64 + 0.5) * tp, (j + 1) as f64 * tp);
+            // Per trolley axis: acceleration and velocity over the step, position at its end.
+            let mut step = [[0.0; 3]; 2];
+            if on_plan {
+                let (mid, end) = (self.plan.nominal_at(t + tm), self.plan.nominal_at(t + te));
+                h.rope[j] = mid[2][0];
+                step = [0, 1].map(|i| [mid[i][2], mid[i][1], end[i][0]]);
+            } else {
+                for (i, s) in step.iter_mut().enumerate() {
+                    let ([p, v], a) = (input.reference[i], input.accel[i]);
+                    *s = [a, v + a * tm, p + v * te + 0.5 * a * te * te];
+                }
             }
-        }
-        for i in 0..2 {
-            let [p, v] = input.reference[i];
-            h.position[0][i] = p;
-            for j in 0..HORIZON {
-                let (a, vj, pj) = if on_plan {
-                    let mid = self.plan.nominal_at(t + (j as f64 + 0.5) * tp);
-                    let end = self.plan.nominal_at(t + (j + 1) as f64 * tp);
-                    (mid[i][2], mid[i][1], end[i][0])
-                } else {
-                    let a = input.accel[i];
-                    let tj = (j as f64 + 0.5) * tp;
-                    let te = (j + 1) as f64 * tp;
-                    (a, v + a * tj, p + v * te + 0.5 * a * te * te)
-                };
-                h.accel[j][i] = a;
-                // The first step's voltage is the one applied now: its feedforward is this
-                // sample's, so that the hard limit holds for what the drive gets.
-                h.feedforward[j][i] = if j == 0 { input.feedforward[i] } else { ff(i, a, vj) };
-                h.position[j + 1][i] = pj;
+            // The first step's voltage is the one applied now: its feedforward is this sample's,
+            // so that the hard limit holds for what the drive gets.
+            let ff = if j == 0 {
+                input.feedforward
+            } else {
+                self.lqr.feedforward([step[0][0], step[1][0], 0.0], [step[0][1], step[1][1], 0.0], h.rope[j])
+            };
+            for i in 0..2 {
+                h.accel[j][i] = step[i][0];
+                h.feedforward[j][i] = ff[i];
+                h.position[j + 1][i] = step[i][2];
             }
         }
         h
@@ -249,7 +247,7 @@ impl Mpc {
     fn solve(&mut self, i: usize, z0: [f64; 5], horizon: &Horizon) -> Option<(f64, f64)> {
         let q = self.weights.trolley;
         let r = self.weights.r[0];
-        let p = self.model(i, horizon.rope[HORIZON - 1]).3;
+        let p = self.terminal(i, horizon.rope[HORIZON - 1]);
         let n = HORIZON;
         // z_j = c_j + Σ_i g[j][i]·δu_i, j = 1..N.
         let mut c = vec![[0.0; 5]; n + 1];
@@ -258,7 +256,7 @@ impl Mpc {
         for j in 0..n {
             let prev = c[j];
             let accel = horizon.accel[j][i];
-            let (a, b, e, _) = self.model(i, horizon.rope[j]);
+            let (a, b, e) = self.model(i, horizon.rope[j]);
             c[j + 1] = std::array::from_fn(|s| (0..5).map(|t| a[s][t] * prev[t]).sum::<f64>() + e[s] * accel);
             for k in 0..n {
                 let gk = g[j][k];
