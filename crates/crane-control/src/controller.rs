@@ -95,13 +95,17 @@ pub struct RestDamping {
     /// Largest correction acceleration \[m/s²\] (the planner's `a_max`).
     pub accel_limit: f64,
     /// Damp in the decelerating zone too, the reference pulled back to the source's path at
-    /// `restore` (section 5's re-plan still brings that path exactly to the target); default off.
+    /// `restore` and never more than [`DECEL_DEVIATION`] off it (section 5's re-plan still brings
+    /// that path exactly to the target); default off.
     pub decelerating: bool,
     /// Swing amplitude `√(θ̂² + (θ̇̂/ω)²)` below which an angle is left alone \[rad\]; default
     /// 0.1°, about one count of the rig's angle encoders: below it the estimate is mostly
     /// quantisation, and damping it only walks the trolley off its target.
     pub deadband: f64,
 }
+
+/// How far damping in the decelerating zone may take the reference off the source's path \[m\].
+pub const DECEL_DEVIATION: f64 = 0.005;
 
 impl Default for RestDamping {
     fn default() -> Self {
@@ -319,7 +323,8 @@ pub struct ControllerState {
     /// Where the reference stood when the current dwell began `[x, y]` (rest damping only).
     pub anchor: Option<[f64; 2]>,
     /// The reference model driven by the source's commands alone, without any correction: the
-    /// path a damping in the decelerating zone pulls the reference back to.
+    /// path a damping in the decelerating zone pulls the reference back to (kept only where that
+    /// damping is on, [`RestDamping::decelerating`]).
     pub path: ReferenceModel,
 }
 
@@ -436,7 +441,9 @@ impl Controller {
         let (y, rejected) = sanitize(measurement, &mut self.state.last_valid);
         if let Some(reset) = command.reset {
             self.state.reference.reset(reset);
-            self.state.path.reset(reset);
+            if self.tracks_path() {
+                self.state.path.reset(reset);
+            }
         }
         let cfg = &self.config;
         let theta = [y[3], y[4]];
@@ -474,7 +481,13 @@ impl Controller {
                 }
                 let w = d.restore;
                 for i in 0..2 {
-                    let pull = -w * w * (r[i][0] - target[i][0]) - 2.0 * w * (r[i][1] - target[i][1]);
+                    let dev = r[i][0] - target[i][0];
+                    if !resting {
+                        // Off the path, the damping fades out by DECEL_DEVIATION: the reference
+                        // must be back near the path when section 5 snaps it to the target.
+                        c[i] *= (1.0 - libm::fabs(dev) / DECEL_DEVIATION).max(0.0);
+                    }
+                    let pull = -w * w * dev - 2.0 * w * (r[i][1] - target[i][1]);
                     let a = (c[i] + pull).clamp(-d.accel_limit, d.accel_limit);
                     accel_corr[i] = if a.is_finite() { a } else { 0.0 };
                 }
@@ -528,7 +541,9 @@ impl Controller {
                 if next[0].is_finite() && next[1].is_finite() { next } else { [y[i], 0.0] };
         }
         self.state.reference.step(uc);
-        self.state.path.step(accel_ref);
+        if self.tracks_path() {
+            self.state.path.step(accel_ref);
+        }
         let swing_estimate = self.state.swing;
         for j in 0..2 {
             if rejected & (1 << (3 + j)) != 0 {
@@ -555,6 +570,12 @@ impl Controller {
             rejected,
         };
         volts
+    }
+
+    /// Whether the source's uncorrected path is kept: only for damping in the decelerating zone,
+    /// the one thing that reads it.
+    fn tracks_path(&self) -> bool {
+        self.config.rest_damping.is_some_and(|d| d.decelerating)
     }
 
     /// The signals of the last step.
