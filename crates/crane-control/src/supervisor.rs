@@ -174,6 +174,12 @@ pub struct SupervisorConfig {
     /// (while `|v_ref| > 0.02 m/s`, when a healthy encoder changes every few milliseconds) and 1.0
     /// for angles (after their trolley axis changed its acceleration).
     pub frozen_time: [f64; 2],
+    /// How far a moving reference must also have run away from a position's frozen reading before
+    /// the reading counts as frozen \[m\]; default 2 mm. A healthy axis held by friction stays
+    /// put while its reference creeps away from rest (the paper's loop needs 1.3 mm of error on x
+    /// to overcome it), or while its reference comes back toward it; at the speed of a move the
+    /// reference is farther than this within the `frozen_time` anyway.
+    pub frozen_distance: f64,
     /// Largest difference between a trolley axis's commanded acceleration and the one that keeps
     /// its swing angle still at its reading (`−g·tan θ`) [m/s²]; default 0.045, three counts of
     /// the angle encoder (`g·tan(3·2π/4096)`).
@@ -216,6 +222,7 @@ impl SupervisorConfig {
             follow_error: [0.03; 3],
             follow_time: 0.2,
             frozen_time: [0.03, 1.0],
+            frozen_distance: 0.002,
             frozen_accel: 0.045,
             gravity: 9.81,
             lost_time: 0.1,
@@ -274,6 +281,7 @@ impl SupervisorConfig {
             require_in("supervisor.follow_error", v, 1e-6, 10.0, "in [1e-6, 10] m")?;
         }
         require_in("supervisor.follow_time", self.follow_time, 1e-6, 100.0, "in [1e-6, 100] s")?;
+        require_in("supervisor.frozen_distance", self.frozen_distance, 0.0, 1.0, "in [0, 1] m")?;
         for v in self.frozen_time {
             require_in("supervisor.frozen_time", v, 1e-6, 100.0, "in [1e-6, 100] s")?;
         }
@@ -563,7 +571,13 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
             }
             let waited = *waiting as f64 * ts;
             let limit = if i < 3 { c.frozen_time[0] } else { c.frozen_time[1] };
-            if waited >= limit {
+            // A position must change when its reference runs away from the reading, not when the
+            // reference comes back toward a trolley that friction holds short of it.
+            let far = i >= 3 || {
+                let gap = reference[i][0] - self.state.previous[i];
+                gap * reference[i][1] > 0.0 && libm::fabs(gap) > c.frozen_distance
+            };
+            if waited >= limit && far {
                 self.latch(FaultKind::Frozen, i, waited);
             }
         }

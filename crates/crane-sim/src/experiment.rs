@@ -284,6 +284,7 @@ struct SupervisorSection {
     follow_time: Option<f64>,
     #[serde(default, deserialize_with = "exact::opt")]
     frozen_time: Option<[f64; 2]>,
+    frozen_distance: Option<f64>,
     lost_time: Option<f64>,
     margin: Option<f64>,
 }
@@ -814,6 +815,7 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         if let Some(v) = s.frozen_time {
             supervisor.frozen_time = v;
         }
+        set(&mut supervisor.frozen_distance, s.frozen_distance);
         set(&mut supervisor.lost_time, s.lost_time);
         set(&mut supervisor.margin, s.margin);
     }
