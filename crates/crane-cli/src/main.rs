@@ -99,6 +99,34 @@ enum Command {
         /// Experiment file (TOML).
         file: PathBuf,
     },
+    /// Design the gains for the crane of an experiment file: feedback, observer, swing observer and
+    /// swing gain, with the checks of section 4 and the gain margins; prints a [controller] section.
+    Design {
+        /// Experiment file (TOML); its own gains are ignored.
+        file: PathBuf,
+        /// Two real poles of A-BK for every axis [rad/s, negative], e.g. --poles=-8,-8 [default: the
+        /// bandwidth rule of `crane_sim::design`].
+        #[arg(
+            long,
+            value_delimiter = ',',
+            num_args = 2,
+            allow_negative_numbers = true,
+            conflicts_with = "lqr"
+        )]
+        poles: Option<Vec<f64>>,
+        /// LQR weights instead of poles: position [1/m^2], velocity [1/(m/s)^2], command [1/unit^2].
+        #[arg(long, value_delimiter = ',', num_args = 3)]
+        lqr: Option<Vec<f64>>,
+        /// Two real poles of A-LC [rad/s, negative] [default: 2.5 times the feedback's].
+        #[arg(long, value_delimiter = ',', num_args = 2, allow_negative_numbers = true)]
+        observer_poles: Option<Vec<f64>>,
+        /// Damping ratio the swing gain (39) gives the pendulum [default: 0.07, Table 3's on the lab rig].
+        #[arg(long, default_value_t = 0.07)]
+        swing_damping: f64,
+        /// Write the [controller] section to this file (atomically) instead of standard output.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 fn scenario_arg(s: &str) -> Result<&'static MethodSpec, String> {
@@ -170,6 +198,9 @@ fn main() -> ExitCode {
             load(&file).and_then(|e| compare(&e, &methods, out, json))
         }
         Some(Command::Check { file }) => load(&file).and_then(|e| check(&e)),
+        Some(Command::Design { file, poles, lqr, observer_poles, swing_damping, out }) => {
+            design(&file, poles, lqr, observer_poles, swing_damping, out)
+        }
         Some(Command::Sweep { file, runs, seed, method, scenario, out, json, replay }) => {
             crane_sim::sweep::load(&file).map_err(|e| Failure::BadInput(e.to_string())).and_then(
                 |(e, cfg)| {
@@ -201,7 +232,11 @@ fn main() -> ExitCode {
 }
 
 fn load(path: &Path) -> Result<Experiment, Failure> {
-    crane_sim::load(path).map_err(|e| Failure::BadInput(e.to_string()))
+    let exp = crane_sim::load(path).map_err(|e| Failure::BadInput(e.to_string()))?;
+    for w in &exp.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(exp)
 }
 
 fn with_method(exp: Experiment, method: Option<&'static MethodSpec>) -> Result<Experiment, Failure> {
@@ -244,8 +279,11 @@ fn write_run(dir: &Path, exp: &Experiment, r: &RunResult, m: &Metrics) -> Result
     }
     if let Drive::ClosedLoop(_) = exp.drive {
         let title = format!("{} / method {}", exp.name, exp.method.name);
-        let limit = exp.controller.voltage_limit.iter().copied().fold(0.0, f64::max);
-        files.extend(plots::run_figures(dir, &title, r, limit).map_err(Failure::Other)?);
+        let units = exp.drives.map(crane_sim::experiment::DriveKind::unit);
+        files.extend(
+            plots::run_figures(dir, &title, r, exp.controller.voltage_limit, units)
+                .map_err(Failure::Other)?,
+        );
     }
     Ok(files)
 }
@@ -361,6 +399,66 @@ fn check(exp: &Experiment) -> Result<(), Failure> {
     // Loading already validated everything; this prints what was checked.
     let text = report::check(exp).map_err(Failure::BadInput)?;
     out!("{text}");
+    Ok(())
+}
+
+fn design(
+    file: &Path,
+    poles: Option<Vec<f64>>,
+    lqr: Option<Vec<f64>>,
+    observer: Option<Vec<f64>>,
+    swing_damping: f64,
+    out: Option<PathBuf>,
+) -> Result<(), Failure> {
+    use crane_sim::design::{Feedback, Spec};
+    let exp = crane_sim::experiment::load_for_design(file).map_err(|e| Failure::BadInput(e.to_string()))?;
+    let pair = |v: &[f64]| [v[0], v[1]];
+    let bad = |what: &str, v: &[f64]| {
+        Failure::BadInput(format!("--{what} {v:?}: every value must be finite and negative [rad/s]"))
+    };
+    if let Some(p) = poles.as_deref().filter(|p| p.iter().any(|v| !(v.is_finite() && *v < 0.0))) {
+        return Err(bad("poles", p));
+    }
+    if let Some(p) = observer.as_deref().filter(|p| p.iter().any(|v| !(v.is_finite() && *v < 0.0))) {
+        return Err(bad("observer-poles", p));
+    }
+    if let Some(w) = lqr.as_deref().filter(|w| w.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || w[2] <= 0.0)
+    {
+        return Err(Failure::BadInput(format!(
+            "--lqr {w:?}: the weights must be finite and >= 0, the command's > 0"
+        )));
+    }
+    if !(swing_damping.is_finite() && swing_damping > 0.0 && swing_damping <= 2.0) {
+        return Err(Failure::BadInput(format!("--swing-damping {swing_damping}: must be in (0, 2]")));
+    }
+    let feedback = match (poles.as_deref(), lqr.as_deref()) {
+        (Some(p), _) => Feedback::Poles(pair(p)),
+        (None, Some(w)) => Feedback::Lqr([w[0], w[1], w[2]]),
+        (None, None) => Feedback::Default,
+    };
+    let spec = Spec { feedback, observer: observer.as_deref().map(pair), swing_damping };
+    let d = crane_sim::design::design(&exp, &spec)
+        .map_err(|e| Failure::BadInput(format!("{}: {e}", file.display())))?;
+    let units = exp.drives.map(crane_sim::experiment::DriveKind::unit);
+    let toml = crane_sim::design::to_toml(&d, &file.display().to_string());
+    match out {
+        Some(path) => {
+            write_atomic(&path, toml.as_bytes())
+                .map_err(|e| Failure::Other(format!("{}: {e}", path.display())))?;
+            out!("{}", crane_sim::design::describe(&d, units));
+            outln!("gains written to {}", path.display());
+        }
+        None => {
+            out!(
+                "{}",
+                crane_sim::design::describe(&d, units)
+                    .lines()
+                    .map(|l| format!("# {l}\n"))
+                    .collect::<String>()
+            );
+            out!("{toml}");
+        }
+    }
     Ok(())
 }
 

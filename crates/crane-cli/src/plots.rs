@@ -227,7 +227,8 @@ pub fn run_figures(
     dir: &Path,
     name: &str,
     r: &RunResult,
-    voltage_limit: f64,
+    limits: [f64; 3],
+    units: [&str; 3],
 ) -> Result<Vec<PathBuf>, String> {
     let s = View::all(&r.log);
     let mut out = Vec::new();
@@ -245,21 +246,49 @@ pub fn run_figures(
     )?;
     out.push(p);
     let p = dir.join("fig09_voltages.png");
-    let limit = voltage_limit;
-    figure(
-        &p,
-        &format!("{name}: control input voltages (Fig. 9)"),
-        1,
-        1,
-        &[Panel {
-            y_range: Some((-limit * 1.08, limit * 1.08)),
-            ..panel(
-                format!("motor voltages, limits ±{limit} V"),
-                "u [V]",
-                vec![col("u_x", &s, "u_x"), col("u_y", &s, "u_y"), col("u_l", &s, "u_l")],
-            )
-        }],
-    )?;
+    let [ux, uy, ul] = limits;
+    if units.iter().all(|u| *u == units[0]) && ux == uy && uy == ul {
+        let (limit, unit) = (ux, units[0]);
+        let label = format!("u [{unit}]");
+        figure(
+            &p,
+            &format!("{name}: control inputs (Fig. 9)"),
+            1,
+            1,
+            &[Panel {
+                y_range: Some((-limit * 1.08, limit * 1.08)),
+                ..panel(
+                    format!("drive commands, limits ±{limit} {unit}"),
+                    &label,
+                    vec![col("u_x", &s, "u_x"), col("u_y", &s, "u_y"), col("u_l", &s, "u_l")],
+                )
+            }],
+        )?;
+    } else {
+        // Drives of different kinds or limits share one panel as a share of each one's limit.
+        let share = |lim: f64| move |x: &[f64]| 100.0 * x[0] / lim;
+        figure(
+            &p,
+            &format!("{name}: control inputs (Fig. 9)"),
+            1,
+            1,
+            &[Panel {
+                y_range: Some((-108.0, 108.0)),
+                ..panel(
+                    format!(
+                        "drive commands, % of their limits ±{ux} {}, ±{uy} {}, ±{ul} {}",
+                        units[0], units[1], units[2]
+                    ),
+                    "u [% of limit]",
+                    vec![
+                        curve("u_x", &s, &["u_x"], share(ux)),
+                        curve("u_y", &s, &["u_y"], share(uy)),
+                        curve("u_l", &s, &["u_l"], share(ul)),
+                    ],
+                )
+            }],
+        )?;
+    }
     out.push(p);
     let (t0, t1) = move_window(r, 0);
     let w = View::window(&r.log, t0, t1);

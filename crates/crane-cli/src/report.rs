@@ -18,10 +18,18 @@ fn row(s: &mut String, label: &str, values: &[String], paper: &str) {
 /// The table of `crane compare`: one column per scenario, the paper's figures beside.
 pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "{}: {} moves, simulated crane (Table 1), controller Table 3", exp.name, m[0].moves);
+    let lab = crane_model::CraneParams::default();
+    let crane =
+        if exp.plant.params == lab { "simulated crane Table 1" } else { "the file's simulated crane" };
+    let gains = if exp.controller.gains == crane_control::ControllerConfig::default().gains {
+        "Table 3"
+    } else {
+        "the file's"
+    };
+    let _ = writeln!(s, "{}: {} moves, {crane}, controller gains {gains}", exp.name, m[0].moves);
     let head: Vec<String> = m.iter().map(|m| format!("{:>9}", m.method)).collect();
     row(&mut s, "", &head, "paper, experiment (notes §8)");
-    let f = |v: f64, d: usize| format!("{v:.d$}");
+    let f = |v: f64, d: usize| if v.is_finite() { format!("{v:.d$}") } else { "-".to_string() };
     let paper_fast = exp.name.contains("fast");
     row(
         &mut s,
@@ -128,6 +136,7 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
 /// Summary of one run.
 pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     let mut s = String::new();
+    let u = exp.drives.map(crane_sim::experiment::DriveKind::unit);
     let _ =
         writeln!(s, "{} / method {}: {:.2} s simulated, {} moves", exp.name, m.method, m.duration_s, m.moves);
     let _ =
@@ -137,10 +146,14 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
         "  residual swing     x {:.3} deg, y {:.3} deg",
         m.residual_swing_deg.x, m.residual_swing_deg.y
     );
+    // A move that did not arrive has no error (NaN inside, null in JSON): "-", never a number.
+    let mm = |v: f64| if v.is_finite() { format!("{v:.3}") } else { "-".to_string() };
     let _ = writeln!(
         s,
-        "  final error        x {:.3} mm, y {:.3} mm, l {:.3} mm",
-        m.final_error_mm.x, m.final_error_mm.y, m.final_error_mm.l
+        "  final error        x {} mm, y {} mm, l {} mm",
+        mm(m.final_error_mm.x),
+        mm(m.final_error_mm.y),
+        mm(m.final_error_mm.l)
     );
     let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
     let _ = writeln!(
@@ -151,8 +164,10 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     );
     let _ = writeln!(
         s,
-        "  settled error      x {:.3} mm, y {:.3} mm, l {:.3} mm (end of the dwells)",
-        m.settled_error_mm.x, m.settled_error_mm.y, m.settled_error_mm.l
+        "  settled error      x {} mm, y {} mm, l {} mm (end of the dwells)",
+        mm(m.settled_error_mm.x),
+        mm(m.settled_error_mm.y),
+        mm(m.settled_error_mm.l)
     );
     let _ = writeln!(
         s,
@@ -161,8 +176,8 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     );
     let _ = writeln!(
         s,
-        "  max voltage        x {:.2} V, y {:.2} V, l {:.2} V",
-        m.max_voltage_v.x, m.max_voltage_v.y, m.max_voltage_v.l
+        "  max command        x {:.2} {}, y {:.2} {}, l {:.2} {}",
+        m.max_voltage_v.x, u[0], m.max_voltage_v.y, u[1], m.max_voltage_v.l, u[2]
     );
     if let Some(t) = m.solve_time_us {
         let _ = writeln!(

@@ -256,7 +256,8 @@ pub fn check_swing_gain(config: &ControllerConfig, max_hoist_speed: f64) -> Resu
     Ok(())
 }
 
-pub(crate) fn axis_models(config: &ControllerConfig) -> [AxisModel; 3] {
+/// The discrete model (19) of each axis `[x, y, l]` of the controller's crane.
+pub fn axis_models(config: &ControllerConfig) -> [AxisModel; 3] {
     let p = &config.params;
     [
         AxisModel::discretize(&p.x, config.ts),
@@ -380,7 +381,13 @@ impl Controller {
             )?;
         }
         for v in config.voltage_limit {
-            crane_model::params::require_in("controller.voltage_limit", v, 1e-3, 1e4, "in [0.001, 10000] V")?;
+            crane_model::params::require_in(
+                "controller.voltage_limit",
+                v,
+                1e-3,
+                1e9,
+                "in [0.001, 1e9] (the drive's unit: V, N or m/s)",
+            )?;
         }
         for (i, v) in start.iter().enumerate() {
             const S: [&str; 3] = ["initial.x", "initial.y", "initial.l"];

@@ -64,6 +64,27 @@ impl Default for LqrWeights {
     }
 }
 
+impl LqrWeights {
+    /// The defaults for another crane: the command weighted at half of each drive's limit
+    /// (12 V of the rig's 24), and the position, velocity and integral scales stretched by the
+    /// coarsest position encoder's resolution over the rig's (`2π·37.5 mm/4096`), so that one
+    /// count weighs the same; the swing's scales are angles and stay. The lab rig gets
+    /// [`LqrWeights::default`].
+    pub fn for_crane(voltage_limit: [f64; 3], position_resolution: f64) -> Self {
+        let lab = core::f64::consts::TAU * 37.5e-3 / 4096.0;
+        let ratio = position_resolution / lab;
+        let stretch = if ratio > 1.0 + 1e-9 { ratio } else { 1.0 };
+        let d = LqrWeights::default();
+        let s2 = 1.0 / (stretch * stretch);
+        let half = |v: f64| 1.0 / (0.5 * v * 0.5 * v);
+        LqrWeights {
+            trolley: [d.trolley[0] * s2, d.trolley[1] * s2, d.trolley[2], d.trolley[3], d.trolley[4] * s2],
+            hoist: [d.hoist[0] * s2, d.hoist[1] * s2, d.hoist[2] * s2],
+            r: [half(voltage_limit[0].max(voltage_limit[1])), half(voltage_limit[2])],
+        }
+    }
+}
+
 /// The linear trolley-and-swing model of axis `i` of `coef` at rope length `rope` \[m\],
 /// discretised at `ts` \[s\]: `(A, B)` on `z = [e, ė, θ, θ̇, ∫e]`.
 pub fn trolley_model(coef: &Coefficients, i: usize, rope: f64, ts: f64) -> (Mat<5>, [f64; 5]) {

@@ -124,6 +124,10 @@ pub struct AxisDrive {
     pub load: f64,
     /// Force the axis can resist at rest: the larger Coulomb force times a safety factor \[N\].
     pub breakaway: f64,
+    /// The load's weight `m·g` on a trolley axis, whose horizontal part `m·g·tan θ` the rope puts
+    /// on the trolley \[N\] (0 on the hoist). Negligible on the lab rig (0.8 kg on 16 kg of
+    /// trolley), it is what holds a gantry's bridge back when its 5 t load swings.
+    pub swing_weight: f64,
 }
 
 impl AxisDrive {
@@ -131,11 +135,11 @@ impl AxisDrive {
     /// axis's first-order dynamics with the break-away force as its friction, also while it
     /// coasts, so that the model never moves farther than a healthy axis (an axis that stops
     /// sooner than modelled would look frozen). Stuck while the drive force is below break-away.
-    fn next_speed(&self, v: f64, volts: f64, ts: f64) -> f64 {
+    fn next_speed(&self, v: f64, volts: f64, angle: f64, ts: f64) -> f64 {
         if self.damping <= 0.0 || self.mass <= 0.0 {
             return 0.0;
         }
-        let f = self.force_per_volt * volts + self.load;
+        let f = self.force_per_volt * volts + self.load + self.swing_weight * libm::tan(angle);
         if v == 0.0 && libm::fabs(f) <= self.breakaway {
             return 0.0;
         }
@@ -159,26 +163,31 @@ pub struct SupervisorConfig {
     pub workspace: Workspace,
     /// Deceleration limits of the stop (the planner's).
     pub limits: Limits,
-    /// Fastest physically possible axis speeds `[x, y, l]` [m/s]; default `[0.6, 0.6, 0.4]`
-    /// (at 24 V the axes reach about 0.35, 0.35 and 0.14 m/s).
+    /// Fastest physically possible axis speeds `[x, y, l]` [m/s]; default `[2·v_max, 2·v_max,
+    /// 4·v_hoist_max]`, `[0.6, 0.6, 0.4]` on the lab rig (at 24 V its axes reach about 0.35, 0.35
+    /// and 0.14 m/s).
     pub max_speed: [f64; 3],
     /// Fastest physically possible swing rate [rad/s]; default 4.
     pub max_swing_rate: f64,
     /// Largest acceptable swing \[rad\]; default 15°.
     pub swing_limit: f64,
-    /// Largest acceptable `|reference − measurement|` per axis \[m\]; default 30 mm.
+    /// Largest acceptable `|reference − measurement|` per axis \[m\]; default 30 mm or 1 % of the
+    /// axis' travel, whichever is larger.
     pub follow_error: [f64; 3],
     /// How long the follow error may exceed its bound \[s\]; default 0.2.
     pub follow_time: f64,
     /// How long a channel may stay frozen where it must change \[s\]; default 0.03 for positions
-    /// (while `|v_ref| > 0.02 m/s`, when a healthy encoder changes every few milliseconds) and 1.0
-    /// for angles (after their trolley axis changed its acceleration).
+    /// (while `|v_ref| > 0.02 m/s`, when a healthy encoder changes every few milliseconds; with
+    /// coarser encoders twice the time one count takes at 0.02 m/s, 0.1 s at 1 mm) and 1.0
+    /// for angles (after their trolley axis changed its acceleration), or on a long rope the
+    /// time three angle counts take there, `2·√(6·Δθ·l_max/frozen_accel)` (3.4 s on 14 m).
     pub frozen_time: [f64; 2],
     /// How far a moving reference must also have run away from a position's frozen reading before
     /// the reading counts as frozen \[m\]; default 2 mm. A healthy axis held by friction stays
     /// put while its reference creeps away from rest (the paper's loop needs 1.3 mm of error on x
     /// to overcome it), or while its reference comes back toward it; at the speed of a move the
-    /// reference is farther than this within the `frozen_time` anyway.
+    /// reference is farther than this within the `frozen_time` anyway. At least three counts of
+    /// the coarsest position encoder.
     pub frozen_distance: f64,
     /// Largest difference between a trolley axis's commanded acceleration and the one that keeps
     /// its swing angle still at its reading (`−g·tan θ`) [m/s²]; default 0.045, three counts of
@@ -212,18 +221,43 @@ impl SupervisorConfig {
     pub const DEFAULT_MARGIN: f64 = 0.01;
 
     /// Defaults for a workspace, limits and encoder resolutions.
+    ///
+    /// The thresholds that depend on the crane's size follow from it, so that a 20 m gantry gets
+    /// no false fault from the lab rig's millimetres, and the lab rig keeps its values: the
+    /// fastest plausible speed is twice the planner's `v_max` (four times the hoist's, whose
+    /// drive is far faster than its limit); the follow bound is 30 mm or 1 % of the axis' travel,
+    /// whichever is larger; a frozen position must be 2 mm or three encoder counts away from its
+    /// reference, whichever is larger.
     pub fn new(workspace: Workspace, limits: Limits, resolution: [f64; 5]) -> Self {
+        let span = |r: crane_model::Range| {
+            let d = r.max - r.min;
+            if d.is_finite() {
+                d
+            } else {
+                0.0
+            }
+        };
+        let follow = |r| (0.01 * span(r)).max(0.03);
+        let counts = 3.0 * resolution[0].max(resolution[1]).max(resolution[2]);
+        // A pendulum of rope l whose trolley's acceleration is off by Δa from the one that keeps
+        // its angle still moves by Δa·t²/(2l): three angle counts take √(6·Δθ·l/Δa). Twice that
+        // on the longest rope, and never less than the lab's 1 s.
+        let frozen_accel = 0.045;
+        let l_max = if workspace.l.max.is_finite() { workspace.l.max } else { 0.0 };
+        let angle_time = (2.0 * libm::sqrt(6.0 * resolution[3] * l_max / frozen_accel)).max(1.0);
         SupervisorConfig {
             workspace,
             limits,
-            max_speed: [0.6, 0.6, 0.4],
+            max_speed: [2.0 * limits.v_max, 2.0 * limits.v_max, 4.0 * limits.v_hoist_max],
             max_swing_rate: 4.0,
             swing_limit: 15f64.to_radians(),
-            follow_error: [0.03; 3],
+            follow_error: [follow(workspace.x), follow(workspace.y), follow(workspace.l)],
             follow_time: 0.2,
-            frozen_time: [0.03, 1.0],
-            frozen_distance: 0.002,
-            frozen_accel: 0.045,
+            // A healthy encoder passes a count every `Δq/0.02 m/s` at the slowest reference
+            // speed the check watches: twice that, and the lab's 30 ms at least.
+            frozen_time: [(2.0 * counts / 3.0 / 0.02).max(0.03), angle_time],
+            frozen_distance: counts.max(0.002),
+            frozen_accel,
             gravity: 9.81,
             lost_time: 0.1,
             margin: Self::DEFAULT_MARGIN,
@@ -262,6 +296,7 @@ impl SupervisorConfig {
                 damping: a.effective_damping(),
                 mass: a.effective_mass() + p.load_mass,
                 load: if i == 2 { weight } else { 0.0 },
+                swing_weight: if i < 2 { weight } else { 0.0 },
                 breakaway: 1.5 * a.coulomb_pos_force().max(a.coulomb_neg_force()),
             };
         }
@@ -290,7 +325,7 @@ impl SupervisorConfig {
         require_in("supervisor.lost_time", self.lost_time, 1e-6, 100.0, "in [1e-6, 100] s")?;
         require_in("supervisor.margin", self.margin, 1e-6, 1.0, "in [1e-6, 1] m")?;
         for v in self.hold_volts {
-            require_in("supervisor.hold_volts", v, -1e4, 1e4, "in [-10000, 10000] V")?;
+            require_in("supervisor.hold_volts", v, -1e9, 1e9, "in [-1e9, 1e9] (the drive's unit)")?;
         }
         require_in("supervisor.frozen_counts", self.frozen_counts, 1.0, 1e6, "in [1, 1e6] counts")?;
         require_in("supervisor.rest_speed", self.rest_speed, 1e-6, 100.0, "in [1e-6, 100] m/s")?;
@@ -531,8 +566,9 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
             if d.force_per_volt <= 0.0 || !self.trusted(i) || m.stale & (1 << i) != 0 {
                 continue;
             }
+            let angle = if i < 2 && self.trusted(3 + i) { self.state.previous[3 + i] } else { 0.0 };
             let v = &mut self.state.model_speed[i];
-            *v = d.next_speed(*v, self.state.last_volts[i], ts);
+            *v = d.next_speed(*v, self.state.last_volts[i], angle, ts);
             if self.state.unchanged[i] == 0 {
                 self.state.expected_travel[i] = 0.0;
                 continue;

@@ -23,11 +23,22 @@ pub struct SensorConfig {
     pub angle_noise: f64,
     /// Seed of the noise.
     pub seed: u64,
+    /// Resolution of the position encoders `[x, y, l]` \[m\], instead of `2π·R_p/counts_per_rev`
+    /// (for a crane whose positions come from absolute encoders or lasers, or whose drives take a
+    /// force or speed and have no pulley in the model).
+    pub position_resolution: Option<[f64; 3]>,
 }
 
 impl Default for SensorConfig {
     fn default() -> Self {
-        SensorConfig { ideal: false, counts_per_rev: 4096, position_noise: 0.0, angle_noise: 0.0, seed: 0 }
+        SensorConfig {
+            ideal: false,
+            counts_per_rev: 4096,
+            position_noise: 0.0,
+            angle_noise: 0.0,
+            seed: 0,
+            position_resolution: None,
+        }
     }
 }
 
@@ -37,6 +48,9 @@ impl SensorConfig {
         require_in("sensors.counts_per_rev", self.counts_per_rev as f64, 1.0, 1e9, "an integer in [1, 1e9]")?;
         require_in("sensors.position_noise", self.position_noise, 0.0, 0.1, "in [0, 0.1] m")?;
         require_in("sensors.angle_noise", self.angle_noise, 0.0, 0.1, "in [0, 0.1] rad")?;
+        for r in self.position_resolution.into_iter().flatten() {
+            require_in("sensors.position_resolution", r, 1e-9, 0.1, "in [1e-9, 0.1] m")?;
+        }
         Ok(())
     }
 }
@@ -55,13 +69,12 @@ impl Sensors {
         config.validate()?;
         let per_rev = config.counts_per_rev as f64;
         let tau = core::f64::consts::TAU;
-        let resolution = [
+        let [rx, ry, rl] = config.position_resolution.unwrap_or([
             tau * params.x.pulley_radius / per_rev,
             tau * params.y.pulley_radius / per_rev,
             tau * params.l.pulley_radius / per_rev,
-            tau / per_rev,
-            tau / per_rev,
-        ];
+        ]);
+        let resolution = [rx, ry, rl, tau / per_rev, tau / per_rev];
         Ok(Sensors { config, resolution, rng: Rng::new(config.seed) })
     }
 

@@ -1,9 +1,11 @@
 //! Experiment files: TOML, every section optional but `[trajectory]` or `[open_loop]`.
 //!
 //! ```toml
-//! [crane]        # the crane as the controller knows it (Table 1); [crane.x], [crane.y], [crane.l]
+//! [crane]        # the crane as the controller knows it (Table 1); [crane.x], [crane.y], [crane.l],
+//!                # each with drive = "voltage" (Table 1's keys) | "force" | "speed" (mass, ...)
 //! [plant]        # overrides for the simulated crane only (mismatch studies), plus friction, damping
-//! [controller]   # method = "I" | "II" | "III" | ... (scenario: alias), gains (Table 3), swing_gain, voltage_limit
+//! [controller]   # method = "I" | "II" | "III" | ... (scenario: alias), gains (Table 3), swing_gain,
+//!                # voltage_limit (command_limit: its alias, in the drive's unit)
 //! [trajectory]   # preset = "fast" | "slow", repetitions, dwell; or [[trajectory.moves]]
 //! [limits]       # v_max, a_max, v_hoist_max, a_hoist_max
 //! [workspace]    # x, y, l = { min, max } \[m\]
@@ -29,14 +31,15 @@ use crane_control::{ControllerConfig, ControllerError};
 use crane_model::params::Num;
 use crane_model::plant::MAX_GUSTS;
 use crane_model::{
-    AxisParams, CraneParams, Gust, ParamError, PlantConfig, RandomWind, Range, SensorConfig, State, Wind,
-    Workspace,
+    Axis, AxisParams, CraneParams, Gust, ParamError, PlantConfig, RandomWind, Range, SensorConfig, State,
+    Wind, Workspace,
 };
 use serde::Deserialize;
 
 use crate::exact;
 use crate::faults::{Faults, FaultsSection};
 use crate::methods::{self, MethodSpec};
+use crate::plausible;
 
 /// An experiment file that could not be used: where and why.
 #[derive(Clone, Debug, PartialEq)]
@@ -79,29 +82,149 @@ pub const MAX_SAMPLES: f64 = 1e6;
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct AxisSection {
+    /// `"voltage"` (default, the paper's DC motor), `"force"` or `"speed"`: what the drive takes.
+    drive: Option<String>,
     inertia: Option<f64>,
+    /// Force and speed drives: the axis' moving mass without the load \[kg\].
+    mass: Option<f64>,
     damping: Option<f64>,
     gear_ratio: Option<f64>,
     pulley_radius: Option<f64>,
     voltage_gain: Option<f64>,
     coulomb_pos: Option<f64>,
     coulomb_neg: Option<f64>,
+    /// Speed drives: the time constant of the drive's speed loop \[s\].
+    time_constant: Option<f64>,
+}
+
+/// What an axis' drive takes as its command, and so the unit of `u`, of the limit and of the
+/// feedback gains.
+///
+/// The paper's axis is a DC motor on a voltage, (7)–(9): `J_e·q̈ + B_e·q̇ + f = K_e·v` in the
+/// units of its shaft, `r_g·R_p` between them and force units. The other two are the same
+/// equation with `r_g = R_p = 1 m`, so the controller, the observers and the plant run unchanged:
+///
+/// - **force** (a torque-controlled industrial drive): `M·q̈ + B·q̇ + f = F`, `K_e = 1` N per N;
+///   the file gives `mass` \[kg\], `damping` \[N·s/m\] and the friction \[N\];
+/// - **speed** (a drive with its own speed loop, a first-order lag `τ`): the loop's force
+///   `(M/τ)·(v_ref − q̇)`, so `K_e = M/τ` \[N per m/s\] and `B_e = B + M/τ`; the file gives `mass`,
+///   `time_constant` \[s\], the mechanical `damping` (default 0) and the friction \[N\], and the
+///   command is the speed reference \[m/s\].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DriveKind {
+    /// A DC motor on a voltage \[V\] (Table 1).
+    #[default]
+    Voltage,
+    /// A force (torque) reference \[N\].
+    Force,
+    /// A speed reference \[m/s\].
+    Speed,
+}
+
+impl DriveKind {
+    /// The name in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            DriveKind::Voltage => "voltage",
+            DriveKind::Force => "force",
+            DriveKind::Speed => "speed",
+        }
+    }
+    /// The unit of the command.
+    pub const fn unit(self) -> &'static str {
+        match self {
+            DriveKind::Voltage => "V",
+            DriveKind::Force => "N",
+            DriveKind::Speed => "m/s",
+        }
+    }
+    fn parse(s: &str) -> Option<Self> {
+        [DriveKind::Voltage, DriveKind::Force, DriveKind::Speed].into_iter().find(|k| k.name() == s)
+    }
 }
 
 impl AxisSection {
-    fn apply(&self, a: &mut AxisParams) {
+    /// Writes the section into `a`, a `kind` axis; `key` is its section (`crane.x`, `plant.y`).
+    fn apply(
+        &self,
+        ctx: &Ctx,
+        key: &str,
+        kind: DriveKind,
+        a: &mut AxisParams,
+    ) -> Result<(), ExperimentError> {
         let set = |d: &mut f64, v: Option<f64>| {
             if let Some(v) = v {
                 *d = v;
             }
         };
-        set(&mut a.inertia, self.inertia);
-        set(&mut a.damping, self.damping);
-        set(&mut a.gear_ratio, self.gear_ratio);
-        set(&mut a.pulley_radius, self.pulley_radius);
-        set(&mut a.voltage_gain, self.voltage_gain);
+        let refuse = |name: &str, v: Option<f64>, why: &str| match v {
+            Some(_) => Err(ctx.error(&format!("{key}.{name}"), why.to_string())),
+            None => Ok(()),
+        };
+        if kind == DriveKind::Voltage {
+            let why =
+                "is for a drive = \"force\" or \"speed\" axis; a voltage drive takes inertia (Table 1 units)";
+            refuse("mass", self.mass, why)?;
+            refuse("time_constant", self.time_constant, why)?;
+            set(&mut a.inertia, self.inertia);
+            set(&mut a.damping, self.damping);
+            set(&mut a.gear_ratio, self.gear_ratio);
+            set(&mut a.pulley_radius, self.pulley_radius);
+            set(&mut a.voltage_gain, self.voltage_gain);
+            set(&mut a.coulomb_pos, self.coulomb_pos);
+            set(&mut a.coulomb_neg, self.coulomb_neg);
+            return Ok(());
+        }
+        let why = format!(
+            "is for a voltage drive; this axis has drive = \"{}\", which takes mass [kg], damping [N·s/m] and \
+             coulomb_pos, coulomb_neg [N]{}",
+            kind.name(),
+            if kind == DriveKind::Speed { " and time_constant [s]" } else { "" }
+        );
+        refuse("inertia", self.inertia, &why)?;
+        refuse("gear_ratio", self.gear_ratio, &why)?;
+        refuse("pulley_radius", self.pulley_radius, &why)?;
+        refuse("voltage_gain", self.voltage_gain, &why)?;
+        if kind == DriveKind::Force {
+            refuse("time_constant", self.time_constant, "is for a drive = \"speed\" axis")?;
+        }
+        let gain_before = a.voltage_gain;
+        set(&mut a.inertia, self.mass);
         set(&mut a.coulomb_pos, self.coulomb_pos);
         set(&mut a.coulomb_neg, self.coulomb_neg);
+        match kind {
+            DriveKind::Force => set(&mut a.damping, self.damping),
+            _ => {
+                // B_e = B + M/τ: keep the mechanical part apart from the loop's.
+                let mut mechanical = a.damping - gain_before;
+                set(&mut mechanical, self.damping);
+                if let Some(tau) = self.time_constant {
+                    if !(tau.is_finite() && tau > 0.0 && tau <= 100.0) {
+                        return Err(ctx.error(
+                            &format!("{key}.time_constant"),
+                            format!("{} is invalid: must be in (0, 100] s", Num(tau)),
+                        ));
+                    }
+                    a.voltage_gain = a.inertia / tau;
+                }
+                a.damping = mechanical.max(0.0) + a.voltage_gain;
+            }
+        }
+        Ok(())
+    }
+
+    /// A `kind` axis before its section is applied: `r_g = R_p = K_e = 1` and the keys the file
+    /// must give unset (NaN), so that a missing one is named.
+    fn fresh(kind: DriveKind) -> AxisParams {
+        AxisParams {
+            inertia: f64::NAN,
+            damping: f64::NAN,
+            gear_ratio: 1.0,
+            pulley_radius: 1.0,
+            voltage_gain: if kind == DriveKind::Speed { f64::NAN } else { 1.0 },
+            coulomb_pos: 0.0,
+            coulomb_neg: 0.0,
+        }
     }
 }
 
@@ -116,18 +239,52 @@ struct CraneSection {
 }
 
 impl CraneSection {
-    fn apply(&self, p: &mut CraneParams) {
+    /// The drive of each axis (`[crane.x] drive`), checked.
+    fn drives(&self, ctx: &Ctx) -> Result<[DriveKind; 3], ExperimentError> {
+        let mut out = [DriveKind::Voltage; 3];
+        for (i, (s, name)) in [(&self.x, "x"), (&self.y, "y"), (&self.l, "l")].into_iter().enumerate() {
+            if let Some(d) = s.as_ref().and_then(|s| s.drive.as_deref()) {
+                out[i] = DriveKind::parse(d).ok_or_else(|| {
+                    ctx.error(
+                        &format!("crane.{name}.drive"),
+                        format!("\"{d}\" is invalid: must be \"voltage\", \"force\" or \"speed\""),
+                    )
+                })?;
+            }
+        }
+        Ok(out)
+    }
+
+    fn apply(&self, ctx: &Ctx, drives: [DriveKind; 3], p: &mut CraneParams) -> Result<(), ExperimentError> {
         if let Some(m) = self.load_mass {
             p.load_mass = m;
         }
         if let Some(g) = self.gravity {
             p.gravity = g;
         }
-        for (s, a) in [(&self.x, &mut p.x), (&self.y, &mut p.y), (&self.l, &mut p.l)] {
+        for (i, (s, a)) in
+            [(&self.x, &mut p.x), (&self.y, &mut p.y), (&self.l, &mut p.l)].into_iter().enumerate()
+        {
+            let key = format!("crane.{}", Axis::ALL[i].name());
+            if drives[i] != DriveKind::Voltage {
+                *a = AxisSection::fresh(drives[i]);
+            }
             if let Some(s) = s {
-                s.apply(a);
+                s.apply(ctx, &key, drives[i], a)?;
+            }
+            if drives[i] != DriveKind::Voltage {
+                let required: &[(&str, f64)] = match drives[i] {
+                    DriveKind::Speed => &[("mass", a.inertia), ("time_constant", a.voltage_gain)],
+                    _ => &[("mass", a.inertia), ("damping", a.damping)],
+                };
+                if let Some((k, _)) = required.iter().find(|(_, v)| v.is_nan()) {
+                    return Err(
+                        ctx.error(&key, format!("drive = \"{}\" needs `{key}.{k}`", drives[i].name()))
+                    );
+                }
             }
         }
+        Ok(())
     }
 }
 
@@ -173,6 +330,9 @@ struct ControllerSection {
     swing_gain: Option<[f64; 2]>,
     #[serde(default, deserialize_with = "exact::opt")]
     voltage_limit: Option<[f64; 3]>,
+    /// `voltage_limit` under the name that fits a force or speed drive (N, m/s).
+    #[serde(default, deserialize_with = "exact::opt")]
+    command_limit: Option<[f64; 3]>,
     /// The `mpc` method's swing bound \[deg\].
     mpc_swing_limit: Option<f64>,
 }
@@ -328,6 +488,11 @@ pub struct Experiment {
     pub supervisor: SupervisorConfig,
     /// The `mpc` method's swing bound (`[controller] mpc_swing_limit`) \[deg\]; `None`: its default.
     pub mpc_swing_limit_deg: Option<f64>,
+    /// What the file asks that works but is doubtful (a plan near the drives' limits, a simulated
+    /// crane its hoist cannot lift), each naming its key: the command prints them on stderr.
+    pub warnings: Vec<String>,
+    /// What each axis' drive takes (`[crane.x] drive`): the unit of `u` and of the limit.
+    pub drives: [DriveKind; 3],
 }
 
 impl Experiment {
@@ -341,6 +506,14 @@ impl Experiment {
             methods::supervised(&e, plan, method).map_err(|x| format!("method {name}: {x}"))?;
         }
         Ok(e)
+    }
+
+    /// The coarsest resolution of the trolleys' position encoders \[m\].
+    pub fn position_resolution(&self) -> f64 {
+        match crane_model::Sensors::new(self.sensors, &self.plant.params) {
+            Ok(s) => s.resolution()[0].max(s.resolution()[1]),
+            Err(_) => 0.0,
+        }
     }
 
     /// The method's name, or `open_loop` when no controller runs.
@@ -519,7 +692,16 @@ pub fn load(path: &Path) -> Result<Experiment, ExperimentError> {
 pub fn parse(src: &str, file: &str, name: &str) -> Result<Experiment, ExperimentError> {
     let ctx = Ctx { file, src };
     let f: ExperimentFile = toml::from_str(src).map_err(|e| toml_error(src, file, &e))?;
-    build(&ctx, f, name)
+    build(&ctx, f, name, true)
+}
+
+/// Reads an experiment file for `crane design`: validated like [`load`], but its gains (Table 3
+/// unless given) are not checked, since they are what the design replaces.
+pub fn load_for_design(path: &Path) -> Result<Experiment, ExperimentError> {
+    let (src, file, name) = read(path)?;
+    let ctx = Ctx { file: &file, src: &src };
+    let f: ExperimentFile = toml::from_str(&src).map_err(|e| toml_error(&src, &file, &e))?;
+    build(&ctx, f, &name, false)
 }
 
 fn finite(ctx: &Ctx, key: &str, v: f64) -> Result<f64, ExperimentError> {
@@ -530,22 +712,38 @@ fn finite(ctx: &Ctx, key: &str, v: f64) -> Result<f64, ExperimentError> {
     }
 }
 
-fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, ExperimentError> {
+fn build(ctx: &Ctx, f: ExperimentFile, name: &str, check_gains: bool) -> Result<Experiment, ExperimentError> {
     // The crane as the controller knows it, and the simulated one.
     let mut params = CraneParams::default();
+    let mut drives = [DriveKind::Voltage; 3];
     if let Some(c) = &f.crane {
-        c.apply(&mut params);
+        drives = c.drives(ctx)?;
+        c.apply(ctx, drives, &mut params)?;
     }
     params.validate().map_err(|e| ctx.param("", e))?;
     let mut plant_params = params;
     let mut plant = PlantConfig::default();
     if let Some(p) = &f.plant {
-        CraneSection { load_mass: p.load_mass, gravity: p.gravity, x: None, y: None, l: None }
-            .apply(&mut plant_params);
-        for (s, a) in [(&p.x, &mut plant_params.x), (&p.y, &mut plant_params.y), (&p.l, &mut plant_params.l)]
+        CraneSection { load_mass: p.load_mass, gravity: p.gravity, x: None, y: None, l: None }.apply(
+            ctx,
+            [DriveKind::Voltage; 3],
+            &mut plant_params,
+        )?;
+        for (i, (s, a)) in
+            [(&p.x, &mut plant_params.x), (&p.y, &mut plant_params.y), (&p.l, &mut plant_params.l)]
+                .into_iter()
+                .enumerate()
         {
             if let Some(s) = s {
-                s.apply(a);
+                let key = format!("plant.{}", Axis::ALL[i].name());
+                if s.drive.is_some() {
+                    return Err(ctx.error(
+                        &format!("{key}.drive"),
+                        "the drive is the crane's: set it in [crane.{axis}]"
+                            .replace("{axis}", Axis::ALL[i].name()),
+                    ));
+                }
+                s.apply(ctx, &key, drives[i], a)?;
             }
         }
         plant.friction = p.friction.unwrap_or(true);
@@ -736,11 +934,19 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         if let Some(k) = c.swing_gain {
             controller.swing_gain = k;
         }
-        if let Some(v) = c.voltage_limit {
+        if c.voltage_limit.is_some() && c.command_limit.is_some() {
+            return Err(ctx.error(
+                "controller.command_limit",
+                "give voltage_limit or command_limit (its alias), not both".into(),
+            ));
+        }
+        if let Some(v) = c.voltage_limit.or(c.command_limit) {
             controller.voltage_limit = v;
         }
     }
-    crane_control::check(&controller).map_err(|e| controller_error(ctx, e))?;
+    if check_gains {
+        crane_control::check(&controller).map_err(|e| controller_error(ctx, e))?;
+    }
 
     // Trajectory or open loop.
     let drive = match (&f.trajectory, &f.open_loop) {
@@ -835,8 +1041,26 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         faults,
         supervisor,
         mpc_swing_limit_deg,
+        warnings: Vec::new(),
+        drives,
     };
-    if let Drive::ClosedLoop(plan) = &exp.drive {
+    let mut exp = exp;
+    exp.warnings = plausibility(ctx, &exp)?;
+    let gains_given = f.controller.as_ref().is_some_and(|c| {
+        [&c.x, &c.y, &c.l]
+            .iter()
+            .any(|g| g.as_ref().is_some_and(|g| g.feedback.is_some() || g.observer.is_some()))
+    });
+    let lab = CraneParams::default();
+    let axes = |p: &CraneParams| [p.x, p.y, p.l];
+    if !gains_given && axes(&exp.controller.params) != axes(&lab) {
+        exp.warnings.push(format!(
+            "{}: `controller`: the gains are Table 3's, designed for the paper's lab rig, and [crane] describes \
+             another crane: `crane design {}` gives gains for this one",
+            ctx.file, ctx.file
+        ));
+    }
+    if let (Drive::ClosedLoop(plan), true) = (&exp.drive, check_gains) {
         methods::supervised(&exp, plan, method).map_err(|e| controller_error(ctx, e))?;
     }
     if exp.duration.is_none() {
@@ -857,6 +1081,33 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str) -> Result<Experiment, Experim
         }
     }
     Ok(exp)
+}
+
+/// [`plausible::check`] on the crane the controller knows (its errors refuse the file) and on the
+/// simulated one (a mismatch study may make it infeasible on purpose: warnings only).
+fn plausibility(ctx: &Ctx, exp: &Experiment) -> Result<Vec<String>, ExperimentError> {
+    let plan = match &exp.drive {
+        Drive::ClosedLoop(p) => Some(p.as_ref()),
+        Drive::OpenLoop(_) => None,
+    };
+    let limit = exp.controller.voltage_limit;
+    let units = exp.drives.map(DriveKind::unit);
+    let mut warnings = Vec::new();
+    let say = |f: &plausible::Finding| format!("{}: `{}`: {}", ctx.file, f.key, f.message);
+    if plan.is_some() {
+        let (errors, w) = plausible::check(&exp.controller.params, plan, limit, units, "crane");
+        if let Some(e) = errors.first() {
+            return Err(ctx.error(&e.key, e.message.clone()));
+        }
+        warnings.extend(w.iter().map(say));
+    }
+    if plan.is_none() || exp.plant.params != exp.controller.params {
+        let (errors, w) = plausible::check(&exp.plant.params, plan, limit, units, "plant");
+        for f in errors.iter().chain(&w) {
+            warnings.push(format!("{} (the simulated crane)", say(f)));
+        }
+    }
+    Ok(warnings)
 }
 
 /// The paper's scenario `"I"`, `"II"`, `"III"` (also `1`, `2`, `3`) as its method.

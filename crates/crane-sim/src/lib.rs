@@ -19,6 +19,7 @@
 //!   reverse).
 #![deny(missing_docs)]
 
+pub mod design;
 pub mod events;
 pub(crate) mod exact;
 pub mod experiment;
@@ -28,6 +29,7 @@ pub mod methods;
 pub mod metrics;
 pub mod observe;
 pub mod output;
+pub mod plausible;
 pub mod record;
 pub mod run;
 pub mod sim_crane;

@@ -39,6 +39,21 @@ impl Log {
     pub fn columns(&self) -> &[Signal] {
         &self.columns
     }
+    /// Gives the columns in volts of each axis (`u_x`, `u_fb_y`, ..., named `*_x`, `*_y`, `*_l`)
+    /// the unit of that axis' drive (`N`, `m/s`): the signals describe themselves for the paper's
+    /// DC motors, the experiment knows what the drives take.
+    pub fn set_command_units(&mut self, units: [&'static str; 3]) {
+        for c in &mut self.columns {
+            if c.unit != "V" {
+                continue;
+            }
+            for (suffix, unit) in ["_x", "_y", "_l"].into_iter().zip(units) {
+                if c.name.ends_with(suffix) {
+                    c.unit = unit;
+                }
+            }
+        }
+    }
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.values.len().checked_div(self.columns.len()).unwrap_or(0)

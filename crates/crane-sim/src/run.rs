@@ -157,5 +157,7 @@ fn run_with(exp: &Experiment, keep_log: bool) -> Result<RunResult, RunError> {
         fault: fault.as_ref(),
         load_final,
     });
-    Ok(RunResult { log: log.into_log(), moves, events, fault, metrics, load_final })
+    let mut log = log.into_log();
+    log.set_command_units(exp.drives.map(crate::experiment::DriveKind::unit));
+    Ok(RunResult { log, moves, events, fault, metrics, load_final })
 }

@@ -11,7 +11,12 @@ use crate::experiment::Experiment;
 
 fn build(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> {
     let cfg = exp.controller.with_switches(true, false);
-    Ok(Box::new(Lqr::new(cfg, LqrWeights::default(), rope_range(plan), plan.start())?))
+    Ok(Box::new(Lqr::new(
+        cfg,
+        LqrWeights::for_crane(exp.controller.voltage_limit, exp.position_resolution()),
+        rope_range(plan),
+        plan.start(),
+    )?))
 }
 
 /// The rope lengths the gains are scheduled over: the plan's, 20 mm wider each way, inside the

@@ -14,6 +14,7 @@ mod zero;
 
 pub use open_loop::Schedule;
 
+use crane_control::controller::RestDamping;
 use crane_control::method::Control;
 use crane_control::planner::{Plan, Planner};
 use crane_control::supervisor::Supervisor;
@@ -32,6 +33,18 @@ pub type Build = fn(&Experiment, &Plan) -> Result<BoxedMethod, ControllerError>;
 pub type BoxedSource = Box<dyn ReferenceSourceSend>;
 /// How a registered method's reference source is built for an experiment's plan.
 pub type SourceBuild = fn(&Experiment, &Plan) -> BoxedSource;
+
+/// Swing damping at rest for the crane and plan of `exp`: the defaults of [`RestDamping`], the
+/// planner's `a_max`, and a pull back to the target at most 0.3 times the pendulum's frequency on
+/// the plan's longest rope (1.5 rad/s on the lab rig, whose pendulum is 4 to 10 times faster;
+/// 0.3 rad/s on a 10 m rope, where 1.5 would pull the trolley back before the swing drains).
+pub fn rest_damping(exp: &Experiment, plan: &Plan) -> RestDamping {
+    let longest =
+        plan.moves().iter().flat_map(|m| [m.rope_start, m.rope_lift, m.rope_end]).fold(0.0, f64::max);
+    let pendulum = (exp.controller.params.gravity / longest.max(1e-3)).sqrt();
+    let d = RestDamping::default();
+    RestDamping { accel_limit: exp.limits.a_max, restore: d.restore.min(0.3 * pendulum), ..d }
+}
 
 /// The paper's planner (section 5): LSPB references with the decelerating-zone re-plan.
 pub fn planner(_exp: &Experiment, plan: &Plan) -> BoxedSource {

@@ -444,7 +444,7 @@ impl Signals for Mpc {
 fn build(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> {
     let ws = plan.workspace();
     let cfg = exp.controller.with_switches(true, false);
-    let weights = LqrWeights::default();
+    let weights = LqrWeights::for_crane(exp.controller.voltage_limit, exp.position_resolution());
     let lqr = Lqr::new(cfg, weights, super::lqr::rope_range(plan), plan.start())?;
     // A swing bound below the angle at which the load hangs while the plan accelerates,
     // `atan(a/g)`, cannot be met on the plan's path: the trolley would have to leave it.

@@ -16,11 +16,8 @@ fn build(
     swing: bool,
     rest_damping: bool,
 ) -> Result<BoxedMethod, ControllerError> {
-    let rest_damping = rest_damping.then(|| RestDamping {
-        accel_limit: exp.limits.a_max,
-        decelerating: true,
-        ..RestDamping::default()
-    });
+    let rest_damping =
+        rest_damping.then(|| RestDamping { decelerating: true, ..super::rest_damping(exp, plan) });
     let cfg = ControllerConfig { rest_damping, ..exp.controller.with_switches(feedforward, swing) };
     check_swing_gain(&cfg, plan.max_hoist_speed())?;
     Ok(Box::new(Controller::new(cfg, plan.start())?))

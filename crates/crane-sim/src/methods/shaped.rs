@@ -12,6 +12,9 @@ use super::{BoxedMethod, BoxedSource, MethodSpec};
 use crate::experiment::Experiment;
 
 fn build(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> {
+    // The default pull (1.5 rad/s) even on a slow pendulum: the shapers leave almost no swing,
+    // and a weaker pull lets the damping of a coarse angle encoder's noise walk the trolley off
+    // its target (39 mm in a dwell on experiments/gantry.toml at 0.3 rad/s).
     let rest_damping = Some(RestDamping { accel_limit: exp.limits.a_max, ..RestDamping::default() });
     let cfg = ControllerConfig { rest_damping, ..exp.controller.with_switches(true, false) };
     Ok(Box::new(Controller::new(cfg, plan.start())?))

@@ -1,0 +1,268 @@
+//! Cranes that are not the paper's: designed gains, force and speed drives, a gantry, and what the
+//! drives cannot do.
+
+use crane_sim::design::{design, Spec};
+use crane_sim::experiment::{load_for_design, DriveKind};
+use crane_sim::{parse, run};
+
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+
+fn gantry_path() -> std::path::PathBuf {
+    std::path::Path::new(ROOT).join("experiments/gantry.toml")
+}
+
+/// A force-driven crane whose masses scale with the load `m` [kg]: bridge 2.4·m, trolley 0.6·m,
+/// hoist drum 0.16·m, friction 0.7 % of the moving weight, limits that lift and accelerate it
+/// with margin, 1 mm encoders on a 20 m × 10 m × 13 m workspace, one 15 m move. No gains.
+fn scaled_gantry(m: f64, method: &str) -> String {
+    let g = 9.81;
+    let (mx, my, ml) = (2.4 * m, 0.6 * m, 0.16 * m);
+    let fx = 0.007 * (mx + m) * g;
+    let fy = 0.007 * (my + m) * g;
+    format!(
+        "[crane]\nload_mass = {m}\n\
+         [crane.x]\ndrive = \"force\"\nmass = {mx}\ndamping = {bx}\ncoulomb_pos = {fx}\ncoulomb_neg = {fx}\n\
+         [crane.y]\ndrive = \"force\"\nmass = {my}\ndamping = {by}\ncoulomb_pos = {fy}\ncoulomb_neg = {fy}\n\
+         [crane.l]\ndrive = \"force\"\nmass = {ml}\ndamping = {bl}\ncoulomb_pos = {fl}\ncoulomb_neg = {fl}\n\
+         [controller]\nmethod = \"{method}\"\ncommand_limit = [{ux}, {uy}, {ul}]\n\
+         [workspace]\nx = {{ min = 0.0, max = 20.0 }}\ny = {{ min = 0.0, max = 10.0 }}\nl = {{ min = 1.0, max = 14.0 }}\n\
+         [limits]\nv_max = 0.6\na_max = 0.3\nv_hoist_max = 0.15\na_hoist_max = 0.2\n\
+         [sensors]\nposition_resolution = [1e-3, 1e-3, 1e-3]\n\
+         [trajectory]\nstart = [2.0, 2.0, 10.0]\n[[trajectory.moves]]\nto = [17.0, 8.0]\nrope_lift = 9.0\n\
+         rope_end = 10.0\ndwell = 15.0\n",
+        bx = 0.17 * mx,
+        by = 0.2 * my,
+        bl = 3.75 * ml,
+        fl = 0.2 * m,
+        ux = 0.6 * (mx + m),
+        uy = 0.6 * (my + m),
+        ul = 1.6 * m * g,
+    )
+}
+
+fn design_text(src: &str, name: &str) -> crane_sim::design::Design {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(format!("{name}.toml"));
+    std::fs::write(&path, src).unwrap();
+    let exp = load_for_design(&path).unwrap();
+    design(&exp, &Spec::default()).unwrap()
+}
+
+/// `text` with the design's gains written into its `[controller]` section.
+fn with_gains(text: &str, d: &crane_sim::design::Design) -> String {
+    let c = &d.controller;
+    let mut gains = format!("swing_gain = [{:e}, {:e}]\n", c.swing_gain[0], c.swing_gain[1]);
+    let mut axes = String::new();
+    for (i, a) in ["x", "y", "l"].iter().enumerate() {
+        let g = c.gains[i];
+        axes += &format!(
+            "[controller.{a}]\nfeedback = [{:e}, {:e}]\nobserver = [{:e}, {:e}]\n",
+            g.feedback[0], g.feedback[1], g.observer[0], g.observer[1]
+        );
+    }
+    gains += &axes;
+    text.replace("[workspace]", &format!("{gains}[workspace]"))
+}
+
+#[test]
+fn designed_gains_are_stable_from_half_a_kilo_to_ten_tonnes() {
+    // The lab rig with a 0.5 kg load (voltage drives, Table 1), then force-driven cranes.
+    let lab = "[crane]\nload_mass = 0.5\n[trajectory]\npreset = \"fast\"\nrepetitions = 1\n";
+    let mut designs = vec![("lab 0.5 kg".to_string(), design_text(lab, "lab"))];
+    for m in [5.0, 50.0, 500.0, 5000.0, 10000.0] {
+        designs.push((format!("{m} kg gantry"), design_text(&scaled_gantry(m, "zvd"), "g")));
+    }
+    for (name, d) in &designs {
+        for (i, a) in d.report.axes.iter().enumerate() {
+            assert!(a.worst() < 0.97, "{name}: axis {i}: spectral radius {}", a.worst());
+            let [lo, hi] = d.margins[i];
+            // At least 6 dB of gain margin up, and a loop that tolerates half the drive gain.
+            assert!(hi >= 2.0 && lo <= 0.5, "{name}: axis {i}: gain margin [{lo}, {hi}]");
+        }
+        assert!(d.report.swing_observer < 1.0);
+        // (43) with its margin.
+        assert!(d.controller.swing_gain[0] >= 1.5 * 0.15 || name.starts_with("lab"), "{name}");
+    }
+    // Table 3's gains on the 10 t gantry: what the design replaces is barely stable.
+    let mut table3 = designs.last().unwrap().1.controller;
+    table3.gains = crane_control::ControllerConfig::default().gains;
+    let r = crane_control::check(&table3).unwrap();
+    assert!(r.axes[0].tracking > 0.99, "Table 3 on 10 t: {}", r.axes[0].tracking);
+}
+
+#[test]
+fn a_ten_tonne_gantry_with_designed_gains_arrives_without_a_fault() {
+    let text = scaled_gantry(10000.0, "zvd");
+    let d = design_text(&text, "g10t");
+    let exp = parse(&with_gains(&text, &d), "g10t.toml", "g10t").unwrap();
+    assert!(exp.warnings.is_empty(), "{:?}", exp.warnings);
+    let r = run(&exp).unwrap();
+    let m = &r.metrics;
+    assert!(r.fault.is_none(), "{:?}", r.fault);
+    assert_eq!(m.outcome, "completed");
+    // 0.1 % of the 15 m and 6 m moves; the arrival swing of the issue's target.
+    assert!(m.final_error_mm.x <= 15.0 && m.final_error_mm.y <= 6.0, "{:?}", m.final_error_mm);
+    assert!(m.arrival_swing_deg.unwrap() <= 0.3, "{:?}", m.arrival_swing_deg);
+}
+
+#[test]
+fn gantry_gains_are_crane_designs() {
+    let exp = crane_sim::load(&gantry_path()).unwrap();
+    let d = design(&load_for_design(&gantry_path()).unwrap(), &Spec::default()).unwrap();
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1.0);
+    for i in 0..3 {
+        let (g, want) = (exp.controller.gains[i], d.controller.gains[i]);
+        for j in 0..2 {
+            assert!(close(g.feedback[j], want.feedback[j]), "axis {i}: {:?} vs {:?}", g, want);
+            assert!(close(g.observer[j], want.observer[j]), "axis {i}: {:?} vs {:?}", g, want);
+        }
+    }
+    assert!(close(exp.controller.swing_gain[0], d.controller.swing_gain[0]));
+    assert_eq!(exp.drives, [DriveKind::Force; 3]);
+}
+
+#[test]
+fn gantry_arrives_within_a_thousandth_of_its_move() {
+    let exp = crane_sim::load(&gantry_path()).unwrap();
+    assert!(exp.warnings.is_empty(), "{:?}", exp.warnings);
+    let r = run(&exp).unwrap();
+    let m = &r.metrics;
+    assert!(r.fault.is_none(), "{:?}", r.fault);
+    assert_eq!(m.outcome, "completed");
+    // Moves of 15 m on x and 6 m on y: 0.1 % is 15 and 6 mm.
+    assert!(m.final_error_mm.x <= 15.0 && m.final_error_mm.y <= 6.0, "{:?}", m.final_error_mm);
+    assert!(m.arrival_swing_deg.unwrap() <= 0.3, "{:?}", m.arrival_swing_deg);
+    // The log's commands are forces, and log.json says so.
+    let u = r.log.columns().iter().find(|c| c.name == "u_x").unwrap();
+    assert_eq!(u.unit, "N");
+    // A 5 t load needs tens of kN on the hoist: the command is a force, not a voltage.
+    let ul = r.log.real("u_l").unwrap();
+    let hold = ul.iter().map(|u| u.abs()).fold(0.0, f64::max);
+    assert!(hold > 5000.0 * 9.81 * 0.9, "hoist force {hold} N");
+}
+
+#[test]
+fn the_lab_gains_on_a_gantry_are_named_in_a_warning() {
+    let exp = parse(&scaled_gantry(5000.0, "zvd"), "g.toml", "g").unwrap();
+    assert!(
+        exp.warnings.iter().any(|w| w.contains("Table 3") && w.contains("crane design")),
+        "{:?}",
+        exp.warnings
+    );
+}
+
+#[test]
+fn speed_drives_follow_their_reference() {
+    // The trolleys on drives with their own speed loop (τ = 0.3 and 0.2 s), the hoist on force.
+    let mut section = String::new();
+    let text: String = scaled_gantry(5000.0, "zvd")
+        .lines()
+        .map(|line| {
+            if line.starts_with('[') {
+                section = line.to_string();
+            }
+            let tau = match section.as_str() {
+                "[crane.x]" => "0.3",
+                "[crane.y]" => "0.2",
+                _ => return format!("{line}\n"),
+            };
+            if line.starts_with("drive") {
+                "drive = \"speed\"\n".to_string()
+            } else if line.starts_with("damping") {
+                format!("time_constant = {tau}\n")
+            } else {
+                format!("{line}\n")
+            }
+        })
+        .collect::<String>()
+        .replace("command_limit = [10200, 4800,", "command_limit = [0.8, 0.8,");
+    assert!(text.contains("time_constant = 0.3") && text.contains("[0.8, 0.8,"), "{text}");
+    let d = design_text(&text, "speed");
+    let exp = parse(&with_gains(&text, &d), "speed.toml", "speed").unwrap();
+    assert_eq!(exp.drives, [DriveKind::Speed, DriveKind::Speed, DriveKind::Force]);
+    // K_e = M/τ, B_e = M/τ: the drive's loop.
+    assert!((exp.controller.params.x.voltage_gain - 12000.0 / 0.3).abs() < 1e-6);
+    let r = run(&exp).unwrap();
+    assert!(r.fault.is_none(), "{:?}", r.fault);
+    let m = &r.metrics;
+    assert!(m.final_error_mm.x <= 15.0 && m.final_error_mm.y <= 6.0, "{:?}", m.final_error_mm);
+    // Speed references within their limit.
+    assert!(m.max_voltage_v.x <= 0.8 + 1e-9);
+}
+
+fn error_of(src: &str) -> crane_sim::ExperimentError {
+    match parse(src, "bad.toml", "bad") {
+        Ok(_) => panic!("accepted:\n{src}"),
+        Err(e) => e,
+    }
+}
+
+#[test]
+fn each_implausible_crane_names_its_key() {
+    let fast = "[trajectory]\npreset = \"fast\"\nrepetitions = 1\n";
+    // Grams typed as kilograms: the hoist cannot lift 2 t at 24 V.
+    let e = error_of(&format!("[crane]\nload_mass = 2000\n{fast}"));
+    assert_eq!(e.key.as_deref(), Some("crane.load_mass"), "{e}");
+    assert!(e.to_string().contains("more than the hoist can lift"), "{e}");
+    // 20 kg: more than 24 V can lift, though holding it needs only a little less.
+    let e = error_of(&format!("[crane]\nload_mass = 20\n{fast}"));
+    assert_eq!(e.key.as_deref(), Some("crane.load_mass"), "{e}");
+    // A plan that needs more than the drive gives: 0.34 m/s on x takes 25 V against back EMF.
+    let e = error_of(
+        "[limits]\nv_max = 0.34\na_max = 0.2\n[trajectory]\nstart = [0.05, 0.05, 0.2]\n\
+         [[trajectory.moves]]\nto = [0.65, 0.05]\n",
+    );
+    assert_eq!(e.key.as_deref(), Some("controller.voltage_limit"), "{e}");
+    assert!(e.to_string().contains("trolley axis x"), "{e}");
+    // A simulated crane heavier than the hoist: a warning, the mismatch study still runs.
+    let exp = parse(&format!("[plant]\nload_mass = 30\n{fast}"), "p.toml", "p").unwrap();
+    assert!(exp.warnings.iter().any(|w| w.contains("plant.load_mass")), "{:?}", exp.warnings);
+    // A move whose hoisting leaves the rope range.
+    let e = error_of("[[trajectory.moves]]\nto = [0.5, 0.5]\nrope_lift = 0.01\nrope_end = 0.2\n");
+    assert_eq!(e.key.as_deref(), Some("trajectory.moves[0].rope_lift"), "{e}");
+}
+
+#[test]
+fn a_load_the_hoist_cannot_hold_is_reported_not_scored() {
+    let exp =
+        parse("[plant]\nload_mass = 30\n[trajectory]\npreset = \"fast\"\nrepetitions = 1\n", "p.toml", "p")
+            .unwrap();
+    let r = run(&exp).unwrap();
+    let m = &r.metrics;
+    assert_ne!(m.outcome, "completed", "{}", m.outcome);
+    assert!(m.final_error_mm.x.is_nan() && m.final_error_mm.l.is_nan(), "{:?}", m.final_error_mm);
+}
+
+#[test]
+fn a_force_axis_refuses_the_motor_keys_and_names_what_it_needs() {
+    let base = "[trajectory]\npreset = \"fast\"\nrepetitions = 1\n";
+    let e = error_of(&format!(
+        "[crane.x]\ndrive = \"force\"\ninertia = 3.0\nmass = 10.0\ndamping = 200.0\n{base}"
+    ));
+    assert_eq!(e.key.as_deref(), Some("crane.x.inertia"), "{e}");
+    let e = error_of(&format!("[crane.x]\ndrive = \"force\"\ndamping = 200.0\n{base}"));
+    assert!(e.to_string().contains("crane.x.mass"), "{e}");
+    let e = error_of(&format!("[crane.y]\ndrive = \"torque\"\n{base}"));
+    assert_eq!(e.key.as_deref(), Some("crane.y.drive"), "{e}");
+    let e = error_of(&format!("[plant.x]\ndrive = \"force\"\n{base}"));
+    assert_eq!(e.key.as_deref(), Some("plant.x.drive"), "{e}");
+    let e = error_of(&format!("[crane.x]\nmass = 10.0\n{base}"));
+    assert_eq!(e.key.as_deref(), Some("crane.x.mass"), "{e}");
+}
+
+#[test]
+fn the_lab_rig_keeps_its_supervisor_thresholds() {
+    // Derived from the crane now; on the rig they are the values the reliability tests were
+    // tuned with.
+    let exp = parse("[trajectory]\npreset = \"fast\"\n", "f.toml", "f").unwrap();
+    let s = exp.supervisor;
+    assert_eq!(s.max_speed, [0.6, 0.6, 0.4]);
+    assert_eq!(s.follow_error, [0.03; 3]);
+    assert_eq!(s.frozen_time, [0.03, 1.0]);
+    assert_eq!(s.frozen_distance, 0.002);
+    // The gantry's follow the crane: 1 % of 20 m, 3 counts of 1 mm, a long rope's angle time.
+    let g = crane_sim::load(&gantry_path()).unwrap().supervisor;
+    assert!((g.follow_error[0] - 0.2).abs() < 1e-12, "{:?}", g.follow_error);
+    assert!((g.frozen_distance - 0.003).abs() < 1e-12);
+    assert!(g.frozen_time[0] >= 0.1 - 1e-12 && g.frozen_time[1] > 3.0, "{:?}", g.frozen_time);
+}
