@@ -39,11 +39,19 @@ def check_log(path):
     dt = df.t.diff().dropna()
     if df.t.iloc[0] != 0 or (dt - dt.iloc[0]).abs().max() > 1e-9:
         fail(path, "t is not k*Ts from 0")
+    units = {f["name"]: f["unit"] for f in schema["schema"]["fields"]}
+    # The rig's encoders (a count is 58 µm) for voltage drives; industrial drives (force, speed)
+    # come with the 1 mm encoders of experiments/gantry.toml.
+    lab = all(units[u] == "V" for u in ["u_x", "u_y", "u_l"])
+    count = 6e-5 if lab else 1.1e-3
     for axis in ["x", "y", "l"]:
-        if abs(df[f"{axis}_meas"].iloc[0] - df[axis].iloc[0]) > 6e-5:
+        if abs(df[f"{axis}_meas"].iloc[0] - df[axis].iloc[0]) > count:
             fail(path, f"{axis}_meas at t = 0 is not {axis} within a count")
-    if (df[["u_x", "u_y", "u_l"]].abs() > 1e4).any().any():
-        fail(path, "implausible voltages")
+    for u in ["u_x", "u_y", "u_l"]:
+        if units[u] not in ("V", "N", "m/s"):
+            fail(path, f"{u} has unit {units[u]!r}, not a drive's (V, N, m/s)")
+        if units[u] == "V" and (df[u].abs() > 1e4).any():
+            fail(path, f"implausible voltages in {u}")
     return len(df), len(df.columns)
 
 
@@ -60,6 +68,15 @@ def main(root):
         if list(ev.columns) != ["t", "kind", "detail"] or not isinstance(ev.index, pd.RangeIndex):
             fail(p, f"columns {list(ev.columns)}")
         print(f"ok {p}: {len(ev)} events")
+    for p in sorted(root.rglob("*gains.toml")):
+        import tomllib
+
+        doc = tomllib.loads(p.read_text())
+        c = doc["controller"]
+        for axis in ["x", "y", "l"]:
+            if len(c[axis]["feedback"]) != 2 or len(c[axis]["observer"]) != 2:
+                fail(p, f"controller.{axis} has no feedback and observer pair")
+        print(f"ok {p}: [controller] gains for x, y, l")
     for p in sorted(root.rglob("runs.csv")):
         runs = pd.read_csv(p)
         if not isinstance(runs.index, pd.RangeIndex) or any(str(c).startswith("Unnamed") for c in runs.columns):

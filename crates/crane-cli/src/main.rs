@@ -100,7 +100,7 @@ enum Command {
         file: PathBuf,
     },
     /// Design the gains for the crane of an experiment file: feedback, observer, swing observer and
-    /// swing gain, with the checks of section 4 and the gain margins; prints a [controller] section.
+    /// swing gain, with the checks of section 4 and the gain margins; prints a `[controller]` section.
     Design {
         /// Experiment file (TOML); its own gains are ignored.
         file: PathBuf,
@@ -123,7 +123,7 @@ enum Command {
         /// Damping ratio the swing gain (39) gives the pendulum [default: 0.07, Table 3's on the lab rig].
         #[arg(long, default_value_t = 0.07)]
         swing_damping: f64,
-        /// Write the [controller] section to this file (atomically) instead of standard output.
+        /// Write the `[controller]` section to this file (atomically) instead of standard output.
         #[arg(long)]
         out: Option<PathBuf>,
     },

@@ -72,6 +72,46 @@ pub struct ControllerConfig {
     /// Swing damping in the dwells and at rest (the `damped` method; beyond the paper). `None`:
     /// the paper's controller, whose swing control is off there.
     pub rest_damping: Option<RestDamping>,
+    /// Integral action on the measured position error (beyond the paper). `None`: the paper's
+    /// loop, which friction holds within about 1.3 mm of its reference.
+    pub integral: Option<IntegralAction>,
+}
+
+/// Integral action on the measured error `e = x_rm − y` of each axis, added to the feedback of
+/// (22):
+///
+/// ```text
+/// u_I[k+1] = clamp(u_I[k] + Ts·k1·ω_I·e[k], ±share·u_max),   ω_I = ratio·√(k1·F_u/(M + m))
+/// ```
+///
+/// `√(k1·F_u/(M + m))` is the position loop's natural frequency (15 rad/s on the rig's x axis with
+/// Table 3, 6 rad/s on `experiments/gantry.toml`), so the integrator stays below the loop on any
+/// crane; `ratio` is scaled down by the loop's damping ratio with the load,
+/// `ζ = (k2·F_u + B)/(2·ω_n·(M + m))`, where that is below 1 (0.37 on the gantry's hoist, whose
+/// 5 t load outweighs the 800 kg its gains were designed for; the integrator hunts otherwise). It removes what the model does not know at rest: Coulomb friction other than (15)'s, a
+/// load heavier or lighter than believed (on the hoist, `Δm·g`), viscous damping other than
+/// Table 1's (which leaves the trolley lagging when friction catches it), a constant wind. It acts
+/// on the measurement, not on the estimate `x̂`, because the observer (23) is biased by the same
+/// unknown force. On the trolleys it runs while the reference is nearly at rest (`|v_rm| <
+/// speed`: the end of the decelerating zone and the dwells) and starts from zero with every move,
+/// whose friction has the other sign; the hoist's runs always (gravity does not change sign). It
+/// holds still while the voltage saturates in the direction it would grow (anti-windup).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IntegralAction {
+    /// `ω_I` over the position loop's natural frequency \[-\]; default 0.5 (`crane sweep
+    /// experiments/robust.toml`: 0.2 leaves a p99 final error of 0.6 mm).
+    pub ratio: f64,
+    /// Largest `|u_I|` as a share of the voltage limit \[-\]; default 0.25 (6 V on the rig: four
+    /// times its largest Coulomb friction).
+    pub share: f64,
+    /// Reference speed below which a trolley's integrator runs \[m/s\]; default 0.05.
+    pub speed: f64,
+}
+
+impl Default for IntegralAction {
+    fn default() -> Self {
+        IntegralAction { ratio: 0.5, share: 0.25, speed: 0.1 }
+    }
 }
 
 /// Swing damping where the paper has none: in a dwell and after the last move the reference
@@ -102,6 +142,11 @@ pub struct RestDamping {
     /// 0.1°, about one count of the rig's angle encoders: below it the estimate is mostly
     /// quantisation, and damping it only walks the trolley off its target.
     pub deadband: f64,
+    /// Where the damping may take the trolleys' reference, `[[x_min, x_max], [y_min, y_max]]`
+    /// \[m\]: near an end the correction brakes at `accel_limit` so that the reference stops
+    /// inside (a large swing damped next to an end stop would otherwise run the trolley into the
+    /// supervisor's margin); default unbounded.
+    pub bounds: [[f64; 2]; 2],
 }
 
 /// How far damping in the decelerating zone may take the reference off the source's path \[m\].
@@ -115,6 +160,7 @@ impl Default for RestDamping {
             accel_limit: 0.2,
             decelerating: false,
             deadband: 0.1f64.to_radians(),
+            bounds: [[f64::NEG_INFINITY, f64::INFINITY]; 2],
         }
     }
 }
@@ -135,6 +181,7 @@ impl Default for ControllerConfig {
             feedforward: true,
             swing_control: true,
             rest_damping: None,
+            integral: None,
         }
     }
 }
@@ -327,6 +374,8 @@ pub struct ControllerState {
     /// path a damping in the decelerating zone pulls the reference back to (kept only where that
     /// damping is on, [`RestDamping::decelerating`]).
     pub path: ReferenceModel,
+    /// `u_I` of [`IntegralAction`] per axis \[V\] (0 without it).
+    pub integral: [f64; 3],
 }
 
 /// The controller: gains and models (immutable), then state.
@@ -335,6 +384,8 @@ pub struct Controller {
     // parameters
     config: ControllerConfig,
     models: [AxisModel; 3],
+    /// `k1·ω_I·Ts` of [`IntegralAction`] per axis [V per m of error and sample] (0 without it).
+    integral_gain: [f64; 3],
     coef: Coefficients,
     // state
     state: ControllerState,
@@ -402,9 +453,11 @@ impl Controller {
             last_valid: [start[0], start[1], start[2], 0.0, 0.0],
             anchor: None,
             path: ReferenceModel::at_rest(start, config.ts),
+            integral: [0.0; 3],
         };
         Ok(Controller {
             coef: Coefficients::from_params(&config.params),
+            integral_gain: integral_gains(&config),
             config,
             models,
             state,
@@ -495,7 +548,16 @@ impl Controller {
                         c[i] *= (1.0 - libm::fabs(dev) / DECEL_DEVIATION).max(0.0);
                     }
                     let pull = -w * w * dev - 2.0 * w * (r[i][1] - target[i][1]);
-                    let a = (c[i] + pull).clamp(-d.accel_limit, d.accel_limit);
+                    let mut a = (c[i] + pull).clamp(-d.accel_limit, d.accel_limit);
+                    // Braking at the limit from here must stop the reference inside its bounds.
+                    let (x, v) = (r[i][0], r[i][1]);
+                    let stop = x + v * libm::fabs(v) / (2.0 * d.accel_limit) + v * cfg.ts;
+                    let [lo, hi] = d.bounds[i];
+                    if (stop >= hi && v > 0.0) || x >= hi {
+                        a = a.min(-d.accel_limit);
+                    } else if (stop <= lo && v < 0.0) || x <= lo {
+                        a = a.max(d.accel_limit);
+                    }
                     accel_corr[i] = if a.is_finite() { a } else { 0.0 };
                 }
             }
@@ -524,7 +586,7 @@ impl Controller {
             let m = &self.models[i];
             let k = cfg.gains[i].feedback;
             let xh = self.state.estimate[i];
-            feedback[i] = k[0] * (xrm[i][0] - xh[0]) + k[1] * (xrm[i][1] - xh[1]);
+            feedback[i] = k[0] * (xrm[i][0] - xh[0]) + k[1] * (xrm[i][1] - xh[1]) + self.state.integral[i];
             if cfg.feedforward {
                 // (27)–(28): Φ_ff·x_rm + Γ_ff·u_c + Λ_ff·f̂_d.
                 feedforward[i] = (1.0 - m.a1) / m.b1 * xrm[i][1] + m.ts / m.b1 * uc[i] + m.bd1 / m.b1 * fd[i];
@@ -532,6 +594,25 @@ impl Controller {
             unsaturated[i] = feedback[i] + feedforward[i];
             let lim = cfg.voltage_limit[i];
             volts[i] = if unsaturated[i].is_finite() { unsaturated[i].clamp(-lim, lim) } else { 0.0 };
+        }
+
+        if let Some(ia) = cfg.integral {
+            for i in 0..3 {
+                let lim = ia.share * cfg.voltage_limit[i];
+                let running = i == 2 || libm::fabs(xrm[i][1]) < ia.speed;
+                let e = xrm[i][0] - y[i];
+                let grow = self.integral_gain[i] * e;
+                let saturated = (volts[i] >= cfg.voltage_limit[i] && grow > 0.0)
+                    || (volts[i] <= -cfg.voltage_limit[i] && grow < 0.0);
+                let next = if !running {
+                    0.0
+                } else if saturated || rejected & (1 << i) != 0 {
+                    self.state.integral[i]
+                } else {
+                    (self.state.integral[i] + grow).clamp(-lim, lim)
+                };
+                self.state.integral[i] = if next.is_finite() { next } else { 0.0 };
+            }
         }
 
         // Observer (23), reference model (24)–(25), swing observer (29).
@@ -591,6 +672,27 @@ impl Controller {
     }
 }
 
+/// `k1·ω_I·Ts` per axis for [`IntegralAction`], 0 without it or where `k1 ≤ 0`.
+fn integral_gains(config: &ControllerConfig) -> [f64; 3] {
+    let Some(ia) = config.integral else { return [0.0; 3] };
+    let p = &config.params;
+    core::array::from_fn(|i| {
+        let a = [&p.x, &p.y, &p.l][i];
+        let k1 = config.gains[i].feedback[0];
+        let moving = a.effective_mass() + p.load_mass;
+        let w2 = k1 * a.force_per_volt() / moving;
+        // The loop's damping ratio with the load: a lightly damped loop (a hoist whose load
+        // outweighs its drum, designed for the drum) gets a slower integrator, or it hunts.
+        let zeta = (config.gains[i].feedback[1] * a.force_per_volt() + a.effective_damping())
+            / (2.0 * libm::sqrt(w2) * moving);
+        if w2 > 0.0 && w2.is_finite() && zeta > 0.0 {
+            k1 * ia.ratio * zeta.min(1.0) * libm::sqrt(w2) * config.ts
+        } else {
+            0.0
+        }
+    })
+}
+
 /// Valid measurement channels update `last_valid`; the others (non-finite, absurd, or flagged
 /// stale) keep the last valid value and are reported in the returned mask.
 pub(crate) fn sanitize(m: &Measurement, last_valid: &mut [f64; 5]) -> ([f64; 5], u8) {
@@ -628,6 +730,7 @@ impl ControlMethod for Controller {
             last_valid: [at[0], at[1], at[2], 0.0, 0.0],
             anchor: None,
             path: ReferenceModel::at_rest(at, self.config.ts),
+            integral: [0.0; 3],
         };
         self.last = Telemetry::default();
     }
@@ -693,9 +796,21 @@ const DISTURBANCE: [Signal; 3] = [
     Signal::new("fd_l", "N", "computed load disturbance f_d (12)-(15), Table 1 units"),
 ];
 const FEEDBACK: [Signal; 3] = [
-    Signal::new("u_fb_x", "V", "state feedback K(x_rm - x_hat) (22)"),
-    Signal::new("u_fb_y", "V", "state feedback K(x_rm - x_hat) (22)"),
-    Signal::new("u_fb_l", "V", "state feedback K(x_rm - x_hat) (22)"),
+    Signal::new(
+        "u_fb_x",
+        "V",
+        "state feedback K(x_rm - x_hat) (22), plus u_I where the method has integral action",
+    ),
+    Signal::new(
+        "u_fb_y",
+        "V",
+        "state feedback K(x_rm - x_hat) (22), plus u_I where the method has integral action",
+    ),
+    Signal::new(
+        "u_fb_l",
+        "V",
+        "state feedback K(x_rm - x_hat) (22), plus u_I where the method has integral action",
+    ),
 ];
 const FEEDFORWARD: [Signal; 3] = [
     Signal::new("u_ff_x", "V", "computed-torque feedforward (27)"),

@@ -122,6 +122,10 @@ pub struct AxisDrive {
     pub mass: f64,
     /// Static force on the axis in its positive direction (the load's weight on the hoist) \[N\].
     pub load: f64,
+    /// The load the controller believes in may be off: the static force lies anywhere in
+    /// `[load·spread[0], load·spread[1]]`, and the model takes the end that moves the axis least
+    /// (a heavier load lifts slower, a lighter one lowers slower) \[-\].
+    pub load_spread: [f64; 2],
     /// Force the axis can resist at rest: the larger Coulomb force times a safety factor \[N\].
     pub breakaway: f64,
     /// The load's weight `m·g` on a trolley axis, whose horizontal part `m·g·tan θ` the rope puts
@@ -129,6 +133,19 @@ pub struct AxisDrive {
     /// trolley), it is what holds a gantry's bridge back when its 5 t load swings.
     pub swing_weight: f64,
 }
+
+/// How much more Coulomb friction than believed an axis may have before the frozen check could
+/// mistake a trolley held by it for a frozen encoder \[-\]: the break-away force of the drive
+/// model is the believed friction times this (friction ×0.5–2 is the robustness sweep's range).
+pub const FRICTION_SPREAD: f64 = 2.5;
+
+/// The range of the load's true weight over the believed one that the frozen check allows for
+/// (`AxisDrive::load_spread`): up to two and a half times heavier (2 kg for the rig's 0.8 kg), which
+/// lifts slower than the model would; not lighter, which lowers slower: a hoist that stops
+/// lowering while its drive holds less than the believed weight is the one case a frozen hoist
+/// encoder shows in a stop (the reliability test's frozen l during a stop), and a lighter load
+/// (0.4 kg) raised no false fault in the robustness sweep.
+pub const LOAD_SPREAD: [f64; 2] = [1.0, 2.5];
 
 impl AxisDrive {
     /// The speed after one sample `ts` \[s\] from speed `v` \[m/s\] with `volts` held: the
@@ -139,7 +156,17 @@ impl AxisDrive {
         if self.damping <= 0.0 || self.mass <= 0.0 {
             return 0.0;
         }
-        let f = self.force_per_volt * volts + self.load + self.swing_weight * libm::tan(angle);
+        let drive = self.force_per_volt * volts + self.swing_weight * libm::tan(angle);
+        let (lo, hi) = (self.load * self.load_spread[0], self.load * self.load_spread[1]);
+        let (lo, hi) = (drive + lo.min(hi), drive + lo.max(hi));
+        // The force of the interval nearest zero: the least a healthy axis can be pushed.
+        let f = if lo > 0.0 {
+            lo
+        } else if hi < 0.0 {
+            hi
+        } else {
+            0.0
+        };
         if v == 0.0 && libm::fabs(f) <= self.breakaway {
             return 0.0;
         }
@@ -282,8 +309,8 @@ impl SupervisorConfig {
 
     /// The fallback and the drives of a crane: the hoist holds the load's weight,
     /// `u_l = −r_g·R_p·m·g / K_e` (from (9) and (14) at rest), the trolleys are off; an axis must
-    /// move when its drive force exceeds 1.5 times its Coulomb friction (a margin for friction
-    /// the controller does not know exactly).
+    /// move when its drive force exceeds [`FRICTION_SPREAD`] times its Coulomb friction (a margin
+    /// for friction the controller does not know exactly).
     pub fn with_crane(mut self, p: &CraneParams) -> Self {
         let l = &p.l;
         self.hold_volts =
@@ -296,8 +323,9 @@ impl SupervisorConfig {
                 damping: a.effective_damping(),
                 mass: a.effective_mass() + p.load_mass,
                 load: if i == 2 { weight } else { 0.0 },
+                load_spread: LOAD_SPREAD,
                 swing_weight: if i < 2 { weight } else { 0.0 },
-                breakaway: 1.5 * a.coulomb_pos_force().max(a.coulomb_neg_force()),
+                breakaway: FRICTION_SPREAD * a.coulomb_pos_force().max(a.coulomb_neg_force()),
             };
         }
         self

@@ -86,10 +86,11 @@ proptest! {
 
 /// What every method must do on an ordinary plan: no fault, no end stop, every move arriving,
 /// the trolley back within 2 mm of each target by the end of its 2 s dwell, within ±24 V.
-/// `damped`, `lqr` and `mpc` move the trolley at rest to drain the swing and pull it back; a
-/// large swing on a long rope (5° on 0.56 m: 50 mm of load travel, drained at a_max) outlasts a
-/// 2 s dwell. Their bound is 2 mm plus the load's horizontal swing amplitude at the arrival,
-/// `l·sin θ`.
+/// Every method but the paper's moves the trolley at rest to drain a swing and pulls it back (the
+/// shapers' rest damping too, where a move arrives swinging: zv arrives with 1.2° from a hoist-only
+/// move followed by a lift at 0.08 m of rope); a large swing on a long rope (5° on 0.56 m: 50 mm of
+/// load travel, drained at a_max) outlasts a 2 s dwell. Their bound is 2 mm plus the load's
+/// horizontal swing amplitude at the arrival, `l·sin θ`.
 fn check_method(text: &str, n: usize, method: &str) -> Result<(), TestCaseError> {
     let exp = match parse(text, "moves.toml", "moves") {
         Ok(e) => e,
@@ -103,13 +104,9 @@ fn check_method(text: &str, n: usize, method: &str) -> Result<(), TestCaseError>
     prop_assert!(r.fault.is_none(), "{method}\n{text}\nfault {:?}", r.fault);
     prop_assert_eq!(r.metrics.end_stops, 0, "{}\n{}", method, text);
     prop_assert_eq!(r.metrics.moves_completed, n, "{}\n{}", method, text);
-    let bound = if matches!(method, "damped" | "lqr" | "mpc") {
-        let crane_sim::Drive::ClosedLoop(plan) = &exp.drive else { unreachable!() };
-        let rope = plan.moves().iter().flat_map(|m| [m.rope_lift, m.rope_end]).fold(0.0, f64::max);
-        2e-3 + rope * r.metrics.arrival_swing_deg.unwrap_or(0.0).to_radians().sin()
-    } else {
-        2e-3
-    };
+    let crane_sim::Drive::ClosedLoop(plan) = &exp.drive else { unreachable!() };
+    let rope = plan.moves().iter().flat_map(|m| [m.rope_lift, m.rope_end]).fold(0.0, f64::max);
+    let bound = 2e-3 + rope * r.metrics.arrival_swing_deg.unwrap_or(0.0).to_radians().sin();
     for (i, m) in r.moves.iter().enumerate() {
         let e = m.settled_error.unwrap_or([f64::NAN; 3]);
         prop_assert!(

@@ -266,3 +266,49 @@ fn the_lab_rig_keeps_its_supervisor_thresholds() {
     assert!((g.frozen_distance - 0.003).abs() < 1e-12);
     assert!(g.frozen_time[0] >= 0.1 - 1e-12 && g.frozen_time[1] > 3.0, "{:?}", g.frozen_time);
 }
+
+/// The fast round trip on a simulated crane the controller was not told about.
+fn mismatch(plant: &str, method: &str) -> crane_sim::Metrics {
+    let text = format!(
+        "{plant}\n[controller]\nmethod = \"{method}\"\n[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n"
+    );
+    let r = run(&parse(&text, "m.toml", "m").unwrap()).unwrap();
+    assert!(r.fault.is_none(), "{method} on {plant}: {:?}", r.fault);
+    r.metrics
+}
+
+fn worst(m: &crane_sim::Metrics) -> f64 {
+    let e = m.final_error_mm;
+    e.x.abs().max(e.y.abs()).max(e.l.abs())
+}
+
+#[test]
+fn a_two_kilogram_load_believed_to_weigh_0_8_reaches_the_target_accuracy() {
+    // The paper's loop leaves the hoist Δm·g/(k1·F_u) = 11.8 N / 30.6 kN/m = 0.38 mm short, plus
+    // friction; integral action (the recommended zvd) takes it out.
+    let plant = "[plant]\nload_mass = 2.0";
+    let paper = mismatch(plant, "III");
+    let zvd = mismatch(plant, "zvd");
+    assert!(paper.final_error_mm.l.abs() > 0.3, "III: {:?}", paper.final_error_mm);
+    assert!(worst(&zvd) <= 0.3, "zvd: {:?}", zvd.final_error_mm);
+}
+
+#[test]
+fn twice_the_friction_and_more_damping_than_believed_cost_no_accuracy() {
+    // Coulomb friction ×2 on every axis and viscous damping ×1.3: the paper's loop stops where
+    // friction holds it, millimetres off; the integral of the measured error does not.
+    let p = crane_model::CraneParams::default();
+    let mut plant = String::from("[plant]");
+    for (name, a) in [("x", p.x), ("y", p.y), ("l", p.l)] {
+        plant += &format!(
+            "\n[plant.{name}]\ncoulomb_pos = {}\ncoulomb_neg = {}\ndamping = {}",
+            2.0 * a.coulomb_pos,
+            2.0 * a.coulomb_neg,
+            1.3 * a.damping
+        );
+    }
+    let paper = mismatch(&plant, "III");
+    let zvd = mismatch(&plant, "zvd");
+    assert!(worst(&paper) > 1.0, "III: {:?}", paper.final_error_mm);
+    assert!(worst(&zvd) <= 0.3, "zvd: {:?}", zvd.final_error_mm);
+}

@@ -43,7 +43,21 @@ pub fn rest_damping(exp: &Experiment, plan: &Plan) -> RestDamping {
         plan.moves().iter().flat_map(|m| [m.rope_start, m.rope_lift, m.rope_end]).fold(0.0, f64::max);
     let pendulum = (exp.controller.params.gravity / longest.max(1e-3)).sqrt();
     let d = RestDamping::default();
-    RestDamping { accel_limit: exp.limits.a_max, restore: d.restore.min(0.3 * pendulum), ..d }
+    RestDamping {
+        accel_limit: exp.limits.a_max,
+        restore: d.restore.min(0.3 * pendulum),
+        bounds: bounds(exp, plan),
+        ..d
+    }
+}
+
+/// Where damping at rest may take the trolleys' reference, `[[x_min, x_max], [y_min, y_max]]`:
+/// the plan's workspace (the crane's less the supervisor's margin) less the margin once more, the
+/// room the trolley needs to follow its reference and stay out of the supervisor's band.
+pub fn bounds(exp: &Experiment, plan: &Plan) -> [[f64; 2]; 2] {
+    let w = plan.workspace();
+    let m = exp.supervisor.margin;
+    [[w.x.min + m, w.x.max - m], [w.y.min + m, w.y.max - m]]
 }
 
 /// The paper's planner (section 5): LSPB references with the decelerating-zone re-plan.

@@ -3,7 +3,7 @@
 //! paper's loop (feedback, observer and the feedforward (27), no load-swing control (39)), with
 //! swing damping in the dwells and at rest.
 
-use crane_control::controller::RestDamping;
+use crane_control::controller::{IntegralAction, RestDamping};
 use crane_control::planner::Plan;
 use crane_control::shaper::{ShapedPlanner, Shaper, ShaperKind};
 use crane_control::{Controller, ControllerConfig, ControllerError};
@@ -15,8 +15,13 @@ fn build(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> 
     // The default pull (1.5 rad/s) even on a slow pendulum: the shapers leave almost no swing,
     // and a weaker pull lets the damping of a coarse angle encoder's noise walk the trolley off
     // its target (39 mm in a dwell on experiments/gantry.toml at 0.3 rad/s).
-    let rest_damping = Some(RestDamping { accel_limit: exp.limits.a_max, ..RestDamping::default() });
-    let cfg = ControllerConfig { rest_damping, ..exp.controller.with_switches(true, false) };
+    let rest_damping = Some(RestDamping {
+        accel_limit: exp.limits.a_max,
+        bounds: super::bounds(exp, plan),
+        ..RestDamping::default()
+    });
+    let integral = Some(IntegralAction::default());
+    let cfg = ControllerConfig { rest_damping, integral, ..exp.controller.with_switches(true, false) };
     Ok(Box::new(Controller::new(cfg, plan.start())?))
 }
 
