@@ -77,6 +77,14 @@ def main(root):
             if len(c[axis]["feedback"]) != 2 or len(c[axis]["observer"]) != 2:
                 fail(p, f"controller.{axis} has no feedback and observer pair")
         print(f"ok {p}: [controller] gains for x, y, l")
+    for p in sorted(root.rglob("crane.toml")):
+        import tomllib
+
+        c = tomllib.loads(p.read_text())["crane"]
+        keys = {"inertia", "damping", "gear_ratio", "pulley_radius", "voltage_gain", "coulomb_pos", "coulomb_neg"}
+        if not c.get("load_mass", 0) > 0 or any(set(c[a]) != keys for a in ["x", "y", "l"]):
+            fail(p, f"not an identified [crane] section: {c}")
+        print(f"ok {p}: load_mass {c['load_mass']:.3f} kg, x inertia {c['x']['inertia']:.3e}")
     for p in sorted(root.rglob("runs.csv")):
         runs = pd.read_csv(p)
         if not isinstance(runs.index, pd.RangeIndex) or any(str(c).startswith("Unnamed") for c in runs.columns):

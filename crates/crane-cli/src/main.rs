@@ -5,6 +5,7 @@
 //! outputs written, but the crane did not complete the plan (a fault stop, an end stop); 1
 //! anything else. A closed standard output (`crane ... | head`) ends the command quietly.
 
+mod identify;
 mod outdir;
 mod plots;
 mod report;
@@ -94,6 +95,8 @@ enum Command {
         #[arg(long, value_name = "INDEX")]
         replay: Option<u64>,
     },
+    /// Fit the axis model (7)-(9) with Coulomb friction (15) to a measured log; writes a `[crane]` fragment.
+    Identify(identify::Args),
     /// Validate an experiment: design checks (spectral radii, swing-gain condition) and planned moves.
     Check {
         /// Experiment file (TOML).
@@ -106,19 +109,13 @@ enum Command {
         file: PathBuf,
         /// Two real poles of A-BK for every axis [rad/s, negative], e.g. --poles=-8,-8 [default: the
         /// bandwidth rule of `crane_sim::design`].
-        #[arg(
-            long,
-            value_delimiter = ',',
-            num_args = 2,
-            allow_negative_numbers = true,
-            conflicts_with = "lqr"
-        )]
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true, conflicts_with = "lqr")]
         poles: Option<Vec<f64>>,
         /// LQR weights instead of poles: position [1/m^2], velocity [1/(m/s)^2], command [1/unit^2].
-        #[arg(long, value_delimiter = ',', num_args = 3)]
+        #[arg(long, value_delimiter = ',')]
         lqr: Option<Vec<f64>>,
         /// Two real poles of A-LC [rad/s, negative] [default: 2.5 times the feedback's].
-        #[arg(long, value_delimiter = ',', num_args = 2, allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         observer_poles: Option<Vec<f64>>,
         /// Damping ratio the swing gain (39) gives the pendulum [default: 0.07, Table 3's on the lab rig].
         #[arg(long, default_value_t = 0.07)]
@@ -198,6 +195,7 @@ fn main() -> ExitCode {
             load(&file).and_then(|e| compare(&e, &methods, out, json))
         }
         Some(Command::Check { file }) => load(&file).and_then(|e| check(&e)),
+        Some(Command::Identify(args)) => identify::run(args),
         Some(Command::Design { file, poles, lqr, observer_poles, swing_damping, out }) => {
             design(&file, poles, lqr, observer_poles, swing_damping, out)
         }
@@ -416,6 +414,11 @@ fn design(
     let bad = |what: &str, v: &[f64]| {
         Failure::BadInput(format!("--{what} {v:?}: every value must be finite and negative [rad/s]"))
     };
+    for (what, v, n) in [("poles", &poles, 2), ("observer-poles", &observer, 2), ("lqr", &lqr, 3)] {
+        if let Some(v) = v.as_deref().filter(|v| v.len() != n) {
+            return Err(Failure::BadInput(format!("--{what} {v:?}: give {n} comma-separated numbers")));
+        }
+    }
     if let Some(p) = poles.as_deref().filter(|p| p.iter().any(|v| !(v.is_finite() && *v < 0.0))) {
         return Err(bad("poles", p));
     }

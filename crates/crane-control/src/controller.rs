@@ -32,7 +32,7 @@ use crane_model::dynamics::Coefficients;
 use crane_model::{CraneParams, ParamError};
 
 use crate::design::{swing_observer_radius, AxisCheck};
-use crate::disturbance::{disturbance, DisturbanceInput};
+use crate::disturbance::{coulomb, disturbance, DisturbanceInput};
 use crate::measurement::Measurement;
 use crate::method::ControlMethod;
 use crate::model::AxisModel;
@@ -75,6 +75,59 @@ pub struct ControllerConfig {
     /// Integral action on the measured position error (beyond the paper). `None`: the paper's
     /// loop, which friction holds within about 1.3 mm of its reference.
     pub integral: Option<IntegralAction>,
+    /// Online estimate of the load's mass from the hoist, used in `f̂_d` (12)–(14) once known
+    /// (beyond the paper). `None`: the paper's `m` of Table 1 throughout.
+    pub mass_estimate: Option<MassEstimate>,
+}
+
+/// The load's mass from the hoist while it hoists, in place of the believed
+/// `m` in the disturbance (12)–(14) once the hoist has both lifted and lowered.
+///
+/// While the hoist moves, its equation (9) with (14) leaves the load as what the drive holds
+/// beyond the model: `r = F_u·u − B·l̇ − f_c(l̇) − M·l̈ = −m·(g − l̈)` (small angles), so each
+/// sample gives `m = −r/(g − l̈)`, with `l̇` and `l̈` the reference's (the hoist follows it within
+/// a tenth of a millimetre; the observer's `l̇` is no use here: (23) absorbs the very force that is
+/// sought into a bias of its velocity through the hoist's large `B`), counted once
+/// the reference acceleration has held for `settle` samples (the hoist follows a change of it
+/// within the loop's time constant). Coulomb friction and a damping other than
+/// Table 1's bias the lifting samples one way and the lowering ones the other; their mean,
+/// `m̂ = (m̄_up + m̄_down)/2`, cancels both to first order. A load lighter or heavier than
+/// believed then no longer pulls the trolleys by `(m − m̂)·g·θ` through the swing terms of (12)–(13),
+/// nor needs the hoist's integrator to hold it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MassEstimate {
+    /// Smallest hoisting speed of a sample that counts \[m/s\]; default 0.03.
+    pub min_speed: f64,
+    /// Samples the reference hoisting acceleration must have held before a sample counts \[-\];
+    /// default 10 (0.1 s).
+    pub settle: u32,
+    /// Samples each way before the estimate is used \[-\]; default 20.
+    pub samples: u32,
+    /// The estimate is kept within `[range[0]·m, range[1]·m]` of the believed mass \[-\];
+    /// default `[0.25, 4]`.
+    pub range: [f64; 2],
+}
+
+impl Default for MassEstimate {
+    fn default() -> Self {
+        MassEstimate { min_speed: 0.03, settle: 10, samples: 20, range: [0.25, 4.0] }
+    }
+}
+
+/// The running sums of [`MassEstimate`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MassState {
+    /// `Σ m` of the lifting and the lowering samples \[kg\].
+    pub sum: [f64; 2],
+    /// Their counts.
+    pub count: [u32; 2],
+    /// The hoist's applied voltage, reference acceleration and reference speed of the last
+    /// sample [V, m/s², m/s].
+    pub last: [f64; 3],
+    /// Samples the reference hoisting acceleration has held.
+    pub held: u32,
+    /// `m̂` once both ways have their samples \[kg\].
+    pub estimate: Option<f64>,
 }
 
 /// Integral action on the measured error `e = x_rm − y` of each axis, added to the feedback of
@@ -104,7 +157,7 @@ pub struct IntegralAction {
     /// Largest `|u_I|` as a share of the voltage limit \[-\]; default 0.25 (6 V on the rig: four
     /// times its largest Coulomb friction).
     pub share: f64,
-    /// Reference speed below which a trolley's integrator runs \[m/s\]; default 0.05.
+    /// Reference speed below which an axis' integrator runs \[m/s\]; default 0.1.
     pub speed: f64,
 }
 
@@ -182,6 +235,7 @@ impl Default for ControllerConfig {
             swing_control: true,
             rest_damping: None,
             integral: None,
+            mass_estimate: None,
         }
     }
 }
@@ -376,6 +430,8 @@ pub struct ControllerState {
     pub path: ReferenceModel,
     /// `u_I` of [`IntegralAction`] per axis \[V\] (0 without it).
     pub integral: [f64; 3],
+    /// [`MassEstimate`]'s sums and estimate.
+    pub mass: MassState,
 }
 
 /// The controller: gains and models (immutable), then state.
@@ -454,6 +510,7 @@ impl Controller {
             anchor: None,
             path: ReferenceModel::at_rest(start, config.ts),
             integral: [0.0; 3],
+            mass: MassState::default(),
         };
         Ok(Controller {
             coef: Coefficients::from_params(&config.params),
@@ -499,6 +556,9 @@ impl Controller {
     /// One sample, the signals kept in [`Controller::telemetry`] only.
     fn advance(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> [f64; 3] {
         let (y, rejected) = sanitize(measurement, &mut self.state.last_valid);
+        if let Some(me) = self.config.mass_estimate {
+            self.estimate_mass(&me, rejected);
+        }
         if let Some(reset) = command.reset {
             self.state.reference.reset(reset);
             if self.tracks_path() {
@@ -567,8 +627,12 @@ impl Controller {
         let uc = [accel_ref[0] + accel_corr[0], accel_ref[1] + accel_corr[1], accel_ref[2]];
 
         let xrm = self.state.reference.state();
+        let coef = match self.state.mass.estimate {
+            Some(m) => Coefficients { load_mass: m, ..self.coef },
+            None => self.coef,
+        };
         let fd = disturbance(
-            &self.coef,
+            &coef,
             &DisturbanceInput {
                 accel: uc,
                 velocity: [xrm[0][1], xrm[1][1], xrm[2][1]],
@@ -596,10 +660,13 @@ impl Controller {
             volts[i] = if unsaturated[i].is_finite() { unsaturated[i].clamp(-lim, lim) } else { 0.0 };
         }
 
+        let held = &mut self.state.mass.held;
+        *held = if libm::fabs(uc[2] - self.state.mass.last[1]) < 1e-9 { held.saturating_add(1) } else { 0 };
+        self.state.mass.last = [volts[2], uc[2], xrm[2][1]];
         if let Some(ia) = cfg.integral {
             for i in 0..3 {
                 let lim = ia.share * cfg.voltage_limit[i];
-                let running = i == 2 || libm::fabs(xrm[i][1]) < ia.speed;
+                let running = libm::fabs(xrm[i][1]) < ia.speed;
                 let e = xrm[i][0] - y[i];
                 let grow = self.integral_gain[i] * e;
                 let saturated = (volts[i] >= cfg.voltage_limit[i] && grow > 0.0)
@@ -658,6 +725,35 @@ impl Controller {
             rejected,
         };
         volts
+    }
+
+    /// One sample of [`MassEstimate`]: the hoist's last voltage against its model at the
+    /// observer's speed, counted when the hoist moves steadily and its encoder is trusted.
+    fn estimate_mass(&mut self, me: &MassEstimate, rejected: u8) {
+        let c = &self.coef;
+        let [u, a, v] = self.state.mass.last;
+        if rejected & (1 << 2) != 0 || libm::fabs(v) < me.min_speed || self.state.mass.held < me.settle {
+            return;
+        }
+        let r = c.force_per_volt[2] * u - c.damping[2] * v - coulomb(c, 2, v) - c.mass[2] * a;
+        let m = -r / (c.gravity - a);
+        if !m.is_finite() {
+            return;
+        }
+        let way = if v < 0.0 { 0 } else { 1 };
+        let st = &mut self.state.mass;
+        st.sum[way] += m;
+        st.count[way] = st.count[way].saturating_add(1);
+        if st.count.iter().all(|&n| n >= me.samples) {
+            let mean = 0.5 * (st.sum[0] / st.count[0] as f64 + st.sum[1] / st.count[1] as f64);
+            let believed = c.load_mass;
+            st.estimate = Some(mean.clamp(me.range[0] * believed, me.range[1] * believed));
+        }
+    }
+
+    /// The load mass in use for `f̂_d` \[kg\]: [`MassEstimate`]'s once known, else the believed.
+    pub fn load_mass(&self) -> f64 {
+        self.state.mass.estimate.unwrap_or(self.coef.load_mass)
     }
 
     /// Whether the source's uncorrected path is kept: only for damping in the decelerating zone,
@@ -731,6 +827,7 @@ impl ControlMethod for Controller {
             anchor: None,
             path: ReferenceModel::at_rest(at, self.config.ts),
             integral: [0.0; 3],
+            mass: self.state.mass,
         };
         self.last = Telemetry::default();
     }
@@ -738,9 +835,15 @@ impl ControlMethod for Controller {
 
 impl Signals for Controller {
     fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
-        self.last.visit(f)
+        self.last.visit(f);
+        if self.config.mass_estimate.is_some() {
+            f(&LOAD_MASS, Value::Real(self.load_mass()));
+        }
     }
 }
+
+const LOAD_MASS: Signal =
+    Signal::new("load_mass_est", "kg", "load mass in use for f_d: the hoist's online estimate once known");
 
 const REFERENCE: [[Signal; 3]; 2] = [
     [

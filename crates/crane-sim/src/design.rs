@@ -232,7 +232,7 @@ pub fn describe(d: &Design, units: [&str; 3]) -> String {
         let db = |g: f64| 20.0 * g.log10();
         let _ = writeln!(
             s,
-            "  {:<4}  {:>8.2} {:>8.2}     {:>8.2} {:>8.2}     {:>9.4} {:>9.4} {:>12.4}  x{:.3}..x{:.1} ({:+.1}/{:+.1} dB)",
+            "  {:<4}  {:>8.2} {:>8.2}     {:>8.2} {:>8.2}     {:>9.4} {:>9.4} {:>12.4}  {}..x{:.1} ({}/{:+.1} dB)",
             axis.name(),
             fb[0],
             fb[1],
@@ -241,9 +241,9 @@ pub fn describe(d: &Design, units: [&str; 3]) -> String {
             a.tracking,
             a.estimation,
             a.controller_error,
-            lo,
+            if lo <= 1.001e-3 { "<x0.001".to_string() } else { format!("x{lo:.3}") },
             hi,
-            db(lo),
+            if lo <= 1.001e-3 { "<-60".to_string() } else { format!("{:+.1}", db(lo)) },
             db(hi)
         );
         let g = c.gains[i];

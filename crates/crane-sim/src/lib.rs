@@ -24,6 +24,7 @@ pub mod events;
 pub(crate) mod exact;
 pub mod experiment;
 pub mod faults;
+pub mod identify;
 pub mod io;
 pub mod methods;
 pub mod metrics;

@@ -2,7 +2,7 @@
 //! computed-torque feedforward (27), III with feedforward and load-swing control (39); and
 //! `damped`, III with swing damping in the dwells and at rest.
 
-use crane_control::controller::{IntegralAction, RestDamping};
+use crane_control::controller::{IntegralAction, MassEstimate, RestDamping};
 use crane_control::planner::Plan;
 use crane_control::{check_swing_gain, Controller, ControllerConfig, ControllerError};
 
@@ -20,7 +20,13 @@ fn build(
         rest_damping.then(|| RestDamping { decelerating: true, ..super::rest_damping(exp, plan) });
     // The methods beyond the paper (here `damped`) add integral action; I, II, III stay the paper's.
     let integral = rest_damping.map(|_| IntegralAction::default());
-    let cfg = ControllerConfig { rest_damping, integral, ..exp.controller.with_switches(feedforward, swing) };
+    let mass_estimate = rest_damping.map(|_| MassEstimate::default());
+    let cfg = ControllerConfig {
+        rest_damping,
+        integral,
+        mass_estimate,
+        ..exp.controller.with_switches(feedforward, swing)
+    };
     check_swing_gain(&cfg, plan.max_hoist_speed())?;
     Ok(Box::new(Controller::new(cfg, plan.start())?))
 }

@@ -3,7 +3,7 @@
 //! paper's loop (feedback, observer and the feedforward (27), no load-swing control (39)), with
 //! swing damping in the dwells and at rest.
 
-use crane_control::controller::{IntegralAction, RestDamping};
+use crane_control::controller::{IntegralAction, MassEstimate, RestDamping};
 use crane_control::planner::Plan;
 use crane_control::shaper::{ShapedPlanner, Shaper, ShaperKind};
 use crane_control::{Controller, ControllerConfig, ControllerError};
@@ -21,7 +21,13 @@ fn build(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> 
         ..RestDamping::default()
     });
     let integral = Some(IntegralAction::default());
-    let cfg = ControllerConfig { rest_damping, integral, ..exp.controller.with_switches(true, false) };
+    let mass_estimate = Some(MassEstimate::default());
+    let cfg = ControllerConfig {
+        rest_damping,
+        integral,
+        mass_estimate,
+        ..exp.controller.with_switches(true, false)
+    };
     Ok(Box::new(Controller::new(cfg, plan.start())?))
 }
 
