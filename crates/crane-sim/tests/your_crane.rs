@@ -312,3 +312,26 @@ fn twice_the_friction_and_more_damping_than_believed_cost_no_accuracy() {
     assert!(worst(&paper) > 1.0, "III: {:?}", paper.final_error_mm);
     assert!(worst(&zvd) <= 0.3, "zvd: {:?}", zvd.final_error_mm);
 }
+
+#[test]
+fn the_hoist_weighs_a_load_it_was_not_told_of() {
+    // After a lift and a lowering the estimate replaces the believed 0.8 kg; within 3 % of the
+    // true mass, lighter and heavier, with the hoist's friction and damping off by 1.5 and 0.8.
+    for m in [0.4, 2.0] {
+        let p = crane_model::CraneParams::default().l;
+        let text = format!(
+            "[plant]\nload_mass = {m}\n[plant.l]\ncoulomb_pos = {}\ncoulomb_neg = {}\ndamping = {}\n\
+             [controller]\nmethod = \"zvd\"\n[trajectory]\npreset = \"fast\"\nrepetitions = 1\n",
+            1.5 * p.coulomb_pos,
+            1.5 * p.coulomb_neg,
+            0.8 * p.damping
+        );
+        let r = run(&parse(&text, "m.toml", "m").unwrap()).unwrap();
+        assert!(r.fault.is_none(), "{m} kg: {:?}", r.fault);
+        let est = r.log.real("load_mass_est").unwrap();
+        // Believed until the hoist has gone both ways.
+        assert_eq!(est[0], 0.8);
+        let last = *est.last().unwrap();
+        assert!((last - m).abs() <= 0.03 * m, "{m} kg estimated {last}");
+    }
+}
