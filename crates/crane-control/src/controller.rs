@@ -815,6 +815,9 @@ impl ControlMethod for Controller {
     fn step(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> [f64; 3] {
         self.advance(measurement, command)
     }
+    fn load_mass_estimate(&self) -> Option<f64> {
+        self.state.mass.estimate
+    }
     fn reference(&self) -> Reference {
         Controller::reference(self)
     }

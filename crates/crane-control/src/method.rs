@@ -26,6 +26,11 @@ pub trait ControlMethod: Signals {
     fn reference(&self) -> Reference;
     /// Restarts at rest at `at = [x, y, l]` \[m\]: estimates and reference there, swing zero.
     fn reset(&mut self, at: [f64; 3]);
+    /// The load's mass as the method has estimated it online \[kg\], `None` when it has not (the
+    /// supervisor's model of the hoist then keeps the believed one).
+    fn load_mass_estimate(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// What one step of a control stack produced.

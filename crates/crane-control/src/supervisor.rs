@@ -134,18 +134,22 @@ pub struct AxisDrive {
     pub swing_weight: f64,
 }
 
-/// How much more Coulomb friction than believed an axis may have before the frozen check could
-/// mistake a trolley held by it for a frozen encoder \[-\]: the break-away force of the drive
-/// model is the believed friction times this (friction ×0.5–2 is the robustness sweep's range).
-pub const FRICTION_SPREAD: f64 = 2.5;
+/// How much more Coulomb friction than believed a trolley may have before the frozen check could
+/// mistake it, held by that friction, for a frozen encoder \[-\]: the drive model's break-away
+/// force is the believed friction times this. 1.5: a wider allowance hides a frozen encoder
+/// behind which the controller creeps the trolley on at 14 mm/s (the reliability test's frozen
+/// `y` after a dead hoist motor, found at 2.5), and friction twice the believed on every axis
+/// does raise a false frozen fault (the per-axis ×0.5–2 of `experiments/robust.toml` raised none
+/// in 1000 runs).
+pub const FRICTION_SPREAD: f64 = 1.5;
 
 /// The range of the load's true weight over the believed one that the frozen check allows for
-/// (`AxisDrive::load_spread`): up to two and a half times heavier (2 kg for the rig's 0.8 kg), which
-/// lifts slower than the model would; not lighter, which lowers slower: a hoist that stops
-/// lowering while its drive holds less than the believed weight is the one case a frozen hoist
-/// encoder shows in a stop (the reliability test's frozen l during a stop), and a lighter load
-/// (0.4 kg) raised no false fault in the robustness sweep.
-pub const LOAD_SPREAD: [f64; 2] = [1.0, 2.5];
+/// (`AxisDrive::load_spread`): none. A heavier load lifts slower than the model, a lighter one
+/// lowers slower, but allowing for either hides a frozen hoist encoder that lets the controller
+/// creep the load up or down unseen (6–8 mm/s in the reliability test's frozen `l` during a stop).
+/// Instead the check's travel is at least the frozen distance (2 mm), and once the method has
+/// weighed the load ([`ControlMethod::load_mass_estimate`]) the model carries that.
+pub const LOAD_SPREAD: [f64; 2] = [1.0, 1.0];
 
 impl AxisDrive {
     /// The speed after one sample `ts` \[s\] from speed `v` \[m/s\] with `volts` held: the
@@ -393,6 +397,8 @@ struct State {
     /// changed [m].
     model_speed: [f64; 3],
     expected_travel: [f64; 3],
+    /// The load's weight as the method has estimated it \[N\], once it has.
+    method_load: Option<f64>,
     /// Samples all closed-loop axes and all references have been at rest.
     at_rest: u32,
     /// The reference source ran this sample (its signals are current).
@@ -459,6 +465,7 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 last_volts: [0.0; 3],
                 model_speed: [0.0; 3],
                 expected_travel: [0.0; 3],
+                method_load: None,
                 at_rest: 0,
                 source_ran: false,
             },
@@ -590,9 +597,14 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         // drive's first-order response to it over the samples in which the reading did not
         // change, and compare with the encoder's resolution.
         for i in 0..3 {
-            let d = c.drive[i];
+            let mut d = c.drive[i];
             if d.force_per_volt <= 0.0 || !self.trusted(i) || m.stale & (1 << i) != 0 {
                 continue;
+            }
+            if i == 2 {
+                if let Some(load) = self.state.method_load {
+                    d.load = load;
+                }
             }
             let angle = if i < 2 && self.trusted(3 + i) { self.state.previous[3 + i] } else { 0.0 };
             let v = &mut self.state.model_speed[i];
@@ -604,7 +616,12 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
             // Net travel: a voltage that changes sign from sample to sample (a law acting on a
             // swing or on friction at rest) moves a healthy axis back and forth within a count.
             self.state.expected_travel[i] += *v * ts;
-            if libm::fabs(self.state.expected_travel[i]) >= c.frozen_counts * c.resolution[i] {
+            // At least the frozen distance: more friction than believed holds a trolley at a
+            // move's start longer than modelled, and a load heavier than believed starts a lift
+            // and holds at its end later (a 2 kg load under a controller told 0.8 kg: 0.4 to
+            // 1 mm of modelled travel, 20 to 50 of the hoist's counts).
+            let travel = (c.frozen_counts * c.resolution[i]).max(c.frozen_distance);
+            if libm::fabs(self.state.expected_travel[i]) >= travel {
                 self.latch(FaultKind::Frozen, i, self.state.expected_travel[i]);
             }
         }
@@ -673,6 +690,12 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         let distrusted_before = self.state.distrusted;
         self.check_measurement(measurement, ts);
         let reference = self.method.reference();
+        // The hoist carries the load the method has weighed, once it has.
+        self.state.method_load = self
+            .method
+            .load_mass_estimate()
+            .filter(|m| m.is_finite() && *m > 0.0)
+            .map(|m| m * self.config.gravity);
         self.check_frozen(measurement, &reference, ts);
         let mut m = *measurement;
         let mut progress = Default::default();

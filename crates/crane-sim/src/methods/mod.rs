@@ -110,6 +110,9 @@ impl ControlMethod for BoxedMethod {
     fn reset(&mut self, at: [f64; 3]) {
         (**self).reset(at)
     }
+    fn load_mass_estimate(&self) -> Option<f64> {
+        (**self).load_mass_estimate()
+    }
 }
 
 impl crane_control::Signals for BoxedMethod {
