@@ -201,15 +201,7 @@ fn panel(
         .y_label_area_size(70)
         .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
         .map_err(|x| e(&x))?;
-    chart
-        .configure_mesh()
-        .x_desc("t [s]")
-        .y_desc("velocity [mm/s]")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 15))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|x| e(&x))?;
+    crate::plots::mesh(&mut chart, "t [s]", "velocity [mm/s]").map_err(|x| e(&x))?;
     let mut series = vec![(measured, MEASURED, "measured (encoder)", 2), (fitted, FITTED, "fitted model", 1)];
     if !error.is_empty() {
         series.push((error, ERROR, "measured − fitted", 1));

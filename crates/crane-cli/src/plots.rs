@@ -173,15 +173,7 @@ fn draw(
             .y_label_area_size(75)
             .build_cartesian_2d(t0..t1, y0..y1)
             .map_err(|x| e(&x))?;
-        chart
-            .configure_mesh()
-            .x_desc("t [s]")
-            .y_desc(p.y_label)
-            .label_style(("sans-serif", 14))
-            .axis_desc_style(("sans-serif", 15))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(|x| e(&x))?;
+        mesh(&mut chart, "t [s]", p.y_label).map_err(|x| e(&x))?;
         for (i, c) in p.curves.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             let style = ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: 1 };
@@ -200,6 +192,26 @@ fn draw(
     }
     root.present().map_err(|x| e(&x))?;
     Ok(())
+}
+
+/// The grid and axis labels of a panel: one style for every figure.
+pub(crate) fn mesh<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 15))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
 }
 
 /// The legend of a panel's curves, top right on a light box: one style for every figure.
@@ -483,15 +495,7 @@ fn draw_histogram(
         .y_label_area_size(70)
         .build_cartesian_2d(lo..hi, 0.0..top)
         .map_err(|x| e(&x))?;
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc("runs")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 15))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|x| e(&x))?;
+    mesh(&mut chart, x_label, "runs").map_err(|x| e(&x))?;
     let fill = COLORS[0].filled();
     chart
         .draw_series(counts.iter().enumerate().map(|(i, c)| {

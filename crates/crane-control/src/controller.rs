@@ -141,14 +141,17 @@ pub struct MassState {
 /// Table 3, 6 rad/s on `experiments/gantry.toml`), so the integrator stays below the loop on any
 /// crane; `ratio` is scaled down by the loop's damping ratio with the load,
 /// `ζ = (k2·F_u + B)/(2·ω_n·(M + m))`, where that is below 1 (0.37 on the gantry's hoist, whose
-/// 5 t load outweighs the 800 kg its gains were designed for; the integrator hunts otherwise). It removes what the model does not know at rest: Coulomb friction other than (15)'s, a
-/// load heavier or lighter than believed (on the hoist, `Δm·g`), viscous damping other than
-/// Table 1's (which leaves the trolley lagging when friction catches it), a constant wind. It acts
-/// on the measurement, not on the estimate `x̂`, because the observer (23) is biased by the same
-/// unknown force. On the trolleys it runs while the reference is nearly at rest (`|v_rm| <
-/// speed`: the end of the decelerating zone and the dwells) and starts from zero with every move,
-/// whose friction has the other sign; the hoist's runs always (gravity does not change sign). It
-/// holds still while the voltage saturates in the direction it would grow (anti-windup).
+/// 5 t load outweighs the 800 kg its gains were designed for; the integrator hunts otherwise).
+///
+/// It removes what the model does not know at rest: Coulomb friction other than (15)'s, viscous
+/// damping other than Table 1's (which leaves the trolley lagging when friction catches it), a
+/// constant wind. It acts on the measurement, not on the estimate `x̂`, because the observer (23)
+/// is biased by the same unknown force. It runs while the axis' reference is nearly at rest
+/// (`|v_rm| < speed`: the end of the decelerating zone and the dwells) and starts from zero with
+/// every move, whose friction has the other sign; a load other than believed is
+/// [`MassEstimate`]'s (a hoist integrator that kept what static friction left it at rest held a
+/// 5 t load up for 0.1 s when it had to lower). It holds still while the voltage saturates in the
+/// direction it would grow (anti-windup).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IntegralAction {
     /// `ω_I` over the position loop's natural frequency \[-\]; default 0.5 (`crane sweep
@@ -728,7 +731,8 @@ impl Controller {
     }
 
     /// One sample of [`MassEstimate`]: the hoist's last voltage against its model at the
-    /// observer's speed, counted when the hoist moves steadily and its encoder is trusted.
+    /// reference's speed and acceleration, counted when that acceleration has held and the hoist
+    /// encoder is trusted.
     fn estimate_mass(&mut self, me: &MassEstimate, rejected: u8) {
         let c = &self.coef;
         let [u, a, v] = self.state.mass.last;

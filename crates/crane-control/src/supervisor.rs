@@ -121,11 +121,12 @@ pub struct AxisDrive {
     /// `J_e/(r_g·R_p)` \[kg\].
     pub mass: f64,
     /// Static force on the axis in its positive direction (the load's weight on the hoist) \[N\].
+    /// Believed exactly, with no allowance for a load heavier or lighter: one hid a frozen hoist
+    /// encoder behind which the controller crept the load on at 6–8 mm/s (the reliability test's
+    /// frozen `l` during a stop). The check's travel of at least `frozen_distance` covers the late
+    /// start of a heavier lift instead, and once the method has weighed the load
+    /// ([`ControlMethod::load_mass_estimate`]) the model carries that.
     pub load: f64,
-    /// The load the controller believes in may be off: the static force lies anywhere in
-    /// `[load·spread[0], load·spread[1]]`, and the model takes the end that moves the axis least
-    /// (a heavier load lifts slower, a lighter one lowers slower) \[-\].
-    pub load_spread: [f64; 2],
     /// Force the axis can resist at rest: the larger Coulomb force times a safety factor \[N\].
     pub breakaway: f64,
     /// The load's weight `m·g` on a trolley axis, whose horizontal part `m·g·tan θ` the rope puts
@@ -143,14 +144,6 @@ pub struct AxisDrive {
 /// in 1000 runs).
 pub const FRICTION_SPREAD: f64 = 1.5;
 
-/// The range of the load's true weight over the believed one that the frozen check allows for
-/// (`AxisDrive::load_spread`): none. A heavier load lifts slower than the model, a lighter one
-/// lowers slower, but allowing for either hides a frozen hoist encoder that lets the controller
-/// creep the load up or down unseen (6–8 mm/s in the reliability test's frozen `l` during a stop).
-/// Instead the check's travel is at least the frozen distance (2 mm), and once the method has
-/// weighed the load ([`ControlMethod::load_mass_estimate`]) the model carries that.
-pub const LOAD_SPREAD: [f64; 2] = [1.0, 1.0];
-
 impl AxisDrive {
     /// The speed after one sample `ts` \[s\] from speed `v` \[m/s\] with `volts` held: the
     /// axis's first-order dynamics with the break-away force as its friction, also while it
@@ -160,17 +153,7 @@ impl AxisDrive {
         if self.damping <= 0.0 || self.mass <= 0.0 {
             return 0.0;
         }
-        let drive = self.force_per_volt * volts + self.swing_weight * libm::tan(angle);
-        let (lo, hi) = (self.load * self.load_spread[0], self.load * self.load_spread[1]);
-        let (lo, hi) = (drive + lo.min(hi), drive + lo.max(hi));
-        // The force of the interval nearest zero: the least a healthy axis can be pushed.
-        let f = if lo > 0.0 {
-            lo
-        } else if hi < 0.0 {
-            hi
-        } else {
-            0.0
-        };
+        let f = self.force_per_volt * volts + self.load + self.swing_weight * libm::tan(angle);
         if v == 0.0 && libm::fabs(f) <= self.breakaway {
             return 0.0;
         }
@@ -327,7 +310,6 @@ impl SupervisorConfig {
                 damping: a.effective_damping(),
                 mass: a.effective_mass() + p.load_mass,
                 load: if i == 2 { weight } else { 0.0 },
-                load_spread: LOAD_SPREAD,
                 swing_weight: if i < 2 { weight } else { 0.0 },
                 breakaway: FRICTION_SPREAD * a.coulomb_pos_force().max(a.coulomb_neg_force()),
             };
@@ -397,8 +379,6 @@ struct State {
     /// changed [m].
     model_speed: [f64; 3],
     expected_travel: [f64; 3],
-    /// The load's weight as the method has estimated it \[N\], once it has.
-    method_load: Option<f64>,
     /// Samples all closed-loop axes and all references have been at rest.
     at_rest: u32,
     /// The reference source ran this sample (its signals are current).
@@ -465,7 +445,6 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 last_volts: [0.0; 3],
                 model_speed: [0.0; 3],
                 expected_travel: [0.0; 3],
-                method_load: None,
                 at_rest: 0,
                 source_ran: false,
             },
@@ -593,6 +572,8 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
 
     fn check_frozen(&mut self, m: &Measurement, reference: &Reference, ts: f64) {
         let c = self.config;
+        // The hoist carries the load the method has weighed, once it has.
+        let weighed = self.method.load_mass_estimate().filter(|m| m.is_finite() && *m > 0.0);
         // The voltage held over the last sample must have moved a healthy axis: integrate the
         // drive's first-order response to it over the samples in which the reading did not
         // change, and compare with the encoder's resolution.
@@ -601,10 +582,8 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
             if d.force_per_volt <= 0.0 || !self.trusted(i) || m.stale & (1 << i) != 0 {
                 continue;
             }
-            if i == 2 {
-                if let Some(load) = self.state.method_load {
-                    d.load = load;
-                }
+            if let (2, Some(m)) = (i, weighed) {
+                d.load = m * c.gravity;
             }
             let angle = if i < 2 && self.trusted(3 + i) { self.state.previous[3 + i] } else { 0.0 };
             let v = &mut self.state.model_speed[i];
@@ -690,12 +669,6 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         let distrusted_before = self.state.distrusted;
         self.check_measurement(measurement, ts);
         let reference = self.method.reference();
-        // The hoist carries the load the method has weighed, once it has.
-        self.state.method_load = self
-            .method
-            .load_mass_estimate()
-            .filter(|m| m.is_finite() && *m > 0.0)
-            .map(|m| m * self.config.gravity);
         self.check_frozen(measurement, &reference, ts);
         let mut m = *measurement;
         let mut progress = Default::default();

@@ -86,8 +86,8 @@ pub fn design(exp: &Experiment, spec: &Spec) -> Result<Design, String> {
     let mut cfg = exp.controller;
     let ts = cfg.ts;
     let p = cfg.params;
-    let resolution =
-        crane_model::Sensors::new(exp.sensors, &exp.plant.params).map_err(|e| e.to_string())?.resolution();
+    // The encoders the experiment was validated with (the supervisor keeps their resolution).
+    let resolution = exp.supervisor.resolution;
     let mut poles = [([0.0; 2], [0.0; 2]); 3];
     // The fastest a pole of the observer may be: |z| ≥ 0.3.
     let fastest = -(0.3f64).ln() / ts;

@@ -510,10 +510,8 @@ impl Experiment {
 
     /// The coarsest resolution of the trolleys' position encoders \[m\].
     pub fn position_resolution(&self) -> f64 {
-        match crane_model::Sensors::new(self.sensors, &self.plant.params) {
-            Ok(s) => s.resolution()[0].max(s.resolution()[1]),
-            Err(_) => 0.0,
-        }
+        let r = self.supervisor.resolution;
+        r[0].max(r[1])
     }
 
     /// The method's name, or `open_loop` when no controller runs.
@@ -1095,16 +1093,13 @@ fn plausibility(ctx: &Ctx, exp: &Experiment) -> Result<Vec<String>, ExperimentEr
     let mut warnings = Vec::new();
     let say = |f: &plausible::Finding| format!("{}: `{}`: {}", ctx.file, f.key, f.message);
     if plan.is_some() {
-        let (errors, w) = plausible::check(&exp.controller.params, plan, limit, units, "crane");
-        if let Some(e) = errors.first() {
+        if let Some(e) = plausible::check(&exp.controller.params, plan, limit, units, "crane").first() {
             return Err(ctx.error(&e.key, e.message.clone()));
         }
-        warnings.extend(w.iter().map(say));
     }
     if plan.is_none() || exp.plant.params != exp.controller.params {
-        let (errors, w) = plausible::check(&exp.plant.params, plan, limit, units, "plant");
-        for f in errors.iter().chain(&w) {
-            warnings.push(format!("{} (the simulated crane)", say(f)));
+        for f in plausible::check(&exp.plant.params, plan, limit, units, "plant") {
+            warnings.push(format!("{} (the simulated crane)", say(&f)));
         }
     }
     Ok(warnings)

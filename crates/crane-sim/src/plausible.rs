@@ -64,20 +64,18 @@ pub fn command(params: &CraneParams, axis: Axis, v: f64, a: f64) -> f64 {
     ((p.effective_mass() + m) * a + p.effective_damping() * v + friction - weight) / p.force_per_volt()
 }
 
-/// The findings for `params` under the plan (`plan = None`: an open-loop run, only the hoist's
-/// hold), with a command limit per axis `limit` in `units` (`V`, `N`, `m/s`). `section`
-/// is the file's section for the crane's keys (`crane` or `plant`). Errors first (a load the
-/// hoist cannot lift, a plan beyond the limit); the warnings are empty today, a place for what is
-/// doubtful but possible.
+/// What the drives of `params` cannot do under the plan (`plan = None`: an open-loop run, only
+/// the hoist's lift), with a command limit per axis `limit` in `units` (`V`, `N`, `m/s`):
+/// a load the hoist cannot lift, a plan beyond a limit. `section` is the file's section for the
+/// crane's keys (`crane` or `plant`).
 pub fn check(
     params: &CraneParams,
     plan: Option<&Plan>,
     limit: [f64; 3],
     units: [&str; 3],
     section: &str,
-) -> (Vec<Finding>, Vec<Finding>) {
+) -> Vec<Finding> {
     let mut errors = Vec::new();
-    let warnings = Vec::new();
     let l = &params.l;
     let weight = params.load_mass * params.gravity;
     let hold = weight / l.force_per_volt();
@@ -99,9 +97,9 @@ pub fn check(
                 sig(hold)
             ),
         });
-        return (errors, warnings);
+        return errors;
     }
-    let Some(plan) = plan else { return (errors, warnings) };
+    let Some(plan) = plan else { return errors };
     let peak = peak_command(params, plan);
     for axis in Axis::ALL {
         let i = axis as usize;
@@ -129,7 +127,7 @@ pub fn check(
             });
         }
     }
-    (errors, warnings)
+    errors
 }
 
 /// Three significant figures.
@@ -152,14 +150,14 @@ mod tests {
         let p = CraneParams::default();
         let u = command(&p, Axis::L, 0.0, 0.0);
         assert!((u + 0.8 * 9.81 / 7.977).abs() < 1e-3, "{u}");
-        let (e, w) = check(&p, None, [24.0; 3], ["V"; 3], "crane");
-        assert!(e.is_empty() && w.is_empty());
+        let e = check(&p, None, [24.0; 3], ["V"; 3], "crane");
+        assert!(e.is_empty(), "{e:?}");
     }
 
     #[test]
     fn grams_typed_as_kilograms_name_the_load() {
         let p = CraneParams { load_mass: 2000.0, ..Default::default() };
-        let (e, _) = check(&p, None, [24.0; 3], ["V"; 3], "crane");
+        let e = check(&p, None, [24.0; 3], ["V"; 3], "crane");
         assert_eq!(e.len(), 1);
         assert_eq!(e[0].key, "crane.load_mass");
         assert!(e[0].message.contains("2000 kg"), "{}", e[0].message);

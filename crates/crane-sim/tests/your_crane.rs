@@ -95,14 +95,20 @@ fn a_ten_tonne_gantry_with_designed_gains_arrives_without_a_fault() {
     let text = scaled_gantry(10000.0, "zvd");
     let d = design_text(&text, "g10t");
     let exp = parse(&with_gains(&text, &d), "g10t.toml", "g10t").unwrap();
+    arrives_within_a_thousandth(&exp);
+}
+
+/// Runs a gantry of 15 m and 6 m moves: no warning, no fault, every move arrived within 0.1 % of
+/// its length (15 and 6 mm) and with the arrival swing (0.3°).
+fn arrives_within_a_thousandth(exp: &crane_sim::Experiment) -> crane_sim::RunResult {
     assert!(exp.warnings.is_empty(), "{:?}", exp.warnings);
-    let r = run(&exp).unwrap();
+    let r = run(exp).unwrap();
     let m = &r.metrics;
     assert!(r.fault.is_none(), "{:?}", r.fault);
     assert_eq!(m.outcome, "completed");
-    // 0.1 % of the 15 m and 6 m moves; the arrival swing of the target.
     assert!(m.final_error_mm.x <= 15.0 && m.final_error_mm.y <= 6.0, "{:?}", m.final_error_mm);
     assert!(m.arrival_swing_deg.unwrap() <= 0.3, "{:?}", m.arrival_swing_deg);
+    r
 }
 
 #[test]
@@ -123,15 +129,7 @@ fn gantry_gains_are_crane_designs() {
 
 #[test]
 fn gantry_arrives_within_a_thousandth_of_its_move() {
-    let exp = crane_sim::load(&gantry_path()).unwrap();
-    assert!(exp.warnings.is_empty(), "{:?}", exp.warnings);
-    let r = run(&exp).unwrap();
-    let m = &r.metrics;
-    assert!(r.fault.is_none(), "{:?}", r.fault);
-    assert_eq!(m.outcome, "completed");
-    // Moves of 15 m on x and 6 m on y: 0.1 % is 15 and 6 mm.
-    assert!(m.final_error_mm.x <= 15.0 && m.final_error_mm.y <= 6.0, "{:?}", m.final_error_mm);
-    assert!(m.arrival_swing_deg.unwrap() <= 0.3, "{:?}", m.arrival_swing_deg);
+    let r = arrives_within_a_thousandth(&crane_sim::load(&gantry_path()).unwrap());
     // The log's commands are forces, and log.json says so.
     let u = r.log.columns().iter().find(|c| c.name == "u_x").unwrap();
     assert_eq!(u.unit, "N");

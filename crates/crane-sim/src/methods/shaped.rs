@@ -15,11 +15,8 @@ fn build(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> 
     // The default pull (1.5 rad/s) even on a slow pendulum: the shapers leave almost no swing,
     // and a weaker pull lets the damping of a coarse angle encoder's noise walk the trolley off
     // its target (39 mm in a dwell on experiments/gantry.toml at 0.3 rad/s).
-    let rest_damping = Some(RestDamping {
-        accel_limit: exp.limits.a_max,
-        bounds: super::bounds(exp, plan),
-        ..RestDamping::default()
-    });
+    let rest_damping =
+        Some(RestDamping { restore: RestDamping::default().restore, ..super::rest_damping(exp, plan) });
     let integral = Some(IntegralAction::default());
     let mass_estimate = Some(MassEstimate::default());
     let cfg = ControllerConfig {
