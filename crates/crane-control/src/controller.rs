@@ -78,6 +78,107 @@ pub struct ControllerConfig {
     /// Online estimate of the load's mass from the hoist, used in `f̂_d` (12)–(14) once known
     /// (beyond the paper). `None`: the paper's `m` of Table 1 throughout.
     pub mass_estimate: Option<MassEstimate>,
+    /// Swing regulation about a shaped path in every zone but a stop (the `zvd-damped` method;
+    /// beyond the paper). `None`: none, or the paper's (39) and [`RestDamping`] where configured.
+    pub regulator: Option<SwingRegulator>,
+}
+
+/// State feedback on what departs from a shaped path: the reference's offset `d = x_rm − x_path`
+/// from the source's path and the swing's offset `φ = θ − θ_nom` from the swing the path itself
+/// gives the nominal pendulum, in every zone but a stop (beyond the paper).
+///
+/// The source's path is swing-free on the nominal pendulum (a shaper, [`crate::shaper`]), so
+/// what swings beyond `θ_nom` is a start swing, a gust, or the trolley not following: the
+/// regulator drives that to rest while it pulls the reference back onto the path. Per trolley
+/// axis, with the correction `a` added to the reference-model command (24):
+///
+/// ```text
+/// d̈ = a,   l·φ̈ = −a − g·φ                                   (10), small angles, l̇ = 0
+/// a = −(k1·d + k2·ḋ + k3·φ + k4·φ̇),   |a| ≤ accel_limit
+/// ```
+///
+/// The gains place the closed loop's poles at `s² + 2ζ_s·ω₀·s + ω₀²` (the swing) and
+/// `s² + 2ζ_t·ω_t·s + ω_t²` (the offset), `ω₀ = √(g/l)`, `ω_t = trolley_ratio·ω₀`, rescheduled
+/// every sample on the measured rope: with `c3 s³ + c2 s² + c1 s + c0` their product,
+/// `k1 = c0·l/g`, `k2 = c1·l/g`, `k3 = g + l·(k1 − c2)`, `k4 = l·(k2 − c3)` (the characteristic
+/// polynomial of the loop above is `s⁴ + (k2 − k4/l)s³ + (k1 + (g − k3)/l)s² + (g·k2/l)s +
+/// g·k1/l`). The nominal swing integrates `l·θ̈_nom + 2·l̇·θ̇_nom + g·θ_nom = −a_ref` on the
+/// measured rope and the reference's hoisting speed.
+///
+/// The offset survives the source's resets (a shaped path ends exactly on the target, where the
+/// source snaps it), so the trolley arrives where the swing lets it and the regulator then
+/// brings both to rest on the target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingRegulator {
+    /// ζ_s of the swing's closed-loop poles \[-\]; default 0.7.
+    pub swing_zeta: f64,
+    /// ω_t/ω₀ of the offset's closed-loop poles \[-\]; default 1.
+    pub trolley_ratio: f64,
+    /// ζ_t of the offset's closed-loop poles \[-\]; default 1.
+    pub trolley_zeta: f64,
+    /// Largest `|a|` \[m/s²\] (the planner's `a_max`).
+    pub accel_limit: f64,
+    /// Swing offset amplitude `√(φ² + (φ̇/ω₀)²)` below which the swing terms are left out
+    /// \[rad\]; default 0.1°, about one count of the rig's angle encoders (as
+    /// [`RestDamping::deadband`]: below it the estimate is mostly quantisation, and the offset
+    /// `d = −k3·φ/k1` it would hold walks the trolley off its target).
+    pub deadband: f64,
+    /// Time constant of the angle encoders' offset, learnt at rest as the mean of `θ̂` \[s\];
+    /// default 2 (over a pendulum period: the swing averages out). At rest the load hangs
+    /// straight down on average, and the offset an encoder shows there (half a count, 0.044°, on
+    /// the rig) would otherwise hold the trolley `−k3·φ/k1` (0.8 mm on a 0.3 m rope) off its
+    /// target; a steady wind's angle is learnt the same way, so the trolley stays on the target.
+    pub bias_time: f64,
+    /// Bandwidth of the regulator's own swing observer over `ω₀` \[-\]; default 2. It runs the
+    /// pendulum `l·θ̈ + 2·l̇·θ̇ + g·θ = −u_c` on the reference model's command and corrects it by
+    /// the angle encoder with error poles at `s² + 2·0.7·ω_o·s + ω_o²`: a rate far less noisy than
+    /// the high-gain observer's (30), whose `θ̇̂` carries 0.3° of quantisation (in `θ̇/ω₀`) on the
+    /// rig and would keep the deadband open at rest.
+    pub observer_ratio: f64,
+    /// Reference speed under which the trolleys' Coulomb friction (15) in `f̂_d` is scaled down in
+    /// proportion \[m/s\]; default 0.005. (15) switches by the sign of `v_rm`, and the regulator's
+    /// small corrections at rest turn `v_rm` over by a micrometre per second: each turn kicked
+    /// the trolley with twice the rig's 4.5 N of friction and swung the load by 0.3°.
+    pub friction_speed: f64,
+    /// Where the regulated reference may go, `[[x_min, x_max], [y_min, y_max]]` \[m\]: near an
+    /// end the correction brakes at `accel_limit` so that the reference stops inside, as
+    /// [`RestDamping::bounds`]; default unbounded.
+    pub bounds: [[f64; 2]; 2],
+}
+
+impl Default for SwingRegulator {
+    fn default() -> Self {
+        SwingRegulator {
+            swing_zeta: 0.5,
+            trolley_ratio: 1.0,
+            trolley_zeta: 1.0,
+            accel_limit: 0.4,
+            deadband: 0.15f64.to_radians(),
+            bias_time: 2.0,
+            observer_ratio: 2.0,
+            friction_speed: 0.005,
+            bounds: [[f64::NEG_INFINITY, f64::INFINITY]; 2],
+        }
+    }
+}
+
+impl SwingRegulator {
+    /// `[k1, k2, k3, k4]` on a rope of `rope` \[m\] under gravity `g` [m/s²]: [m/s² per m, per
+    /// m/s, per rad, per rad/s].
+    pub fn gains(&self, rope: f64, g: f64) -> [f64; 4] {
+        let w0 = libm::sqrt(g / rope);
+        let wt = self.trolley_ratio * w0;
+        let (a1, a0) = (2.0 * self.swing_zeta * w0, w0 * w0);
+        let (b1, b0) = (2.0 * self.trolley_zeta * wt, wt * wt);
+        // (s² + a1·s + a0)(s² + b1·s + b0)
+        let c3 = a1 + b1;
+        let c2 = a0 + b0 + a1 * b1;
+        let c1 = a1 * b0 + a0 * b1;
+        let c0 = a0 * b0;
+        let k1 = c0 * rope / g;
+        let k2 = c1 * rope / g;
+        [k1, k2, g + rope * (k1 - c2), rope * (k2 - c3)]
+    }
 }
 
 /// The load's mass from the hoist while it hoists, in place of the believed
@@ -239,6 +340,7 @@ impl Default for ControllerConfig {
             rest_damping: None,
             integral: None,
             mass_estimate: None,
+            regulator: None,
         }
     }
 }
@@ -435,6 +537,14 @@ pub struct ControllerState {
     pub integral: [f64; 3],
     /// [`MassEstimate`]'s sums and estimate.
     pub mass: MassState,
+    /// `[θ_nom, θ̇_nom]` of x and y, the nominal pendulum's swing on the source's path
+    /// ([`SwingRegulator`]; zero without it) [rad, rad/s].
+    pub nominal_swing: [[f64; 2]; 2],
+    /// The angle encoders' offset as [`SwingRegulator::bias_time`] learns it \[rad\].
+    pub angle_bias: [f64; 2],
+    /// `[θ̃, θ̇̃]` of x and y, the regulator's swing observer ([`SwingRegulator::observer_ratio`])
+    /// [rad, rad/s].
+    pub swing_model: [[f64; 2]; 2],
 }
 
 /// The controller: gains and models (immutable), then state.
@@ -514,6 +624,9 @@ impl Controller {
             path: ReferenceModel::at_rest(start, config.ts),
             integral: [0.0; 3],
             mass: MassState::default(),
+            nominal_swing: [[0.0; 2]; 2],
+            angle_bias: [0.0; 2],
+            swing_model: [[0.0; 2]; 2],
         };
         Ok(Controller {
             coef: Coefficients::from_params(&config.params),
@@ -563,7 +676,17 @@ impl Controller {
             self.estimate_mass(&me, rejected);
         }
         if let Some(reset) = command.reset {
-            self.state.reference.reset(reset);
+            if self.config.regulator.is_some() && command.zone != Zone::Stopping {
+                // The regulator's offset from the path survives the source's snap.
+                let (r, p) = (self.state.reference.state(), self.state.path.state());
+                let mut to = reset;
+                for i in 0..2 {
+                    to[i] = [reset[i][0] + r[i][0] - p[i][0], reset[i][1] + r[i][1] - p[i][1]];
+                }
+                self.state.reference.reset(to);
+            } else {
+                self.state.reference.reset(reset);
+            }
             if self.tracks_path() {
                 self.state.path.reset(reset);
             }
@@ -627,6 +750,74 @@ impl Controller {
             _ => self.state.anchor = None,
         }
         let accel_ref = command.accel.map(|a| if a.is_finite() { a } else { 0.0 });
+        if let Some(reg) = cfg.regulator {
+            let rope = y[2].max(MIN_ROPE);
+            let g = self.coef.gravity;
+            let hoisting = self.state.reference.state()[2][1];
+            if command.zone == Zone::Stopping {
+                accel_corr = [0.0; 2];
+            } else {
+                let k = reg.gains(rope, g);
+                let (r, p) = (self.state.reference.state(), self.state.path.state());
+                let w0 = libm::sqrt(g / rope);
+                for i in 0..2 {
+                    let n = self.state.nominal_swing[i];
+                    let o = self.state.swing_model[i];
+                    let phi = o[0] - n[0];
+                    let mut s = [r[i][0] - p[i][0], r[i][1] - p[i][1], phi, o[1] - n[1]];
+                    let amplitude = libm::sqrt(s[2] * s[2] + (s[3] / w0) * (s[3] / w0));
+                    if amplitude.is_nan() || amplitude <= reg.deadband {
+                        (s[2], s[3]) = (0.0, 0.0);
+                    }
+                    let a = -(k[0] * s[0] + k[1] * s[1] + k[2] * s[2] + k[3] * s[3]);
+                    let mut a = a.clamp(-reg.accel_limit, reg.accel_limit);
+                    let (x, v) = (r[i][0], r[i][1]);
+                    let stop = x + v * libm::fabs(v) / (2.0 * reg.accel_limit) + v * cfg.ts;
+                    let [lo, hi] = reg.bounds[i];
+                    if (stop >= hi && v > 0.0) || x >= hi {
+                        a = a.min(-reg.accel_limit);
+                    } else if (stop <= lo && v < 0.0) || x <= lo {
+                        a = a.max(reg.accel_limit);
+                    }
+                    accel_corr[i] = if a.is_finite() { a } else { 0.0 };
+                }
+            }
+            // The regulator's swing observer on the command u_c = a_ref + a (semi-implicit Euler).
+            let wo = reg.observer_ratio * libm::sqrt(g / rope);
+            let gain = [2.0 * 0.7 * wo, wo * wo - g / rope];
+            for i in 0..2 {
+                let [th, w] = self.state.swing_model[i];
+                let nu = if rejected & (1 << (3 + i)) == 0 {
+                    y[3 + i] - self.state.angle_bias[i] - th
+                } else {
+                    0.0
+                };
+                let acc = (-(accel_ref[i] + accel_corr[i]) - 2.0 * hoisting * w - g * th) / rope;
+                let w1 = w + cfg.ts * (acc + gain[1] * nu);
+                let next = [th + cfg.ts * (w1 + gain[0] * nu), w1];
+                self.state.swing_model[i] =
+                    if next[0].is_finite() && next[1].is_finite() { next } else { [y[3 + i], 0.0] };
+            }
+            // The nominal pendulum on the path: l·θ̈ + 2·l̇·θ̇ + g·θ = −a_ref (semi-implicit Euler);
+            // at rest on the path, where the shaper has left it still, none.
+            for i in 0..2 {
+                if resting {
+                    self.state.nominal_swing[i] = [0.0; 2];
+                    let b = &mut self.state.angle_bias[i];
+                    let next = *b + (theta[i] - *b) * (cfg.ts / reg.bias_time.max(cfg.ts));
+                    if next.is_finite() {
+                        *b = next;
+                    }
+                    continue;
+                }
+                let [th, w] = self.state.nominal_swing[i];
+                let acc = (-accel_ref[i] - 2.0 * hoisting * w - g * th) / rope;
+                let w1 = w + cfg.ts * acc;
+                let next = [th + cfg.ts * w1, w1];
+                self.state.nominal_swing[i] =
+                    if next[0].is_finite() && next[1].is_finite() { next } else { [0.0; 2] };
+            }
+        }
         let uc = [accel_ref[0] + accel_corr[0], accel_ref[1] + accel_corr[1], accel_ref[2]];
 
         let xrm = self.state.reference.state();
@@ -645,6 +836,14 @@ impl Controller {
             },
         );
 
+        let mut fd = fd;
+        if let Some(reg) = cfg.regulator {
+            let path = self.state.path.state();
+            for (i, f) in fd.iter_mut().enumerate().take(2) {
+                *f += regulated_friction(&coef, i, xrm[i][1], path[i][1], reg.friction_speed)
+                    - coulomb(&coef, i, xrm[i][1]);
+            }
+        }
         let mut volts = [0.0; 3];
         let mut feedback = [0.0; 3];
         let mut feedforward = [0.0; 3];
@@ -674,9 +873,12 @@ impl Controller {
                 let grow = self.integral_gain[i] * e;
                 let saturated = (volts[i] >= cfg.voltage_limit[i] && grow > 0.0)
                     || (volts[i] <= -cfg.voltage_limit[i] && grow < 0.0);
+                // A stop holds the integrator: an encoder that froze unnoticed (its reference at
+                // rest, nothing to show it) would have it wind the trolley off at a creep.
+                let stopping = command.zone == Zone::Stopping;
                 let next = if !running {
                     0.0
-                } else if saturated || rejected & (1 << i) != 0 {
+                } else if saturated || stopping || rejected & (1 << i) != 0 {
                     self.state.integral[i]
                 } else {
                     (self.state.integral[i] + grow).clamp(-lim, lim)
@@ -763,12 +965,27 @@ impl Controller {
     /// Whether the source's uncorrected path is kept: only for damping in the decelerating zone,
     /// the one thing that reads it.
     fn tracks_path(&self) -> bool {
-        self.config.rest_damping.is_some_and(|d| d.decelerating)
+        self.config.rest_damping.is_some_and(|d| d.decelerating) || self.config.regulator.is_some()
     }
 
     /// The signals of the last step.
     pub fn telemetry(&self) -> &Telemetry {
         &self.last
+    }
+}
+
+/// The Coulomb friction (15) in `f̂_d` under a [`SwingRegulator`], for a reference at `v` and
+/// its path at `v_path` [m/s]: the path's sign while the path moves and the reference moves with
+/// it or nearly stands (`|v| < band`), so that the regulator's small corrections do not turn the
+/// friction over as the path slows to its target; `v`'s sign, in proportion to `|v|/band` below
+/// `band`, once the path stands.
+fn regulated_friction(c: &Coefficients, i: usize, v: f64, v_path: f64, band: f64) -> f64 {
+    if v_path != 0.0 && (v * v_path > 0.0 || libm::fabs(v) < band) {
+        coulomb(c, i, v_path)
+    } else if v_path == 0.0 && libm::fabs(v) < band {
+        coulomb(c, i, v) * libm::fabs(v) / band
+    } else {
+        coulomb(c, i, v)
     }
 }
 
@@ -835,6 +1052,9 @@ impl ControlMethod for Controller {
             path: ReferenceModel::at_rest(at, self.config.ts),
             integral: [0.0; 3],
             mass: self.state.mass,
+            nominal_swing: [[0.0; 2]; 2],
+            angle_bias: self.state.angle_bias,
+            swing_model: [[0.0; 2]; 2],
         };
         self.last = Telemetry::default();
     }
@@ -846,8 +1066,45 @@ impl Signals for Controller {
         if self.config.mass_estimate.is_some() {
             f(&LOAD_MASS, Value::Real(self.load_mass()));
         }
+        if self.config.regulator.is_some() {
+            let (r, p) = (self.state.reference.state(), self.state.path.state());
+            visit_each(f, &REGULATOR[0], [r[0][0] - p[0][0], r[1][0] - p[1][0]]);
+            visit_each(f, &REGULATOR[1], self.state.nominal_swing.map(|n| n[0]));
+            visit_each(f, &REGULATOR[2], self.state.swing_model.map(|n| n[0]));
+        }
     }
 }
+
+const REGULATOR: [[Signal; 2]; 3] = [
+    [
+        Signal::new(
+            "x_offset",
+            "m",
+            "regulator: the reference's offset d = x_rm - x_path from the source's path",
+        ),
+        Signal::new(
+            "y_offset",
+            "m",
+            "regulator: the reference's offset d = y_rm - y_path from the source's path",
+        ),
+    ],
+    [
+        Signal::new("theta_x_nom", "rad", "regulator: the nominal pendulum's swing on the path"),
+        Signal::new("theta_y_nom", "rad", "regulator: the nominal pendulum's swing on the path"),
+    ],
+    [
+        Signal::new(
+            "theta_x_reg",
+            "rad",
+            "regulator: its swing observer's angle, the encoder's offset removed",
+        ),
+        Signal::new(
+            "theta_y_reg",
+            "rad",
+            "regulator: its swing observer's angle, the encoder's offset removed",
+        ),
+    ],
+];
 
 const LOAD_MASS: Signal =
     Signal::new("load_mass_est", "kg", "load mass in use for f_d: the hoist's online estimate once known");

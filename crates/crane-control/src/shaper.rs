@@ -176,6 +176,9 @@ pub struct ShapedPlanner {
     arrived: bool,
     finished: bool,
     snap: Option<Reference>,
+    /// The path's own reference model where the planner leaves the reference's offset from it
+    /// to the method ([`ShapedPlanner::feedforward`]); `None`: it pulls the reference onto it.
+    own: Option<Reference>,
     // signals of the last sample
     nominal: [[f64; 3]; 3],
     period: f64,
@@ -206,9 +209,19 @@ impl ShapedPlanner {
             arrived: false,
             finished: false,
             snap: None,
+            own: None,
             nominal: [[0.0; 3]; 3],
             period: 0.0,
         }
+    }
+
+    /// [`ShapedPlanner::new`] whose commands put its own copy of the reference model (24)–(25)
+    /// on the shaped path whatever the method's reference does: a method that regulates an
+    /// offset from the path (the controller's [`crate::controller::SwingRegulator`]) keeps it,
+    /// and each move starts where the last one's path ended, on its target.
+    pub fn feedforward(plan: Plan, shaper: Shaper, gravity: f64) -> Self {
+        let start = plan.start();
+        ShapedPlanner { own: Some(start.map(|p| [p, 0.0])), ..Self::new(plan, shaper, gravity) }
     }
 
     /// The residual correction of move `j`.
@@ -410,7 +423,10 @@ impl ReferenceSource for ShapedPlanner {
         let t = self.k as f64 * ts;
         self.k += 1;
         let reset = self.snap.take();
-        let r = crate::reference::ReferenceModel::with_reset(reference, reset);
+        if let Some(own) = self.own.as_mut() {
+            *own = crate::reference::ReferenceModel::with_reset(own, reset);
+        }
+        let r = crate::reference::ReferenceModel::with_reset(&self.own.unwrap_or(*reference), reset);
         let moves = self.plan.moves();
         let next_due = self.index + 1 < moves.len() && t >= self.plan.move_start(self.index + 1) - 1e-9;
         // A move still shaping when the next one is due counts as arrived there.
@@ -422,9 +438,11 @@ impl ReferenceSource for ShapedPlanner {
             // The damping at rest may have left the reference off the target and still moving:
             // the move starts at rest from where the reference is, the offset fading out with the
             // shaped progress.
-            let m = &moves[self.index];
-            self.offset = [r[0][0] - m.from[0], r[1][0] - m.from[1]];
-            start_reset = Some([[r[0][0], 0.0], [r[1][0], 0.0], r[2]]);
+            if self.own.is_none() {
+                let m = &moves[self.index];
+                self.offset = [r[0][0] - m.from[0], r[1][0] - m.from[1]];
+                start_reset = Some([[r[0][0], 0.0], [r[1][0], 0.0], r[2]]);
+            }
         }
         let reset = start_reset.or(reset);
         let r = crate::reference::ReferenceModel::with_reset(&r, start_reset);
@@ -462,6 +480,9 @@ impl ReferenceSource for ShapedPlanner {
                 (p1[i][1] - p0[i][1]) / ts - w * w * off - 2.0 * w * (r[i][1] - p0[i][1])
             };
             out.command.accel[i] = a.clamp(-bound[i], bound[i]);
+        }
+        if let Some(own) = self.own.as_mut() {
+            *own = crate::reference::ReferenceModel::predict(own, &out.command, ts);
         }
         let tm = t - self.plan.move_start(j);
         out.command.zone = if tm < m.t_b {

@@ -374,3 +374,69 @@ fn absurd_measurements_never_give_a_non_finite_or_out_of_range_voltage() {
             .all(|v| v.is_finite()));
     }
 }
+
+/// The swing regulator's gains put the poles of `d̈ = a`, `l·φ̈ = −a − g·φ`, `a = −k·[d, ḋ, φ, φ̇]`
+/// where its documentation says: the characteristic polynomial of the closed-loop matrix (by
+/// Faddeev–LeVerrier, from the matrix, not from the closed form the gains come from) is
+/// `(s² + 2ζ_s·ω₀·s + ω₀²)(s² + 2ζ_t·ω_t·s + ω_t²)` on every rope.
+#[test]
+fn the_swing_regulator_places_its_poles_on_every_rope() {
+    use crane_control::controller::SwingRegulator;
+    let g = 9.81;
+    for (reg, rope) in [
+        (SwingRegulator::default(), 0.1),
+        (SwingRegulator::default(), 0.6),
+        (
+            SwingRegulator { swing_zeta: 0.9, trolley_ratio: 0.6, trolley_zeta: 0.8, ..Default::default() },
+            2.0,
+        ),
+        (
+            SwingRegulator { swing_zeta: 0.3, trolley_ratio: 1.7, trolley_zeta: 1.2, ..Default::default() },
+            10.0,
+        ),
+    ] {
+        let k = reg.gains(rope, g);
+        // x = [d, ḋ, φ, φ̇]: ẋ = A·x with the feedback closed.
+        let a = [
+            [0.0, 1.0, 0.0, 0.0],
+            [-k[0], -k[1], -k[2], -k[3]],
+            [0.0, 0.0, 0.0, 1.0],
+            [k[0] / rope, k[1] / rope, (k[2] - g) / rope, k[3] / rope],
+        ];
+        let mul = |x: &[[f64; 4]; 4], y: &[[f64; 4]; 4]| {
+            let mut z = [[0.0; 4]; 4];
+            for i in 0..4 {
+                for j in 0..4 {
+                    z[i][j] = (0..4).map(|n| x[i][n] * y[n][j]).sum();
+                }
+            }
+            z
+        };
+        // Faddeev–LeVerrier: M_k = A·M_{k−1} + c_{n−k+1}·I, c_{n−k} = −tr(A·M_k)/k.
+        let mut m = [[0.0; 4]; 4];
+        let mut c = [0.0; 5];
+        c[4] = 1.0;
+        for step in 1..=4 {
+            let mut next = mul(&a, &m);
+            for (i, row) in next.iter_mut().enumerate() {
+                row[i] += c[5 - step];
+            }
+            m = next;
+            let am = mul(&a, &m);
+            c[4 - step] = -(0..4).map(|i| am[i][i]).sum::<f64>() / step as f64;
+        }
+        let w0 = (g / rope).sqrt();
+        let wt = reg.trolley_ratio * w0;
+        let (p1, p0) = (2.0 * reg.swing_zeta * w0, w0 * w0);
+        let (q1, q0) = (2.0 * reg.trolley_zeta * wt, wt * wt);
+        let want = [p0 * q0, p1 * q0 + p0 * q1, p0 + q0 + p1 * q1, p1 + q1, 1.0];
+        for i in 0..5 {
+            assert!(
+                (c[i] - want[i]).abs() <= 1e-9 * want[i].abs().max(1.0),
+                "l = {rope}: s^{i} coefficient {} vs {}",
+                c[i],
+                want[i]
+            );
+        }
+    }
+}

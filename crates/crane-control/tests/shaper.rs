@@ -157,3 +157,37 @@ fn while_hoisting_the_shaper_follows_the_rope_and_zvd_beats_zv() {
     // The time-varying period is where robustness to it pays: ZVD leaves less than ZV.
     assert!(left[1] < left[0], "ZVD {} vs ZV {}", left[1], left[0]);
 }
+
+/// `ShapedPlanner::feedforward` commands its own copy of the reference model onto the shaped
+/// path: a reference that the method has pushed off the path (here by a constant 5 mm and
+/// 1 cm/s, as a swing regulator would) is neither pulled back nor reset at the start, and the
+/// commands are those of the undisturbed run sample for sample, ending exactly on the target.
+#[test]
+fn the_feedforward_planner_leaves_the_method_its_offset_and_still_ends_on_the_target() {
+    let p = plan([0.2, 0.1, 0.2], [0.5, 0.3]);
+    let run = |offset: f64| {
+        let mut s = ShapedPlanner::feedforward(p, Shaper::of(ShaperKind::Zvd), G);
+        let mut own = ReferenceModel::at_rest(p.start(), TS);
+        let mut accels = Vec::new();
+        while !s.finished() && accels.len() < 100_000 {
+            let mut seen = own.state();
+            seen[0] = [seen[0][0] + offset, seen[0][1] + 2.0 * offset];
+            let out = s.next(&seen);
+            if let Some(reset) = out.command.reset {
+                own.reset(reset);
+            }
+            accels.push(out.command.accel);
+            own.step(out.command.accel);
+        }
+        (accels, own.state())
+    };
+    let (clean, end) = run(0.0);
+    let (pushed, _) = run(0.005);
+    assert_eq!(clean, pushed, "the method's offset changed the commands");
+    assert!((end[0][0] - 0.5).abs() < 1e-9 && (end[1][0] - 0.3).abs() < 1e-9, "{end:?}");
+    assert!(end.iter().all(|r| r[1].abs() < 1e-9), "{end:?}");
+    // The same shaped path as the planner that pulls the reference onto it.
+    let (shaped, ..) = pendulum(&mut ShapedPlanner::new(p, Shaper::of(ShaperKind::Zvd), G), p.start());
+    let (ff, ..) = pendulum(&mut ShapedPlanner::feedforward(p, Shaper::of(ShaperKind::Zvd), G), p.start());
+    assert!((shaped - ff).abs() < 1e-9, "residual swing {shaped} vs {ff}");
+}

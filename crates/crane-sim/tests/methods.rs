@@ -63,7 +63,7 @@ fn damped_keeps_the_paper_accuracy_and_swings_less_on_the_fast_experiment() {
 
 #[test]
 fn shaped_methods_and_lqr_damp_a_gust_at_rest() {
-    for m in ["zv", "zvd", "ei", "lqr"] {
+    for m in ["zv", "zvd", "ei", "zvd-damped", "lqr"] {
         let (gust, later, off) = swing_after(m);
         println!(
             "{m}: {gust:.2} deg after the gust, {later:.3} deg 5 s later, trolley {:.1} mm off",
@@ -73,6 +73,54 @@ fn shaped_methods_and_lqr_damp_a_gust_at_rest() {
         assert!(later < 0.3, "{m}: {later} deg 5 s after the gust");
         assert!(off < 0.05, "{m}: the trolley is {off} m off the target");
     }
+}
+
+/// One fast move with a start swing of 1.8° and a 0.3 N, 0.3 s gust across it at 1.5 s, well
+/// before the arrival (5.9 s with the ZVD's period), then a 4 s dwell.
+const DISTURBED_MOVE: &str = "[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n\
+[initial]\ntheta_x = 0.025\ntheta_y = -0.02\n\
+[[wind.gusts]]\nstart = 1.5\nduration = 0.3\nforce = [0.2, -0.22, 0.0]\n";
+
+#[test]
+fn zvd_damped_takes_out_a_start_swing_and_a_gust_on_the_way_and_arrives_still_on_target() {
+    let go = |m: &str| {
+        let exp = parse(DISTURBED_MOVE, "disturbed.toml", "disturbed").unwrap().with_method(m).unwrap();
+        let r = run(&exp).unwrap();
+        assert!(r.fault.is_none(), "{m}: {:?}", r.fault);
+        r
+    };
+    let (zvd, damped) = (go("zvd"), go("zvd-damped"));
+    let (a, b) = (zvd.metrics.arrival_swing_deg.unwrap(), damped.metrics.arrival_swing_deg.unwrap());
+    let fe = damped.metrics.final_error_mm;
+    println!("arrival swing zvd {a:.3} deg, zvd-damped {b:.3} deg; zvd-damped final error {fe:?} mm");
+    // The shaper alone cannot know the disturbance: the swing it met rings on through the dwell.
+    assert!(a > 1.0, "zvd: {a} deg");
+    // The regulator takes it out on the way, and the reference still ends on the target.
+    assert!(b < 0.3, "zvd-damped: {b} deg");
+    assert!(fe.x < 0.3 && fe.y < 0.3, "zvd-damped: {fe:?} mm");
+    // On the true plant: the load hangs still under the trolley at the end of the dwell.
+    let log = &damped.log;
+    let (tx, ty) = (log.real("theta_x").unwrap(), log.real("theta_y").unwrap());
+    let n = tx.len();
+    let end = (n - 50..n).map(|i| tx[i].hypot(ty[i]).to_degrees()).fold(0.0, f64::max);
+    assert!(end < 0.3, "zvd-damped: {end} deg at the end of the dwell");
+}
+
+#[test]
+fn zvd_damped_stays_on_the_shaped_path_when_nothing_disturbs_it() {
+    let exp = parse(crane_sim::FAST_TOML, "fast.toml", "fast").unwrap().with_method("zvd-damped").unwrap();
+    let r = run(&exp).unwrap();
+    let m = &r.metrics;
+    let off =
+        ["x_offset", "y_offset"].map(|k| r.log.real(k).unwrap().iter().fold(0.0f64, |a, v| a.max(v.abs())));
+    println!("zvd-damped on the fast experiment: offset from the path {off:?} m, {m:?}");
+    // The nominal crane swings as the path plans: the regulator has next to nothing to do.
+    assert!(off[0] < 1e-3 && off[1] < 1e-3, "{off:?} m");
+    // The issue's target for some method on the fast experiment.
+    assert!(m.max_swing_deg.x <= 0.7 && m.max_swing_deg.y <= 0.7, "{:?}", m.max_swing_deg);
+    assert!(m.arrival_swing_deg.unwrap() <= 0.1, "{:?}", m.arrival_swing_deg);
+    assert!(m.final_error_mm.x <= 0.3 && m.final_error_mm.y <= 0.3, "{:?}", m.final_error_mm);
+    assert!(m.max_voltage_v.x <= 24.0 && m.max_voltage_v.y <= 24.0);
 }
 
 #[test]

@@ -125,8 +125,18 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
     #[test]
-    fn every_method_beyond_the_paper_runs_ordinary_moves_anywhere((text, n) in plans(), which in 0usize..5) {
-        check_method(&text, n, ["damped", "zv", "zvd", "ei", "lqr"][which])?;
+    fn every_method_beyond_the_paper_runs_ordinary_moves_anywhere((text, n) in plans(), which in 0usize..6) {
+        check_method(&text, n, ["damped", "zv", "zvd", "ei", "zvd-damped", "lqr"][which])?;
+    }
+}
+
+proptest! {
+    // The recommended method on its own, as often as the paper's scenario above.
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn zvd_damped_runs_ordinary_moves_anywhere((text, n) in plans()) {
+        check_method(&text, n, "zvd-damped")?;
     }
 }
 
@@ -235,6 +245,17 @@ proptest! {
         let r = run(&exp).unwrap();
         assert_stop_holds(&r, &text);
     }
+
+    /// The methods with integral action: a frozen x encoder at rest (nothing to show it) and a
+    /// stop for a frozen hoist had zvd's integrator wind the trolley off at 11 mm/s.
+    #[test]
+    fn under_any_combination_of_faults_the_stop_holds_with_integral_action(faults in prop::collection::vec(fault_spec(), 1..6), which in 0usize..2) {
+        let text = format!("{FAST_ONE_TRIP}{}", faults.concat());
+        let method = ["zvd", "zvd-damped"][which];
+        let exp = parse(&text, "faults.toml", "faults").unwrap().with_method(method).unwrap();
+        let r = run(&exp).unwrap();
+        assert_stop_holds(&r, &format!("{method}\n{text}"));
+    }
 }
 
 #[test]
@@ -265,5 +286,23 @@ fn the_multiple_fault_cases_of_the_issue_hold() {
             // x (NaN) and l (lost) fail their checks too: every failed channel is distrusted.
             assert_eq!(open & 0b101, 0b101, "{name}: x and l in open loop ({open:b})");
         }
+    }
+}
+
+/// Found by the property above: an x encoder that freezes in the dwell, where its reference is at
+/// rest and nothing shows it, then a frozen hoist encoder and its stop. The integrator of `zvd`
+/// wound against the frozen reading and drove the trolley off at 11 mm/s through the stop.
+#[test]
+fn an_unnoticed_frozen_encoder_does_not_wind_the_integrator_through_a_stop() {
+    let faults = "[[faults.sensor]]\nchannel = \"x\"\nkind = \"frozen\"\nstart = 7.77\n\
+                  [[faults.sensor]]\nchannel = \"l\"\nkind = \"frozen\"\nstart = 7.94\n";
+    for method in ["zvd", "zvd-damped"] {
+        let text = format!("{FAST_ONE_TRIP}{faults}");
+        let exp = parse(&text, "f.toml", "f").unwrap().with_method(method).unwrap();
+        let r = run(&exp).unwrap();
+        assert_stop_holds(&r, method);
+        let x = r.log.real("x").unwrap();
+        let drift = (x[x.len() - 1] - 0.5).abs();
+        assert!(drift < 2e-3, "{method}: the trolley ended {drift} m off where it stood");
     }
 }

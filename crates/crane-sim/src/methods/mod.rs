@@ -145,6 +145,7 @@ pub const METHODS: &[MethodSpec] = &[
     shaped::ZV,
     shaped::ZVD,
     shaped::EI,
+    shaped::ZVD_DAMPED,
     lqr::LQR,
     mpc::MPC,
     zero::ZERO,

@@ -3,7 +3,7 @@
 //! paper's loop (feedback, observer and the feedforward (27), no load-swing control (39)), with
 //! swing damping in the dwells and at rest.
 
-use crane_control::controller::{IntegralAction, MassEstimate, RestDamping};
+use crane_control::controller::{IntegralAction, MassEstimate, RestDamping, SwingRegulator};
 use crane_control::planner::Plan;
 use crane_control::shaper::{ShapedPlanner, Shaper, ShaperKind};
 use crane_control::{Controller, ControllerConfig, ControllerError};
@@ -55,4 +55,31 @@ pub const EI: MethodSpec = MethodSpec {
     compared: true,
     build,
     source: |e, p| source(e, p, ShaperKind::Ei),
+};
+
+fn build_damped(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> {
+    let regulator = Some(SwingRegulator {
+        accel_limit: 2.0 * exp.limits.a_max,
+        bounds: super::bounds(exp, plan),
+        ..SwingRegulator::default()
+    });
+    // The integrator runs in motion too: the shaped path is swing-free only if the trolley
+    // follows it, and damping other than Table 1's leaves it mm behind at speed.
+    let integral = Some(IntegralAction { speed: f64::INFINITY, ..IntegralAction::default() });
+    let cfg = ControllerConfig {
+        regulator,
+        integral,
+        mass_estimate: Some(MassEstimate::default()),
+        ..exp.controller.with_switches(true, false)
+    };
+    Ok(Box::new(Controller::new(cfg, plan.start())?))
+}
+
+/// ZVD-shaped references with the swing regulated about them in every zone.
+pub const ZVD_DAMPED: MethodSpec = MethodSpec {
+    name: "zvd-damped",
+    summary: "ZVD-shaped path as feedforward, swing and offset from it regulated by state feedback in every zone (poles at the pendulum's frequency), integral action in motion",
+    compared: true,
+    build: build_damped,
+    source: |e, p| Box::new(ShapedPlanner::feedforward(*p, Shaper::of(ShaperKind::Zvd), e.controller.params.gravity)),
 };
