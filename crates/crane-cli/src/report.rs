@@ -10,7 +10,8 @@ use crane_sim::Metrics;
 fn row(s: &mut String, label: &str, values: &[String], paper: &str) {
     let _ = write!(s, "{label:<34}");
     for v in values {
-        let _ = write!(s, "{v:>10}");
+        // At least one space between columns, however long a method's name or figure.
+        let _ = write!(s, " {v:>11}");
     }
     let _ = writeln!(s, "   {paper}");
 }
@@ -27,7 +28,7 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
         "the file's"
     };
     let _ = writeln!(s, "{}: {} moves, {crane}, controller gains {gains}", exp.name, m[0].moves);
-    let head: Vec<String> = m.iter().map(|m| format!("{:>9}", m.method)).collect();
+    let head: Vec<String> = m.iter().map(|m| m.method.clone()).collect();
     row(&mut s, "", &head, "paper, experiment (notes §8)");
     let f = |v: f64, d: usize| if v.is_finite() { format!("{v:.d$}") } else { "-".to_string() };
     let paper_fast = exp.name.contains("fast");

@@ -97,8 +97,9 @@ pub struct ControllerConfig {
 /// a = −(k1·d + k2·ḋ + k3·φ + k4·φ̇),   |a| ≤ accel_limit
 /// ```
 ///
-/// The gains place the closed loop's poles at `s² + 2ζ_s·ω₀·s + ω₀²` (the swing) and
-/// `s² + 2ζ_t·ω_t·s + ω_t²` (the offset), `ω₀ = √(g/l)`, `ω_t = trolley_ratio·ω₀`, rescheduled
+/// The gains place the closed loop's poles at `s² + 2ζ_s·ω_s·s + ω_s²` (the swing) and
+/// `s² + 2ζ_t·ω_t·s + ω_t²` (the offset), `ω₀ = √(g/l)`, `ω_s = swing_ratio·ω₀`,
+/// `ω_t = trolley_ratio·ω₀`, rescheduled
 /// every sample on the measured rope: with `c3 s³ + c2 s² + c1 s + c0` their product,
 /// `k1 = c0·l/g`, `k2 = c1·l/g`, `k3 = g + l·(k1 − c2)`, `k4 = l·(k2 − c3)` (the characteristic
 /// polynomial of the loop above is `s⁴ + (k2 − k4/l)s³ + (k1 + (g − k3)/l)s² + (g·k2/l)s +
@@ -110,6 +111,8 @@ pub struct ControllerConfig {
 /// brings both to rest on the target.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SwingRegulator {
+    /// ω_s/ω₀ of the swing's closed-loop poles \[-\]; default 1 (the pendulum's own frequency).
+    pub swing_ratio: f64,
     /// ζ_s of the swing's closed-loop poles \[-\]; default 0.7.
     pub swing_zeta: f64,
     /// ω_t/ω₀ of the offset's closed-loop poles \[-\]; default 1.
@@ -149,6 +152,7 @@ pub struct SwingRegulator {
 impl Default for SwingRegulator {
     fn default() -> Self {
         SwingRegulator {
+            swing_ratio: 1.0,
             swing_zeta: 0.5,
             trolley_ratio: 1.0,
             trolley_zeta: 1.0,
@@ -168,7 +172,8 @@ impl SwingRegulator {
     pub fn gains(&self, rope: f64, g: f64) -> [f64; 4] {
         let w0 = libm::sqrt(g / rope);
         let wt = self.trolley_ratio * w0;
-        let (a1, a0) = (2.0 * self.swing_zeta * w0, w0 * w0);
+        let ws = self.swing_ratio * w0;
+        let (a1, a0) = (2.0 * self.swing_zeta * ws, ws * ws);
         let (b1, b0) = (2.0 * self.trolley_zeta * wt, wt * wt);
         // (s² + a1·s + a0)(s² + b1·s + b0)
         let c3 = a1 + b1;

@@ -378,7 +378,7 @@ fn absurd_measurements_never_give_a_non_finite_or_out_of_range_voltage() {
 /// The swing regulator's gains put the poles of `d̈ = a`, `l·φ̈ = −a − g·φ`, `a = −k·[d, ḋ, φ, φ̇]`
 /// where its documentation says: the characteristic polynomial of the closed-loop matrix (by
 /// Faddeev–LeVerrier, from the matrix, not from the closed form the gains come from) is
-/// `(s² + 2ζ_s·ω₀·s + ω₀²)(s² + 2ζ_t·ω_t·s + ω_t²)` on every rope.
+/// `(s² + 2ζ_s·ω_s·s + ω_s²)(s² + 2ζ_t·ω_t·s + ω_t²)` on every rope.
 #[test]
 fn the_swing_regulator_places_its_poles_on_every_rope() {
     use crane_control::controller::SwingRegulator;
@@ -427,7 +427,8 @@ fn the_swing_regulator_places_its_poles_on_every_rope() {
         }
         let w0 = (g / rope).sqrt();
         let wt = reg.trolley_ratio * w0;
-        let (p1, p0) = (2.0 * reg.swing_zeta * w0, w0 * w0);
+        let ws = reg.swing_ratio * w0;
+        let (p1, p0) = (2.0 * reg.swing_zeta * ws, ws * ws);
         let (q1, q0) = (2.0 * reg.trolley_zeta * wt, wt * wt);
         let want = [p0 * q0, p1 * q0 + p0 * q1, p0 + q0 + p1 * q1, p1 + q1, 1.0];
         for i in 0..5 {

@@ -151,11 +151,12 @@ pub const METHODS: &[MethodSpec] = &[
     zero::ZERO,
 ];
 
-/// The method the README recommends and bare `crane` runs beside the paper's three: `zvd`.
-/// On the paper's fast experiment it arrives with the least swing of the methods whose final
-/// error stays within the paper's (ZVD-shaped references, robust to the pendulum's period), its
-/// reference never leaves the planned path, and it needs no more voltage than the paper's III.
-pub const RECOMMENDED: &str = "zvd";
+/// The method the README recommends and bare `crane` runs beside the paper's three:
+/// `zvd-damped`. On the paper's fast experiment it arrives as still as `zvd` (ZVD-shaped
+/// references, robust to the pendulum's period) within the same final error and voltage; on
+/// cranes and loads it was not told about (`crane sweep experiments/sweep.toml`) it also takes out
+/// what the path did not plan (a start swing, a gust on the way), where `zvd` arrives with it.
+pub const RECOMMENDED: &str = "zvd-damped";
 
 /// The method called `name`.
 pub fn find(name: &str) -> Option<&'static MethodSpec> {
