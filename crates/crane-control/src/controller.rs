@@ -113,20 +113,25 @@ pub struct ControllerConfig {
 pub struct SwingRegulator {
     /// ω_s/ω₀ of the swing's closed-loop poles \[-\]; default 1 (the pendulum's own frequency).
     pub swing_ratio: f64,
-    /// ζ_s of the swing's closed-loop poles \[-\]; default 0.7.
+    /// ζ_s of the swing's closed-loop poles \[-\]; default 0.5 (0.7 and 1 left the trolley further
+    /// off its target at the arrival after a late gust, `crane sweep experiments/sweep.toml`).
     pub swing_zeta: f64,
     /// ω_t/ω₀ of the offset's closed-loop poles \[-\]; default 1.
     pub trolley_ratio: f64,
     /// ζ_t of the offset's closed-loop poles \[-\]; default 1.
     pub trolley_zeta: f64,
-    /// Largest `|a|` \[m/s²\] (the planner's `a_max`).
+    /// Largest `|a|` \[m/s²\]; default 0.4. `zvd-damped` takes twice the planner's `a_max`: the
+    /// path keeps within `a_max` by itself, the correction only takes out what it did not plan, and
+    /// the rig's drives give it well within 24 V (400 runs of `crane sweep experiments/sweep.toml`:
+    /// with `a_max` alone 18 arrive swinging more than 0.3° and 55 more than 0.3 mm off, the
+    /// swing's p99 0.79°; with twice it 14, 53 and 0.49°).
     pub accel_limit: f64,
     /// Swing offset amplitude `√(φ² + (φ̇/ω₀)²)` below which the swing terms are left out
-    /// \[rad\]; default 0.1°, about one count of the rig's angle encoders (as
+    /// \[rad\]; default 0.15°, under two counts of the rig's angle encoders (as
     /// [`RestDamping::deadband`]: below it the estimate is mostly quantisation, and the offset
     /// `d = −k3·φ/k1` it would hold walks the trolley off its target).
     pub deadband: f64,
-    /// Time constant of the angle encoders' offset, learnt at rest as the mean of `θ̂` \[s\];
+    /// Time constant of the angle encoders' offset, learnt at rest as the mean measured angle \[s\];
     /// default 2 (over a pendulum period: the swing averages out). At rest the load hangs
     /// straight down on average, and the offset an encoder shows there (half a count, 0.044°, on
     /// the rig) would otherwise hold the trolley `−k3·φ/k1` (0.8 mm on a 0.3 m rope) off its
@@ -138,10 +143,12 @@ pub struct SwingRegulator {
     /// the high-gain observer's (30), whose `θ̇̂` carries 0.3° of quantisation (in `θ̇/ω₀`) on the
     /// rig and would keep the deadband open at rest.
     pub observer_ratio: f64,
-    /// Reference speed under which the trolleys' Coulomb friction (15) in `f̂_d` is scaled down in
-    /// proportion \[m/s\]; default 0.005. (15) switches by the sign of `v_rm`, and the regulator's
-    /// small corrections at rest turn `v_rm` over by a micrometre per second: each turn kicked
-    /// the trolley with twice the rig's 4.5 N of friction and swung the load by 0.3°.
+    /// The band of reference speed in which the trolleys' Coulomb friction (15) in `f̂_d` does not
+    /// follow the sign of `v_rm` \[m/s\]; default 0.005. (15) switches with that sign, and the
+    /// regulator's small corrections turn `v_rm` over by micrometres per second: each turn kicked
+    /// the trolley with twice the rig's 4.5 N of friction and swung the load by 0.3°. While the
+    /// path moves, the friction takes the path's sign unless the reference runs against it faster
+    /// than the band; once the path stands, it is scaled by `|v_rm|/band` within the band.
     pub friction_speed: f64,
     /// Where the regulated reference may go, `[[x_min, x_max], [y_min, y_max]]` \[m\]: near an
     /// end the correction brakes at `accel_limit` so that the reference stops inside, as
