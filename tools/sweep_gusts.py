@@ -16,7 +16,8 @@ the arrival are tried), the trolley within 0.3 mm of its target and at rest (1 m
 arrival, the smallest box bound s on (phi, phi'/w0) at the arrival minimised by linear
 programming (SciPy's HiGHS). It knows the gust as it begins, so it is a bound no causal
 controller reaches: a run out of reach on both ropes is out of reach of any controller whose
-correction stays within the limit.
+correction stays within the limit. `--after-gust` lets the correction act only once the gust is
+over (a controller that reacts to it late), `--a-max` sets the limit.
 """
 
 import argparse
@@ -31,8 +32,9 @@ LIMIT_DEG = 0.3
 LIMIT_MM = 0.3
 
 
-def lp_smallest_swing(force, mass, duration, start, arrival, rope, a_max=A_MAX, ts=0.02):
-    """The smallest arrival swing bound [deg] on the linear model, or NaN if infeasible."""
+def lp_smallest_swing(force, mass, duration, start, arrival, rope, a_max=A_MAX, after=False, ts=0.02):
+    """The smallest arrival swing bound [deg] on the linear model, or NaN if infeasible; `after`:
+    the correction acts only once the gust is over."""
     from scipy.linalg import expm
     from scipy.optimize import linprog
 
@@ -58,6 +60,7 @@ def lp_smallest_swing(force, mass, duration, start, arrival, rope, a_max=A_MAX, 
     gust = np.array([force / mass if k * ts < duration else 0.0 for k in range(n)])
     free = sum(powers[n - 1 - k] @ ed * gust[k] for k in range(n))
     gain = np.column_stack([powers[n - 1 - k] @ bd for k in range(n)])
+    first = int(np.ceil(duration / ts - 1e-9)) if after else 0
     w0 = np.sqrt(G / rope)
     rows, rhs = [], []
     for sign in (1.0, -1.0):
@@ -67,7 +70,7 @@ def lp_smallest_swing(force, mass, duration, start, arrival, rope, a_max=A_MAX, 
             rhs.append(-sign * free[row] / scale + tol)
     cost = np.zeros(n + 1)
     cost[-1] = 1.0
-    res = linprog(cost, A_ub=np.array(rows), b_ub=np.array(rhs), bounds=[(-a_max, a_max)] * n + [(0, None)], method="highs")
+    res = linprog(cost, A_ub=np.array(rows), b_ub=np.array(rhs), bounds=[(0.0, 0.0) if k < first else (-a_max, a_max) for k in range(n)] + [(0, None)], method="highs")
     return float(np.degrees(res.x[-1])) if res.status == 0 else float("nan")
 
 
@@ -77,6 +80,7 @@ def main():
     ap.add_argument("--arrival", type=float, default=5.9, help="the first move's arrival [s]")
     ap.add_argument("--lp", action="store_true", help="bound each miss by linear programming")
     ap.add_argument("--a-max", type=float, default=A_MAX, help="the correction's limit in the bound [m/s^2]")
+    ap.add_argument("--after-gust", action="store_true", help="the correction acts only once the gust is over")
     args = ap.parse_args()
     try:
         d = pd.read_csv(f"{args.dir}/runs.csv")
@@ -112,12 +116,14 @@ def main():
             force = float(np.hypot(r.gust_fx, r.gust_fy))
             mass = float(r.load_mass)
             ropes = [0.12, 0.2 + float(r.rope_offset)]
-            b = [lp_smallest_swing(force, mass, r.gust_duration, r.gust_start, arrival, l, args.a_max) for l in ropes]
+            b = [lp_smallest_swing(force, mass, r.gust_duration, r.gust_start, arrival, l, args.a_max, args.after_gust)
+                for l in ropes]
             reach.append([np.isfinite(v) and v <= LIMIT_DEG for v in b])
         reach = np.array(reach, bool).reshape(-1, 2)
         every, none = reach.all(axis=1).sum(), (~reach).all(axis=1).sum()
+        when = "once the gust is over" if args.after_gust else "from the gust's start"
         print(
-            f"linear programming on the {len(miss)} misses, correction within {args.a_max} m/s^2:"
+            f"linear programming on the {len(miss)} misses, correction within {args.a_max} m/s^2 {when}:"
             f" both targets reachable on either rope in {every}, on neither in {none}"
             f" ({100 * none / len(d):.1f} % of the runs out of reach of any controller so limited)"
         )
