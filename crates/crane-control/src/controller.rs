@@ -571,6 +571,9 @@ pub struct Controller {
     // state
     state: ControllerState,
     last: Telemetry,
+    /// A correction handed in for the next step in place of the regulator's
+    /// ([`Controller::override_correction`]).
+    external: Option<[f64; 2]>,
 }
 
 /// The crane's parameters and the sampling time of `config`, as every law built on it needs them.
@@ -647,6 +650,7 @@ impl Controller {
             models,
             state,
             last: Telemetry::default(),
+            external: None,
         })
     }
 
@@ -663,6 +667,26 @@ impl Controller {
     /// The current state.
     pub fn state(&self) -> &ControllerState {
         &self.state
+    }
+
+    /// What [`SwingRegulator`] feeds back on each trolley axis before its deadband,
+    /// `[d, ḋ, φ, φ̇]` [m, m/s, rad, rad/s], for the next step; zero without a regulator.
+    pub fn regulator_state(&self) -> [[f64; 4]; 2] {
+        if self.config.regulator.is_none() {
+            return [[0.0; 4]; 2];
+        }
+        let (r, p) = (self.state.reference.state(), self.state.path.state());
+        core::array::from_fn(|i| {
+            let (o, n) = (self.state.swing_model[i], self.state.nominal_swing[i]);
+            [r[i][0] - p[i][0], r[i][1] - p[i][1], o[0] - n[0], o[1] - n[1]]
+        })
+    }
+
+    /// Replaces [`SwingRegulator`]'s correction of the next step by `a` \[m/s²\] (a layer above it
+    /// that plans, `zvd-mpc`); still limited to its `accel_limit` and its bounds, ignored in a
+    /// stop and without a regulator. `None`: the regulator's own.
+    pub fn override_correction(&mut self, a: Option<[f64; 2]>) {
+        self.external = a;
     }
 
     /// The reference model's state `x_rm[k]`, `[[x, v_x], [y, v_y], [l, v_l]]`.
@@ -781,7 +805,10 @@ impl Controller {
                     if amplitude.is_nan() || amplitude <= reg.deadband {
                         (s[2], s[3]) = (0.0, 0.0);
                     }
-                    let a = -(k[0] * s[0] + k[1] * s[1] + k[2] * s[2] + k[3] * s[3]);
+                    let a = match self.external {
+                        Some(e) => e[i],
+                        None => -(k[0] * s[0] + k[1] * s[1] + k[2] * s[2] + k[3] * s[3]),
+                    };
                     let mut a = a.clamp(-reg.accel_limit, reg.accel_limit);
                     let (x, v) = (r[i][0], r[i][1]);
                     let stop = x + v * libm::fabs(v) / (2.0 * reg.accel_limit) + v * cfg.ts;
@@ -794,6 +821,7 @@ impl Controller {
                     accel_corr[i] = if a.is_finite() { a } else { 0.0 };
                 }
             }
+            self.external = None;
             // The regulator's swing observer on the command u_c = a_ref + a (semi-implicit Euler).
             let wo = reg.observer_ratio * libm::sqrt(g / rope);
             let gain = [2.0 * 0.7 * wo, wo * wo - g / rope];

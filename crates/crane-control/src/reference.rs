@@ -69,6 +69,9 @@ pub struct ReferenceCommand {
     pub swing_control: [bool; 2],
     /// Step 3 of section 5: reset the reference model to this state before this sample.
     pub reset: Option<Reference>,
+    /// Time until the current move's reference arrives on its target \[s\], where the source
+    /// knows it in advance (the shaped planner); `None` otherwise and once arrived.
+    pub arrival_in: Option<f64>,
 }
 
 /// Where a reference source is in its work, besides the command.
@@ -177,5 +180,14 @@ pub fn brake(reference: &Reference, accel_limit: [f64; 3], ts: f64) -> (Referenc
             moving = true;
         }
     }
-    (ReferenceCommand { accel, zone: Zone::Stopping, swing_control: [false; 2], reset: None }, !moving)
+    (
+        ReferenceCommand {
+            accel,
+            zone: Zone::Stopping,
+            swing_control: [false; 2],
+            reset: None,
+            arrival_in: None,
+        },
+        !moving,
+    )
 }

@@ -399,12 +399,12 @@ impl ShapedPlanner {
         let scale =
             libm::fabs(r[1][0]).max(libm::fabs(r[1][1])).max(libm::fabs(r[2][0])).max(libm::fabs(r[2][1]));
         if !(det.is_finite() && libm::fabs(det) > 1e-6 * scale * scale) {
-            return Correction::default();
+            return Correction { coef: [0.0; 2], ..c };
         }
         c.coef =
             [(-r[0][0] * r[2][1] + r[2][0] * r[0][1]) / det, (-r[1][0] * r[0][1] + r[0][0] * r[1][1]) / det];
         if !(c.coef[0].is_finite() && c.coef[1].is_finite()) {
-            return Correction::default();
+            return Correction { coef: [0.0; 2], ..c };
         }
         c
     }
@@ -483,6 +483,10 @@ impl ReferenceSource for ShapedPlanner {
         }
         if let Some(own) = self.own.as_mut() {
             *own = crate::reference::ReferenceModel::predict(own, &out.command, ts);
+        }
+        let end = self.corrections[j].end;
+        if end > 0.0 {
+            out.command.arrival_in = Some((end - t).max(0.0));
         }
         let tm = t - self.plan.move_start(j);
         out.command.zone = if tm < m.t_b {

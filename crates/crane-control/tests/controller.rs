@@ -33,6 +33,7 @@ fn command(k: usize) -> ReferenceCommand {
         zone: Zone::ConstantVelocity,
         swing_control: [false; 2],
         reset: None,
+        arrival_in: None,
     }
 }
 
@@ -359,6 +360,7 @@ fn absurd_measurements_never_give_a_non_finite_or_out_of_range_voltage() {
             zone: Zone::Accelerating,
             swing_control: [true; 2],
             reset: if k % 97 == 0 { Some([[pick(&mut rng), 1e300], [0.0, 0.0], [0.2, 0.0]]) } else { None },
+            arrival_in: None,
         };
         let out = c.step(&m, &cmd);
         for v in out.volts {

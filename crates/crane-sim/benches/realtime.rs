@@ -20,6 +20,7 @@ fn controller_step(c: &mut Criterion) {
         zone: Zone::Accelerating,
         swing_control: [true; 2],
         reset: None,
+        arrival_in: None,
     };
     let mut k = 0u32;
     c.bench_function("controller_step", |b| {

@@ -278,3 +278,90 @@ fn the_mpc_program_keeps_limits_that_its_unconstrained_optimum_breaks() {
     let (du, slack) = m.solve_at_rest(0, [0.0, 0.1, 0.0, 0.0, 0.0], 0.70, rope).unwrap();
     assert!(du < -5.0 && slack < 1e-5, "{du} {slack}");
 }
+
+/// `zvd-mpc`'s defining property, on its own linear model (exact zero-order hold, a correction
+/// held per block, re-planned every block): from a 4° swing the path did not plan, the load
+/// passing under the trolley at its fastest (as a gust leaves it) 1.2 s before the arrival on a
+/// 0.2 m rope, it brings the trolley within 0.3 mm and the swing within 0.3° at the
+/// arrival and keeps every correction within its limit, where the regulator it stands above
+/// (the same limit, its pole placement) arrives outside one of them.
+#[test]
+fn zvd_mpc_plans_the_correction_to_the_arrival() {
+    use crane_control::controller::SwingRegulator;
+    use crane_sim::methods::zvd_mpc::{exact_zoh, plan, BLOCK};
+    let (g, ts, rope, limit) = (9.81, 0.01, 0.2, 0.4);
+    let dt = BLOCK as f64 * ts;
+    let (a, b) = exact_zoh(rope, g, ts);
+    let step = |z: [f64; 4], u: f64| -> [f64; 4] {
+        std::array::from_fn(|s| (0..4).map(|t| a[s][t] * z[t]).sum::<f64>() + b[s] * u)
+    };
+    let w0 = (g / rope).sqrt();
+    let amplitude = |z: [f64; 4]| z[2].hypot(z[3] / w0).to_degrees();
+    let start = [0.0, 0.0, 0.0, 4f64.to_radians() * w0];
+    let arrival = 1.2;
+    let samples = (arrival / ts).round() as usize;
+    // The planned correction, re-planned every block.
+    let (mut z, mut worst) = (start, 0.0f64);
+    let mut held = 0.0;
+    for k in 0..samples {
+        if k % BLOCK == 0 {
+            let left = arrival - k as f64 * ts;
+            held = plan(z, rope, left, limit, g, ts).expect("the planner converges")[0];
+        }
+        worst = worst.max(held.abs());
+        z = step(z, held);
+    }
+    let planned = z;
+    // The regulator alone.
+    let k = SwingRegulator::default().gains(rope, g);
+    let mut z = start;
+    for _ in 0..samples {
+        let u = (-(k[0] * z[0] + k[1] * z[1] + k[2] * z[2] + k[3] * z[3])).clamp(-limit, limit);
+        z = step(z, u);
+    }
+    let regulated = z;
+    println!(
+        "at the arrival: planned d {:.3} mm, swing {:.3} deg; regulator d {:.3} mm, swing {:.3} deg (blocks of {dt} s)",
+        planned[0] * 1e3,
+        amplitude(planned),
+        regulated[0] * 1e3,
+        amplitude(regulated)
+    );
+    assert!(worst <= limit + 1e-9, "a correction of {worst} m/s^2");
+    assert!(planned[0].abs() <= 3e-4 && amplitude(planned) <= 0.3, "{planned:?}");
+    assert!(regulated[0].abs() > 3e-4 || amplitude(regulated) > 0.3, "{regulated:?}");
+}
+
+/// On the simulated crane: twelve gusts of 0.3–0.37 N for 0.3 s ending 1.3–0.9 s before the
+/// arrival (5.9 s) from four directions. Planning the correction to the arrival meets both
+/// 0.3° and 0.3 mm in more of them than the regulator alone, and misses by less on average.
+#[test]
+fn zvd_mpc_meets_the_arrival_targets_after_late_gusts_more_often_than_zvd_damped() {
+    let mut score = std::collections::BTreeMap::new();
+    for method in ["zvd-damped", "zvd-mpc"] {
+        let (mut met, mut miss) = (0, 0.0);
+        for start in [4.3, 4.5, 4.7] {
+            for force in [[0.3, 0.0], [0.2, 0.2], [-0.1, 0.35], [0.25, -0.15]] {
+                let text = format!(
+                    "[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n\
+                     [[wind.gusts]]\nstart = {start}\nduration = 0.3\nforce = [{}, {}, 0.0]\n",
+                    force[0], force[1]
+                );
+                let exp = parse(&text, "gust.toml", "gust").unwrap().with_method(method).unwrap();
+                let r = run(&exp).unwrap();
+                assert!(r.fault.is_none(), "{method}: {:?}", r.fault);
+                let m = &r.metrics;
+                let worst = (m.arrival_swing_deg.unwrap() / 0.3)
+                    .max(m.final_error_mm.x / 0.3)
+                    .max(m.final_error_mm.y / 0.3);
+                met += (worst <= 1.0) as usize;
+                miss += worst / 12.0;
+            }
+        }
+        println!("{method}: both targets met after {met} of 12 gusts, mean worst ratio {miss:.2}");
+        score.insert(method, (met, miss));
+    }
+    let (damped, mpc) = (score["zvd-damped"], score["zvd-mpc"]);
+    assert!(mpc.0 > damped.0, "met: zvd-mpc {} vs zvd-damped {}", mpc.0, damped.0);
+    assert!(mpc.1 < damped.1, "mean miss: zvd-mpc {} vs zvd-damped {}", mpc.1, damped.1);
+}

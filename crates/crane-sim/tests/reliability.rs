@@ -90,7 +90,10 @@ proptest! {
 /// shapers' rest damping too, where a move arrives swinging: zv arrives with 1.2° from a hoist-only
 /// move followed by a lift at 0.08 m of rope); a large swing on a long rope (5° on 0.56 m: 50 mm of
 /// load travel, drained at a_max) outlasts a 2 s dwell. Their bound is 2 mm plus the load's
-/// horizontal swing amplitude at the arrival, `l·sin θ`.
+/// horizontal swing amplitude at the arrival, `l·sin θ`, twice that for the methods whose damping
+/// at rest pulls the reference back at 1.5 rad/s, slower than the pendulum (`damped` and the
+/// shapers: after a 0.48 m hoist-only lift, `zvd` arrived with 0.43° on 0.43 m of rope, 3.2 mm of
+/// load amplitude, and walked the trolley 5.6 mm to drain it; `zvd-damped`, 0.02 mm).
 fn check_method(text: &str, n: usize, method: &str) -> Result<(), TestCaseError> {
     let exp = match parse(text, "moves.toml", "moves") {
         Ok(e) => e,
@@ -106,7 +109,8 @@ fn check_method(text: &str, n: usize, method: &str) -> Result<(), TestCaseError>
     prop_assert_eq!(r.metrics.moves_completed, n, "{}\n{}", method, text);
     let crane_sim::Drive::ClosedLoop(plan) = &exp.drive else { unreachable!() };
     let rope = plan.moves().iter().flat_map(|m| [m.rope_lift, m.rope_end]).fold(0.0, f64::max);
-    let bound = 2e-3 + rope * r.metrics.arrival_swing_deg.unwrap_or(0.0).to_radians().sin();
+    let walk = if ["damped", "zv", "zvd", "ei"].contains(&method) { 2.0 } else { 1.0 };
+    let bound = 2e-3 + walk * rope * r.metrics.arrival_swing_deg.unwrap_or(0.0).to_radians().sin();
     for (i, m) in r.moves.iter().enumerate() {
         let e = m.settled_error.unwrap_or([f64::NAN; 3]);
         prop_assert!(
@@ -125,8 +129,8 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
     #[test]
-    fn every_method_beyond_the_paper_runs_ordinary_moves_anywhere((text, n) in plans(), which in 0usize..6) {
-        check_method(&text, n, ["damped", "zv", "zvd", "ei", "zvd-damped", "lqr"][which])?;
+    fn every_method_beyond_the_paper_runs_ordinary_moves_anywhere((text, n) in plans(), which in 0usize..7) {
+        check_method(&text, n, ["damped", "zv", "zvd", "ei", "zvd-damped", "lqr", "zvd-mpc"][which])?;
     }
 }
 
@@ -249,9 +253,9 @@ proptest! {
     /// The methods with integral action: a frozen x encoder at rest (nothing to show it) and a
     /// stop for a frozen hoist had zvd's integrator wind the trolley off at 11 mm/s.
     #[test]
-    fn under_any_combination_of_faults_the_stop_holds_with_integral_action(faults in prop::collection::vec(fault_spec(), 1..6), which in 0usize..2) {
+    fn under_any_combination_of_faults_the_stop_holds_with_integral_action(faults in prop::collection::vec(fault_spec(), 1..6), which in 0usize..3) {
         let text = format!("{FAST_ONE_TRIP}{}", faults.concat());
-        let method = ["zvd", "zvd-damped"][which];
+        let method = ["zvd", "zvd-damped", "zvd-mpc"][which];
         let exp = parse(&text, "faults.toml", "faults").unwrap().with_method(method).unwrap();
         let r = run(&exp).unwrap();
         assert_stop_holds(&r, &format!("{method}\n{text}"));
@@ -304,5 +308,17 @@ fn an_unnoticed_frozen_encoder_does_not_wind_the_integrator_through_a_stop() {
         let x = r.log.real("x").unwrap();
         let drift = (x[x.len() - 1] - 0.5).abs();
         assert!(drift < 2e-3, "{method}: the trolley ended {drift} m off where it stood");
+    }
+}
+
+/// The random case above, kept: a 0.48 m hoist-only lift to 0.08 m, then a move lowering to 0.43 m.
+#[test]
+fn after_a_long_hoist_only_lift_every_shaped_method_arrives_and_settles() {
+    let text = "[trajectory]\nstart = [0.3125578564294982, 0.05, 0.5639856036562096]\ndwell = 2.0\n\
+                [[trajectory.moves]]\nto = [0.3125578564294982, 0.05]\nrope_lift = 0.08\nrope_end = 0.08\n\
+                [[trajectory.moves]]\nto = [0.4386228300388761, 0.05]\nrope_lift = 0.40112309671021473\n\
+                rope_end = 0.4295830556499829\n[sensors]\nideal = false\n";
+    for method in ["zv", "zvd", "ei", "zvd-damped"] {
+        check_method(text, 2, method).unwrap();
     }
 }

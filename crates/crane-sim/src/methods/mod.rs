@@ -11,6 +11,7 @@ mod open_loop;
 mod paper;
 mod shaped;
 mod zero;
+pub mod zvd_mpc;
 
 pub use open_loop::Schedule;
 
@@ -146,6 +147,7 @@ pub const METHODS: &[MethodSpec] = &[
     shaped::ZVD,
     shaped::EI,
     shaped::ZVD_DAMPED,
+    zvd_mpc::ZVD_MPC,
     lqr::LQR,
     mpc::MPC,
     zero::ZERO,

@@ -57,7 +57,8 @@ pub const EI: MethodSpec = MethodSpec {
     source: |e, p| source(e, p, ShaperKind::Ei),
 };
 
-fn build_damped(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> {
+/// The controller of `zvd-damped` for the crane and plan of `exp`.
+pub fn zvd_damped_controller(exp: &Experiment, plan: &Plan) -> Result<Controller, ControllerError> {
     let regulator = Some(SwingRegulator {
         accel_limit: 2.0 * exp.limits.a_max,
         bounds: super::bounds(exp, plan),
@@ -72,7 +73,16 @@ fn build_damped(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, Controller
         mass_estimate: Some(MassEstimate::default()),
         ..exp.controller.with_switches(true, false)
     };
-    Ok(Box::new(Controller::new(cfg, plan.start())?))
+    Controller::new(cfg, plan.start())
+}
+
+/// The ZVD-shaped planner that keeps its own path ([`ShapedPlanner::feedforward`]).
+pub fn zvd_feedforward(exp: &Experiment, plan: &Plan) -> BoxedSource {
+    Box::new(ShapedPlanner::feedforward(*plan, Shaper::of(ShaperKind::Zvd), exp.controller.params.gravity))
+}
+
+fn build_damped(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> {
+    Ok(Box::new(zvd_damped_controller(exp, plan)?))
 }
 
 /// ZVD-shaped references with the swing regulated about them in every zone.
@@ -81,5 +91,5 @@ pub const ZVD_DAMPED: MethodSpec = MethodSpec {
     summary: "ZVD-shaped path as feedforward, swing and offset from it regulated by state feedback in every zone (poles at the pendulum's frequency), integral action in motion",
     compared: true,
     build: build_damped,
-    source: |e, p| Box::new(ShapedPlanner::feedforward(*p, Shaper::of(ShaperKind::Zvd), e.controller.params.gravity)),
+    source: zvd_feedforward,
 };
