@@ -197,7 +197,9 @@ impl ControlMethod for ZvdMpc {
                         None
                     };
                     self.in_block = 0;
-                    self.solve_us = start.elapsed().as_secs_f64() * 1e6;
+                    if engaged {
+                        self.solve_us = start.elapsed().as_secs_f64() * 1e6;
+                    }
                 }
                 self.in_block += 1;
             }
@@ -220,7 +222,8 @@ impl ControlMethod for ZvdMpc {
 
 const ACTIVE: Signal =
     Signal::new("zvd_mpc_active", "-", "1 while the planned correction replaces the regulator's");
-const SOLVE: Signal = Signal::new("zvd_mpc_solve_us", "us", "wall-clock time of the step's solves (0: none)");
+const SOLVE: Signal =
+    Signal::new("zvd_mpc_solve_us", "us", "wall-clock time of the step's two solves (0: none this step)");
 const FALLBACK: Signal = Signal::new("zvd_mpc_fallback", "-", "axes whose solve did not converge this step");
 
 impl Signals for ZvdMpc {
