@@ -123,9 +123,15 @@ fn range(panels: &[&Panel]) -> (f64, f64) {
 }
 
 /// Draws panels on a `rows × cols` grid into `path` (through a temporary file and a rename).
+/// The figure grows by [`ROW_HEIGHT`] a row from four rows on, so that a comparison of many
+/// methods keeps panels as tall as the paper's figures.
 pub fn figure(path: &Path, title: &str, rows: usize, cols: usize, panels: &[Panel]) -> Result<(), String> {
-    png_atomic(path, SIZE, |buf| draw(path, buf, title, rows, cols, panels))
+    let size = (SIZE.0, SIZE.1.max(ROW_HEIGHT * rows as u32 + 100));
+    png_atomic(path, size, |buf| draw(path, buf, size, title, rows, cols, panels))
 }
+
+/// Height of a panel row in a figure of four rows or more \[px\].
+const ROW_HEIGHT: u32 = 280;
 
 /// Draws an RGB picture of `size` in memory, encodes it as PNG and writes it with
 /// [`crane_sim::output::write_atomic`]; on failure nothing is left behind.
@@ -148,13 +154,14 @@ fn png_atomic(
 fn draw(
     path: &Path,
     buf: &mut [u8],
+    size: (u32, u32),
     title: &str,
     rows: usize,
     cols: usize,
     panels: &[Panel],
 ) -> Result<(), String> {
     let e = |x: &dyn std::fmt::Display| format!("{}: {x}", path.display());
-    let root = BitMapBackend::with_buffer(buf, SIZE).into_drawing_area();
+    let root = BitMapBackend::with_buffer(buf, size).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let root = root.titled(title, ("sans-serif", 26)).map_err(|x| e(&x))?;
     let areas = root.split_evenly((rows, cols));
