@@ -15,8 +15,8 @@
 //! ```
 //!
 //! over the blocks up to [`AFTER`] past the arrival, `w_j = 1` from the arrival on and
-//! [`BEFORE_WEIGHT`] before it (the offset's and the swing's), `D = 0.3 mm`, `V = 3 mm/s`,
-//! `Θ = 0.3°` (the issue's targets), `R = 1`,
+//! [`BEFORE_WEIGHT`] before it (the offset's and the swing's), `D = 0.3 mm` and `Θ = 0.3°` (the
+//! issue's targets), `V = 0.375 mm/s`, `R = 1`,
 //! solved by Clarabel every block; the first block's correction goes to the controller
 //! ([`crane_control::Controller::override_correction`]). Elsewhere the regulator acts alone.
 //!
@@ -44,6 +44,12 @@ pub const BLOCK: usize = 5;
 /// swing, at the arrival it may not (equal weights on the way kept the trolley on its path and
 /// left 60 of 200 sweep runs arriving with more than 0.3°; 0.02 on both, 18).
 pub const BEFORE_WEIGHT: [f64; 2] = [0.001, 0.3];
+/// `D` of the cost: the issue's 0.3 mm \[m\].
+const OFFSET_SCALE: f64 = 3e-4;
+/// `V` of the cost \[m/s\]: a trolley that arrives creeping does not stay on its target (with
+/// 3 mm/s, 35 of 400 sweep runs arrived more than 0.3 mm off; with 0.375 mm/s, 14; with
+/// 0.19 mm/s the swing paid, 27 arrived swinging more than 0.3°).
+const RATE_SCALE: f64 = 3.75e-4;
 /// The correction's cost scale `R` (a correction of `R·A` costs as much as one target's miss).
 const EFFORT: f64 = 1.0;
 /// Interior-point iterations a solve may take (the regulator's own law otherwise).
@@ -84,8 +90,12 @@ pub fn plan(z0: [f64; 4], rope: f64, arrival_in: f64, limit: f64, gravity: f64, 
     let (a, b) = exact_zoh(rope, gravity, dt);
     let w0 = (gravity / rope).sqrt();
     let theta = 0.3f64.to_radians();
-    let q =
-        [1.0 / (3e-4f64).powi(2), 1.0 / (3e-3f64).powi(2), 1.0 / theta.powi(2), 1.0 / (theta * w0).powi(2)];
+    let q = [
+        1.0 / OFFSET_SCALE.powi(2),
+        1.0 / RATE_SCALE.powi(2),
+        1.0 / theta.powi(2),
+        1.0 / (theta * w0).powi(2),
+    ];
     let r = 1.0 / (EFFORT * limit).powi(2);
     let mul = |m: &[[f64; 4]; 4], v: &[f64; 4]| -> [f64; 4] {
         std::array::from_fn(|s| (0..4).map(|t| m[s][t] * v[t]).sum::<f64>())
