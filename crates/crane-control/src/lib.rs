@@ -43,7 +43,7 @@ pub mod swing;
 
 pub use controller::{
     check, check_swing_gain, AxisGains, Controller, ControllerConfig, ControllerError, ControllerState,
-    DesignReport, Output, Telemetry,
+    DesignReport, IntegralAction, MassEstimate, Output, RestDamping, SwingRegulator, Telemetry,
 };
 pub use measurement::Measurement;
 pub use method::{Control, ControlMethod, StepOutput};
