@@ -1,7 +1,8 @@
 //! Speed of the real-time parts and of the simulator (issue 7 targets in brackets):
 //! one controller step [≤ 500 ns], the worst-case re-plan [≤ 10 µs], one plant sample of 10 RK4
-//! substeps [≤ 5 µs], one `mpc` step [within the 10 ms sample], a whole closed-loop run of the
-//! fast experiment [≥ 2000× real time].
+//! substeps [≤ 5 µs], one `mpc` step [within the 10 ms sample], one `zvd-mpc` plan at its longest
+//! horizon (the arrival 2.5 s away: 70 blocks; two a planning step) [within the 10 ms sample], a
+//! whole closed-loop run of the fast experiment [≥ 2000× real time].
 //!
 //! `cargo bench -p crane-sim --bench realtime`
 
@@ -114,6 +115,16 @@ fn mpc_step(c: &mut Criterion) {
     });
 }
 
+fn zvd_mpc_plan(c: &mut Criterion) {
+    use crane_sim::methods::zvd_mpc::{plan, WINDOW};
+    // A 3° swing and a 5 mm offset drifting at 2 cm/s on a 0.15 m rope, the arrival as far as the
+    // layer plans.
+    let z = [0.005, 0.02, 3f64.to_radians(), 0.1];
+    c.bench_function("zvd_mpc_plan_longest_horizon", |b| {
+        b.iter(|| black_box(plan(black_box(z), 0.15, WINDOW, 0.4, 9.81, 0.01)))
+    });
+}
+
 fn fast_run(c: &mut Criterion) {
     let exp = crane_sim::parse(crane_sim::FAST_TOML, "fast", "fast").unwrap();
     let mut g = c.benchmark_group("closed_loop");
@@ -122,5 +133,14 @@ fn fast_run(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, controller_step, planner_step, replan_worst_case, plant_sample, mpc_step, fast_run);
+criterion_group!(
+    benches,
+    controller_step,
+    planner_step,
+    replan_worst_case,
+    plant_sample,
+    mpc_step,
+    zvd_mpc_plan,
+    fast_run
+);
 criterion_main!(benches);
