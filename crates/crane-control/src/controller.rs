@@ -792,6 +792,11 @@ impl Controller {
             let hoisting = self.state.reference.state()[2][1];
             if command.zone == Zone::Stopping {
                 accel_corr = [0.0; 2];
+                // A stop brakes the reference, not the path: the path follows it, or a path still
+                // moving would carry the friction feedforward's sign on at rest and, behind an
+                // encoder that froze unnoticed, creep the trolley off (found by the random faults
+                // on zvd-mpc: 7 mm/s on y after a stop for a frozen hoist).
+                self.state.path.reset(self.state.reference.state());
             } else {
                 let k = reg.gains(rope, g);
                 let (r, p) = (self.state.reference.state(), self.state.path.state());

@@ -311,6 +311,25 @@ fn an_unnoticed_frozen_encoder_does_not_wind_the_integrator_through_a_stop() {
     }
 }
 
+/// Also found by the property: y freezes unnoticed in the dwell, the hoist's encoder freezes and
+/// stops the crane as the next move begins. `zvd-mpc`'s path was moving when the stop braked the
+/// reference; the friction feedforward kept the path's sign and crept the trolley off at 7 mm/s.
+#[test]
+fn a_stop_as_a_move_begins_leaves_no_friction_feedforward_behind_a_frozen_encoder() {
+    let faults = "[[faults.sensor]]\nchannel = \"y\"\nkind = \"frozen\"\nstart = 7.71\n\
+                  [[faults.sensor]]\nchannel = \"l\"\nkind = \"frozen\"\nstart = 8.33\n\
+                  [[faults.sensor]]\nchannel = \"theta_x\"\nkind = \"spike\"\nstart = 3.4\namount = 0.02\n";
+    for method in ["zvd", "zvd-damped", "zvd-mpc"] {
+        let text = format!("{FAST_ONE_TRIP}{faults}");
+        let exp = parse(&text, "f.toml", "f").unwrap().with_method(method).unwrap();
+        let r = run(&exp).unwrap();
+        assert_stop_holds(&r, method);
+        let y = r.log.real("y").unwrap();
+        let drift = (y[y.len() - 1] - 0.5).abs();
+        assert!(drift < 1e-2, "{method}: the trolley ended {drift} m off where it stood");
+    }
+}
+
 /// The random case above, kept: a 0.48 m hoist-only lift to 0.08 m, then a move lowering to 0.43 m.
 #[test]
 fn after_a_long_hoist_only_lift_every_shaped_method_arrives_and_settles() {
@@ -321,4 +340,21 @@ fn after_a_long_hoist_only_lift_every_shaped_method_arrives_and_settles() {
     for method in ["zv", "zvd", "ei", "zvd-damped"] {
         check_method(text, 2, method).unwrap();
     }
+}
+
+/// The same faults under the paper's III: a known defect, not fixed yet. The y encoder freezes in
+/// the dwell, where its reference is at rest and nothing shows it; after the stop for the frozen
+/// hoist, III's feedback settles on −1.4 V against the frozen reading (its observer balanced
+/// between the model's motion and the frozen measurement), below the supervisor's drive model's
+/// break-away (1.5 times the believed friction), and the trolley creeps on at 8.7 mm/s. It was so
+/// before this test (f7a5dae). `cargo test --release -p crane-sim --test reliability -- --ignored`.
+#[test]
+#[ignore = "known defect: III creeps behind an unnoticed frozen encoder after a stop"]
+fn iii_holds_a_stop_behind_an_encoder_that_froze_unnoticed() {
+    let faults = "[[faults.sensor]]\nchannel = \"y\"\nkind = \"frozen\"\nstart = 7.71\n\
+                  [[faults.sensor]]\nchannel = \"l\"\nkind = \"frozen\"\nstart = 8.33\n\
+                  [[faults.sensor]]\nchannel = \"theta_x\"\nkind = \"spike\"\nstart = 3.4\namount = 0.02\n";
+    let text = format!("{FAST_ONE_TRIP}{faults}");
+    let r = run(&parse(&text, "f.toml", "f").unwrap()).unwrap();
+    assert_stop_holds(&r, "III");
 }
