@@ -756,7 +756,7 @@ impl Controller {
                 let mut c = swing::correction([k; 2], theta, omega);
                 let w0 = libm::sqrt(self.coef.gravity / rope);
                 for j in 0..2 {
-                    let amplitude = libm::sqrt(theta[j] * theta[j] + (omega[j] / w0) * (omega[j] / w0));
+                    let amplitude = swing_amplitude(theta[j], omega[j], w0);
                     if amplitude.is_nan() || amplitude <= d.deadband {
                         c[j] = 0.0;
                     }
@@ -770,17 +770,7 @@ impl Controller {
                         c[i] *= (1.0 - libm::fabs(dev) / DECEL_DEVIATION).max(0.0);
                     }
                     let pull = -w * w * dev - 2.0 * w * (r[i][1] - target[i][1]);
-                    let mut a = (c[i] + pull).clamp(-d.accel_limit, d.accel_limit);
-                    // Braking at the limit from here must stop the reference inside its bounds.
-                    let (x, v) = (r[i][0], r[i][1]);
-                    let stop = x + v * libm::fabs(v) / (2.0 * d.accel_limit) + v * cfg.ts;
-                    let [lo, hi] = d.bounds[i];
-                    if (stop >= hi && v > 0.0) || x >= hi {
-                        a = a.min(-d.accel_limit);
-                    } else if (stop <= lo && v < 0.0) || x <= lo {
-                        a = a.max(d.accel_limit);
-                    }
-                    accel_corr[i] = if a.is_finite() { a } else { 0.0 };
+                    accel_corr[i] = bounded_correction(c[i] + pull, r[i], d.accel_limit, d.bounds[i], cfg.ts);
                 }
             }
             _ => self.state.anchor = None,
@@ -799,14 +789,11 @@ impl Controller {
                 self.state.path.reset(self.state.reference.state());
             } else {
                 let k = reg.gains(rope, g);
-                let (r, p) = (self.state.reference.state(), self.state.path.state());
+                let r = self.state.reference.state();
                 let w0 = libm::sqrt(g / rope);
-                for i in 0..2 {
-                    let n = self.state.nominal_swing[i];
-                    let o = self.state.swing_model[i];
-                    let phi = o[0] - n[0];
-                    let mut s = [r[i][0] - p[i][0], r[i][1] - p[i][1], phi, o[1] - n[1]];
-                    let amplitude = libm::sqrt(s[2] * s[2] + (s[3] / w0) * (s[3] / w0));
+                let states = self.regulator_state();
+                for (i, mut s) in states.into_iter().enumerate() {
+                    let amplitude = swing_amplitude(s[2], s[3], w0);
                     if amplitude.is_nan() || amplitude <= reg.deadband {
                         (s[2], s[3]) = (0.0, 0.0);
                     }
@@ -814,16 +801,7 @@ impl Controller {
                         Some(e) => e[i],
                         None => -(k[0] * s[0] + k[1] * s[1] + k[2] * s[2] + k[3] * s[3]),
                     };
-                    let mut a = a.clamp(-reg.accel_limit, reg.accel_limit);
-                    let (x, v) = (r[i][0], r[i][1]);
-                    let stop = x + v * libm::fabs(v) / (2.0 * reg.accel_limit) + v * cfg.ts;
-                    let [lo, hi] = reg.bounds[i];
-                    if (stop >= hi && v > 0.0) || x >= hi {
-                        a = a.min(-reg.accel_limit);
-                    } else if (stop <= lo && v < 0.0) || x <= lo {
-                        a = a.max(reg.accel_limit);
-                    }
-                    accel_corr[i] = if a.is_finite() { a } else { 0.0 };
+                    accel_corr[i] = bounded_correction(a, r[i], reg.accel_limit, reg.bounds[i], cfg.ts);
                 }
             }
             self.external = None;
@@ -831,15 +809,14 @@ impl Controller {
             let wo = reg.observer_ratio * libm::sqrt(g / rope);
             let gain = [2.0 * 0.7 * wo, wo * wo - g / rope];
             for i in 0..2 {
-                let [th, w] = self.state.swing_model[i];
+                let x = self.state.swing_model[i];
                 let nu = if rejected & (1 << (3 + i)) == 0 {
-                    y[3 + i] - self.state.angle_bias[i] - th
+                    y[3 + i] - self.state.angle_bias[i] - x[0]
                 } else {
                     0.0
                 };
-                let acc = (-(accel_ref[i] + accel_corr[i]) - 2.0 * hoisting * w - g * th) / rope;
-                let w1 = w + cfg.ts * (acc + gain[1] * nu);
-                let next = [th + cfg.ts * (w1 + gain[0] * nu), w1];
+                let pendulum = Pendulum { rope, hoisting, gravity: g, ts: cfg.ts };
+                let next = pendulum.step(x, accel_ref[i] + accel_corr[i], [gain[0] * nu, gain[1] * nu]);
                 self.state.swing_model[i] =
                     if next[0].is_finite() && next[1].is_finite() { next } else { [y[3 + i], 0.0] };
             }
@@ -855,10 +832,8 @@ impl Controller {
                     }
                     continue;
                 }
-                let [th, w] = self.state.nominal_swing[i];
-                let acc = (-accel_ref[i] - 2.0 * hoisting * w - g * th) / rope;
-                let w1 = w + cfg.ts * acc;
-                let next = [th + cfg.ts * w1, w1];
+                let pendulum = Pendulum { rope, hoisting, gravity: g, ts: cfg.ts };
+                let next = pendulum.step(self.state.nominal_swing[i], accel_ref[i], [0.0; 2]);
                 self.state.nominal_swing[i] =
                     if next[0].is_finite() && next[1].is_finite() { next } else { [0.0; 2] };
             }
@@ -1016,6 +991,52 @@ impl Controller {
     /// The signals of the last step.
     pub fn telemetry(&self) -> &Telemetry {
         &self.last
+    }
+}
+
+/// `√(θ² + (θ̇/ω₀)²)`, the amplitude of a swing at angle `angle` and rate `rate` on a pendulum of
+/// angular frequency `w0` \[rad\].
+fn swing_amplitude(angle: f64, rate: f64, w0: f64) -> f64 {
+    libm::sqrt(angle * angle + (rate / w0) * (rate / w0))
+}
+
+/// A correction `a` of the trolley reference `r = [x, v]` within `±limit` \[m/s²\], braking at the
+/// limit where braking from here would no longer stop the reference inside `bounds = [lo, hi]`
+/// \[m\] ([`crate::reference::stopping_point`]); 0 if not finite.
+fn bounded_correction(a: f64, r: [f64; 2], limit: f64, bounds: [f64; 2], ts: f64) -> f64 {
+    let mut a = a.clamp(-limit, limit);
+    let (x, v) = (r[0], r[1]);
+    let stop = crate::reference::stopping_point(x, v, limit, ts);
+    let [lo, hi] = bounds;
+    if (stop >= hi && v > 0.0) || x >= hi {
+        a = a.min(-limit);
+    } else if (stop <= lo && v < 0.0) || x <= lo {
+        a = a.max(limit);
+    }
+    if a.is_finite() {
+        a
+    } else {
+        0.0
+    }
+}
+
+/// The small-angle pendulum `l·θ̈ + 2·l̇·θ̇ + g·θ = −a` of [`SwingRegulator`]'s nominal swing and
+/// observer, one sample by semi-implicit Euler.
+struct Pendulum {
+    rope: f64,
+    hoisting: f64,
+    gravity: f64,
+    ts: f64,
+}
+
+impl Pendulum {
+    /// `[θ, θ̇]` one sample on under the trolley acceleration `accel` \[m/s²\], plus the
+    /// observer's correction `[Δθ, Δθ̇]` per second (zero for the nominal swing).
+    fn step(&self, x: [f64; 2], accel: f64, correction: [f64; 2]) -> [f64; 2] {
+        let [th, w] = x;
+        let acc = (-accel - 2.0 * self.hoisting * w - self.gravity * th) / self.rope;
+        let w1 = w + self.ts * (acc + correction[1]);
+        [th + self.ts * (w1 + correction[0]), w1]
     }
 }
 
