@@ -356,31 +356,39 @@ impl Mpc {
             rows.push(row);
             rhs.push(0.0);
         }
-        let upper: Vec<Vec<f64>> =
-            (0..nv).map(|s| (0..nv).map(|t| if t >= s { h[s][t] } else { 0.0 }).collect()).collect();
-        let pm = CscMatrix::from(&upper);
-        let am = CscMatrix::from(&rows);
-        let settings = DefaultSettings {
-            verbose: false,
-            max_iter: MAX_ITERATIONS,
-            presolve_enable: false,
-            ..DefaultSettings::default()
-        };
-        let cones = [NonnegativeConeT(rows.len())];
-        let mut solver = DefaultSolver::new(&pm, &f, &am, &rhs, &cones, settings).ok()?;
-        solver.solve();
-        self.iterations = self.iterations.max(solver.solution.iterations);
-        match solver.solution.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                let x = &solver.solution.x;
-                for (j, v) in self.last_plan.iter_mut().enumerate() {
-                    *v = horizon.feedforward[j][i] + x[j];
-                }
-                (x[0].is_finite() && x[n].is_finite()).then(|| (x[0], x[n].max(0.0)))
-            }
-            _ => None,
+        let (iterations, x) = solve_qp(&h, &f, &rows, &rhs, MAX_ITERATIONS)?;
+        self.iterations = self.iterations.max(iterations);
+        let x = x?;
+        for (j, v) in self.last_plan.iter_mut().enumerate() {
+            *v = horizon.feedforward[j][i] + x[j];
         }
+        (x[0].is_finite() && x[n].is_finite()).then(|| (x[0], x[n].max(0.0)))
     }
+}
+
+/// `min ½·wᵀH·w + fᵀw  s.t.  A·w ≤ b` by Clarabel within `max_iter` interior-point iterations,
+/// `H` dense and symmetric (its upper triangle is read), `A` by rows: the iterations taken and
+/// the solution if solved (`None` before either when the solver refuses the problem). The
+/// programs of `mpc` and `zvd-mpc`.
+pub(crate) fn solve_qp(
+    h: &[Vec<f64>],
+    f: &[f64],
+    rows: &[Vec<f64>],
+    rhs: &[f64],
+    max_iter: u32,
+) -> Option<(u32, Option<Vec<f64>>)> {
+    let n = h.len();
+    let upper: Vec<Vec<f64>> =
+        (0..n).map(|s| (0..n).map(|t| if t >= s { h[s][t] } else { 0.0 }).collect()).collect();
+    let settings =
+        DefaultSettings { verbose: false, max_iter, presolve_enable: false, ..DefaultSettings::default() };
+    let cones = [NonnegativeConeT(rows.len())];
+    let mut solver =
+        DefaultSolver::new(&CscMatrix::from(&upper), f, &CscMatrix::from(rows), rhs, &cones, settings)
+            .ok()?;
+    solver.solve();
+    let solved = matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+    Some((solver.solution.iterations, solved.then(|| solver.solution.x.clone())))
 }
 
 impl ControlMethod for Mpc {

@@ -24,8 +24,6 @@
 
 use std::time::Instant;
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use crane_control::planner::Plan;
 use crane_control::signals::{Signal, Signals, Value};
 use crane_control::{ControlMethod, Controller, ControllerError, Measurement, Reference, ReferenceCommand};
@@ -155,26 +153,8 @@ pub fn plan(z0: [f64; 4], rope: f64, arrival_in: f64, limit: f64, gravity: f64, 
             rhs.push(limit);
         }
     }
-    let upper: Vec<Vec<f64>> =
-        (0..n).map(|s| (0..n).map(|t| if t >= s { h[s][t] } else { 0.0 }).collect()).collect();
-    let settings = DefaultSettings {
-        verbose: false,
-        max_iter: MAX_ITERATIONS,
-        presolve_enable: false,
-        ..DefaultSettings::default()
-    };
-    let cones = [NonnegativeConeT(rows.len())];
-    let mut solver =
-        DefaultSolver::new(&CscMatrix::from(&upper), &f, &CscMatrix::from(&rows), &rhs, &cones, settings)
-            .ok()?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {
-            let x = solver.solution.x.clone();
-            x.iter().all(|v| v.is_finite()).then_some(x)
-        }
-        _ => None,
-    }
+    let (_, x) = super::mpc::solve_qp(&h, &f, &rows, &rhs, MAX_ITERATIONS)?;
+    x.filter(|x| x.iter().all(|v| v.is_finite()))
 }
 
 impl ControlMethod for ZvdMpc {
