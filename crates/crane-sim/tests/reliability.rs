@@ -301,32 +301,36 @@ fn an_unnoticed_frozen_encoder_does_not_wind_the_integrator_through_a_stop() {
     let faults = "[[faults.sensor]]\nchannel = \"x\"\nkind = \"frozen\"\nstart = 7.77\n\
                   [[faults.sensor]]\nchannel = \"l\"\nkind = \"frozen\"\nstart = 7.94\n";
     for method in ["zvd", "zvd-damped"] {
-        let text = format!("{FAST_ONE_TRIP}{faults}");
-        let exp = parse(&text, "f.toml", "f").unwrap().with_method(method).unwrap();
-        let r = run(&exp).unwrap();
-        assert_stop_holds(&r, method);
-        let x = r.log.real("x").unwrap();
-        let drift = (x[x.len() - 1] - 0.5).abs();
-        assert!(drift < 2e-3, "{method}: the trolley ended {drift} m off where it stood");
+        assert_stop_holds_where_it_stood(faults, method, "x", 2e-3);
     }
 }
+
+/// The fast experiment's round trip with `faults` under `method`: the stop holds
+/// ([`assert_stop_holds`]) and `axis`, whose encoder froze at the first target (0.5 m), ends within
+/// `bound` \[m\] of it.
+fn assert_stop_holds_where_it_stood(faults: &str, method: &str, axis: &str, bound: f64) {
+    let text = format!("{FAST_ONE_TRIP}{faults}");
+    let exp = parse(&text, "f.toml", "f").unwrap().with_method(method).unwrap();
+    let r = run(&exp).unwrap();
+    assert_stop_holds(&r, method);
+    let q = r.log.real(axis).unwrap();
+    let drift = (q[q.len() - 1] - 0.5).abs();
+    assert!(drift < bound, "{method}: the trolley ended {drift} m off where it stood on {axis}");
+}
+
+/// y freezes in the dwell, the hoist's encoder freezes as the next move begins, and one spike on
+/// an angle encoder.
+const FROZEN_Y_THEN_L: &str = "[[faults.sensor]]\nchannel = \"y\"\nkind = \"frozen\"\nstart = 7.71\n\
+                  [[faults.sensor]]\nchannel = \"l\"\nkind = \"frozen\"\nstart = 8.33\n\
+                  [[faults.sensor]]\nchannel = \"theta_x\"\nkind = \"spike\"\nstart = 3.4\namount = 0.02\n";
 
 /// Also found by the property: y freezes unnoticed in the dwell, the hoist's encoder freezes and
 /// stops the crane as the next move begins. `zvd-mpc`'s path was moving when the stop braked the
 /// reference; the friction feedforward kept the path's sign and crept the trolley off at 7 mm/s.
 #[test]
 fn a_stop_as_a_move_begins_leaves_no_friction_feedforward_behind_a_frozen_encoder() {
-    let faults = "[[faults.sensor]]\nchannel = \"y\"\nkind = \"frozen\"\nstart = 7.71\n\
-                  [[faults.sensor]]\nchannel = \"l\"\nkind = \"frozen\"\nstart = 8.33\n\
-                  [[faults.sensor]]\nchannel = \"theta_x\"\nkind = \"spike\"\nstart = 3.4\namount = 0.02\n";
     for method in ["zvd", "zvd-damped", "zvd-mpc"] {
-        let text = format!("{FAST_ONE_TRIP}{faults}");
-        let exp = parse(&text, "f.toml", "f").unwrap().with_method(method).unwrap();
-        let r = run(&exp).unwrap();
-        assert_stop_holds(&r, method);
-        let y = r.log.real("y").unwrap();
-        let drift = (y[y.len() - 1] - 0.5).abs();
-        assert!(drift < 1e-2, "{method}: the trolley ended {drift} m off where it stood");
+        assert_stop_holds_where_it_stood(FROZEN_Y_THEN_L, method, "y", 1e-2);
     }
 }
 
@@ -351,10 +355,7 @@ fn after_a_long_hoist_only_lift_every_shaped_method_arrives_and_settles() {
 #[test]
 #[ignore = "known defect: III creeps behind an unnoticed frozen encoder after a stop"]
 fn iii_holds_a_stop_behind_an_encoder_that_froze_unnoticed() {
-    let faults = "[[faults.sensor]]\nchannel = \"y\"\nkind = \"frozen\"\nstart = 7.71\n\
-                  [[faults.sensor]]\nchannel = \"l\"\nkind = \"frozen\"\nstart = 8.33\n\
-                  [[faults.sensor]]\nchannel = \"theta_x\"\nkind = \"spike\"\nstart = 3.4\namount = 0.02\n";
-    let text = format!("{FAST_ONE_TRIP}{faults}");
+    let text = format!("{FAST_ONE_TRIP}{FROZEN_Y_THEN_L}");
     let r = run(&parse(&text, "f.toml", "f").unwrap()).unwrap();
     assert_stop_holds(&r, "III");
 }
