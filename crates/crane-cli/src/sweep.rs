@@ -70,7 +70,7 @@ pub fn sweep(
     let text = serde_json::to_string_pretty(&value).map_err(|e| Failure::Other(e.to_string()))?;
     let p = dir.join("summary.json");
     write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))?;
-    let figures: Vec<[f64; 6]> =
+    let figures: Vec<[f64; 7]> =
         rows.iter().filter_map(|r| r.result.as_ref().ok().map(key_figures)).collect();
     for (i, (file, title, label)) in [
         ("hist_max_swing.png", "largest swing per run", "max swing [deg]"),
@@ -105,6 +105,7 @@ pub fn sweep(
             ("max voltage [V]", summary.max_voltage_v),
             ("arrival swing [deg]", summary.arrival_swing_deg),
             ("settled error x/y [mm]", summary.settled_error_mm),
+            ("longest move [s]", summary.longest_move_s),
         ] {
             match s {
                 Some(s) => {

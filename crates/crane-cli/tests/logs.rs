@@ -70,7 +70,10 @@ fn check_log(path: &Path, e: &Expect) {
     };
     let zones = crane_control::Zone::ALL.map(|z| z.name());
     // The vocabulary every method shares (issue 10).
-    assert_eq!(zones, ["idle", "accelerating", "constant_velocity", "decelerating", "dwell", "stopping"]);
+    assert_eq!(
+        zones,
+        ["idle", "accelerating", "constant_velocity", "decelerating", "settling", "dwell", "stopping"]
+    );
     let mut rows = 0usize;
     for (k, rec) in rd.records().enumerate() {
         let rec = rec.unwrap();

@@ -126,10 +126,15 @@ pub struct SwingRegulator {
     /// with `a_max` alone 18 arrive swinging more than 0.3° and 55 more than 0.3 mm off, the
     /// swing's p99 0.79°; with twice it 14, 53 and 0.49°).
     pub accel_limit: f64,
-    /// Swing offset amplitude `√(φ² + (φ̇/ω₀)²)` below which the swing terms are left out
+    /// Swing offset amplitude `A = √(φ² + (φ̇/ω₀)²)` below which the swing terms are left out
     /// \[rad\]; default 0.15°, under two counts of the rig's angle encoders (as
     /// [`RestDamping::deadband`]: below it the estimate is mostly quantisation, and the offset
-    /// `d = −k3·φ/k1` it would hold walks the trolley off its target).
+    /// `d = −k3·φ/k1` it would hold walks the trolley off its target). Above it the swing terms
+    /// act on the excess, `(φ, φ̇)·(1 − deadband/A)`, so the correction rises from zero at the
+    /// deadband: switched on at full gain, a swing crossing it kicked the reference 0.6 mm off a
+    /// target the trolley had reached, and friction held the trolley there (`crane sweep
+    /// experiments/sweep.toml --method zvd-mpc`, 1000 runs, arrival waits as now: 25 runs ended
+    /// more than 0.3 mm off with the switch, 15 with the excess).
     pub deadband: f64,
     /// Time constant of the angle encoders' offset, learnt at rest as the mean measured angle \[s\];
     /// default 2 (over a pendulum period: the swing averages out). At rest the load hangs
@@ -148,8 +153,19 @@ pub struct SwingRegulator {
     /// regulator's small corrections turn `v_rm` over by micrometres per second: each turn kicked
     /// the trolley with twice the rig's 4.5 N of friction and swung the load by 0.3°. While the
     /// path moves, the friction takes the path's sign unless the reference runs against it faster
-    /// than the band; once the path stands, it is scaled by `|v_rm|/band` within the band.
+    /// than the band. Once the path stands it takes the sign of `v_rm/band + e/friction_error`,
+    /// `e = x_rm − x̂` the position error, in proportion to it below 1: see
+    /// [`SwingRegulator::friction_error`].
     pub friction_speed: f64,
+    /// The position error `e = x_rm − x̂` at which the Coulomb friction in `f̂_d` reaches its
+    /// full value in the error's direction once the path stands \[m\]; default 0.01 mm, under a
+    /// count of the rig's encoder (in effect the error's sign). A trolley that static friction
+    /// holds off a reference at rest is then pushed by the model's friction plus the loop's
+    /// feedback, not by the feedback and the integrator alone, which wound up to break it away and
+    /// let it overshoot (`crane sweep experiments/sweep.toml --method zvd-mpc`, 1000 runs: 21
+    /// runs ended more than 0.3 mm off with `|v_rm|/band` alone, 12 with the error; over-
+    /// compensating by 15 % made it 23, the trolleys of little friction then hunting).
+    pub friction_error: f64,
     /// Where the regulated reference may go, `[[x_min, x_max], [y_min, y_max]]` \[m\]: near an
     /// end the correction brakes at `accel_limit` so that the reference stops inside, as
     /// [`RestDamping::bounds`]; default unbounded.
@@ -168,6 +184,7 @@ impl Default for SwingRegulator {
             bias_time: 2.0,
             observer_ratio: 2.0,
             friction_speed: 0.005,
+            friction_error: 1e-5,
             bounds: [[f64::NEG_INFINITY, f64::INFINITY]; 2],
         }
     }
@@ -731,7 +748,8 @@ impl Controller {
         let theta = [y[3], y[4]];
         let omega = [self.state.swing[0][1], self.state.swing[1][1]];
 
-        let resting = matches!(command.zone, Zone::Dwell | Zone::Idle);
+        // A move waiting to arrive in position is at rest on its path's end.
+        let resting = matches!(command.zone, Zone::Dwell | Zone::Idle | Zone::Settling);
         let mut accel_corr = if cfg.swing_control && command.swing_control.contains(&true) {
             let c = swing::correction(cfg.swing_gain, theta, omega);
             [0, 1].map(|i| if command.swing_control[i] { c[i] } else { 0.0 })
@@ -796,6 +814,10 @@ impl Controller {
                     let amplitude = swing_amplitude(s[2], s[3], w0);
                     if amplitude.is_nan() || amplitude <= reg.deadband {
                         (s[2], s[3]) = (0.0, 0.0);
+                    } else {
+                        // The excess over the deadband.
+                        let excess = 1.0 - reg.deadband / amplitude;
+                        (s[2], s[3]) = (s[2] * excess, s[3] * excess);
                     }
                     let a = match self.external {
                         Some(e) => e[i],
@@ -860,7 +882,12 @@ impl Controller {
         if let Some(reg) = cfg.regulator {
             let path = self.state.path.state();
             for (i, f) in fd.iter_mut().enumerate().take(2) {
-                *f += regulated_friction(&coef, i, xrm[i][1], path[i][1], reg.friction_speed)
+                // Not in a stop: behind an encoder that froze unnoticed, the error's friction
+                // would push the trolley off at a creep (as the integrator would).
+                let e = xrm[i][0] - self.state.estimate[i][0];
+                let window = if command.zone == Zone::Stopping { 0.0 } else { reg.friction_error };
+                let at_rest = RestFriction { band: reg.friction_speed, error: e, window };
+                *f += regulated_friction(&coef, i, xrm[i][1], path[i][1], &at_rest)
                     - coulomb(&coef, i, xrm[i][1]);
             }
         }
@@ -1040,16 +1067,29 @@ impl Pendulum {
     }
 }
 
+/// What [`regulated_friction`] needs beyond the speeds: the speed band \[m/s\], the position
+/// error `x_rm − x̂` and its window \[m\] ([`SwingRegulator::friction_speed`],
+/// [`SwingRegulator::friction_error`]).
+struct RestFriction {
+    band: f64,
+    error: f64,
+    window: f64,
+}
+
 /// The Coulomb friction (15) in `f̂_d` under a [`SwingRegulator`], for a reference at `v` and
 /// its path at `v_path` [m/s]: the path's sign while the path moves and the reference moves with
 /// it or nearly stands (`|v| < band`), so that the regulator's small corrections do not turn the
-/// friction over as the path slows to its target; `v`'s sign, in proportion to `|v|/band` below
-/// `band`, once the path stands.
-fn regulated_friction(c: &Coefficients, i: usize, v: f64, v_path: f64, band: f64) -> f64 {
+/// friction over as the path slows to its target; once the path stands and `|v| < band`, the sign
+/// of `s = v/band + e/window` in proportion to `|s|` below 1, so that a trolley held off its
+/// reference by static friction is pushed towards it.
+fn regulated_friction(c: &Coefficients, i: usize, v: f64, v_path: f64, rest: &RestFriction) -> f64 {
+    let band = rest.band;
     if v_path != 0.0 && (v * v_path > 0.0 || libm::fabs(v) < band) {
         coulomb(c, i, v_path)
     } else if v_path == 0.0 && libm::fabs(v) < band {
-        coulomb(c, i, v) * libm::fabs(v) / band
+        let s = v / band + if rest.window > 0.0 { rest.error / rest.window } else { 0.0 };
+        let s = if s.is_finite() { s } else { 0.0 };
+        coulomb(c, i, s) * libm::fabs(s).min(1.0)
     } else {
         coulomb(c, i, v)
     }

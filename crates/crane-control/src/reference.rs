@@ -27,6 +27,10 @@ pub enum Zone {
     ConstantVelocity,
     /// Decelerating zone: the load is lowered, the reference re-planned.
     Decelerating,
+    /// A move's path has ended and the move waits to arrive in position
+    /// ([`crate::shaper::InPosition`]): the reference holds on the target but for the method's
+    /// offset.
+    Settling,
     /// From a move's arrival to the next move's start, and after the last move.
     Dwell,
     /// After a fault: the references brake to rest and are held there.
@@ -35,11 +39,12 @@ pub enum Zone {
 
 impl Zone {
     /// Every zone, in declaration order.
-    pub const ALL: [Zone; 6] = [
+    pub const ALL: [Zone; 7] = [
         Zone::Idle,
         Zone::Accelerating,
         Zone::ConstantVelocity,
         Zone::Decelerating,
+        Zone::Settling,
         Zone::Dwell,
         Zone::Stopping,
     ];
@@ -51,6 +56,7 @@ impl Zone {
             Zone::Accelerating => "accelerating",
             Zone::ConstantVelocity => "constant_velocity",
             Zone::Decelerating => "decelerating",
+            Zone::Settling => "settling",
             Zone::Dwell => "dwell",
             Zone::Stopping => "stopping",
         }
@@ -69,8 +75,9 @@ pub struct ReferenceCommand {
     pub swing_control: [bool; 2],
     /// Step 3 of section 5: reset the reference model to this state before this sample.
     pub reset: Option<Reference>,
-    /// Time until the current move's reference arrives on its target \[s\], where the source
-    /// knows it in advance (the shaped planner); `None` otherwise and once arrived.
+    /// Time until the current move's path arrives on its target \[s\], where the source knows
+    /// it in advance (the shaped planner); 0 while the move waits past its path's end to arrive
+    /// in position ([`crate::shaper::InPosition`]); `None` otherwise and once arrived.
     pub arrival_in: Option<f64>,
 }
 
@@ -98,8 +105,10 @@ pub struct ReferenceOutput {
 /// Its own signals of the last sample come through [`crate::signals::Signals`].
 pub trait ReferenceSource: crate::signals::Signals {
     /// One sample. `reference` is the reference `x_rm[k]` the control method tracks before this
-    /// sample (a source may re-plan from it, as section 5 does).
-    fn next(&mut self, reference: &Reference) -> ReferenceOutput;
+    /// sample (a source may re-plan from it, as section 5 does); `measurement` is the sample
+    /// `y[k]` as the method gets it (channels the supervisor distrusts marked stale), for a
+    /// source that waits for the crane (an arrival in position).
+    fn next(&mut self, reference: &Reference, measurement: &crate::Measurement) -> ReferenceOutput;
     /// True once the source has nothing more to do.
     fn finished(&self) -> bool;
 }

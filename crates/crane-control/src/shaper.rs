@@ -158,6 +158,47 @@ impl Correction {
     }
 }
 
+/// When a move of a [`ShapedPlanner::feedforward`] planner counts as arrived: in position, the
+/// way a servo drive's in-position signal works. Its path has ended, and for the last `settle`
+/// seconds both
+///
+/// - the method's reference `x_rm` (the path plus the method's offset from it) has been within
+///   `reference[0]` of the target, and
+/// - the measured trolley (x and y, neither stale) has been within `measured` of the target,
+///
+/// and the reference is now slower than `reference[1]` (a reference swinging through the target
+/// faster than `reference[0]/settle` leaves the window within `settle`, a slower one is caught by
+/// its speed);
+/// or `max` seconds have passed since the path ended, or the next move is due. A load-swing
+/// regulator moves its offset while it drains a swing, so a reference at rest on its target is
+/// a swing the method has done with; the measured window catches a trolley that friction holds
+/// off the reference. The time counts from before the path's end, so a crane that follows its
+/// path arrives when the path ends. While it waits the zone is [`Zone::Settling`] and
+/// [`ReferenceCommand::arrival_in`] is 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InPosition {
+    /// `[|x_rm − target|, |v_rm|]` bounds on x and y \[m, m/s\] (the speed's at the arrival
+    /// only).
+    pub reference: [f64; 2],
+    /// `|x − target|` bound on the measured trolley, x and y \[m\].
+    pub measured: f64,
+    /// How long the crane must stay in position \[s\].
+    pub settle: f64,
+    /// The longest wait after the path's end \[s\]; 0: a move arrives when its path ends.
+    pub max: f64,
+}
+
+impl Default for InPosition {
+    /// `[0.15 mm, 1 mm/s]` on the reference, 0.25 mm on the measured trolley (four counts of the
+    /// rig's 0.058 mm encoder; the final-error target is 0.3 mm), for 0.05 s, at most
+    /// 2 s (the sweep's 4 s dwell keeps at least 1.6 s in which the arrival swing is measured).
+    /// A longer settle delays arrivals that need no wait: 0.2 s, with the speed window over it
+    /// too, held every move of the fast experiment 0.13 s past its path's end.
+    fn default() -> Self {
+        InPosition { reference: [1.5e-4, 1e-3], measured: 2.5e-4, settle: 0.05, max: 2.0 }
+    }
+}
+
 /// Runs a [`Plan`] with every trolley reference shaped.
 #[derive(Clone, Copy, Debug)]
 pub struct ShapedPlanner {
@@ -179,6 +220,12 @@ pub struct ShapedPlanner {
     /// The path's own reference model where the planner leaves the reference's offset from it
     /// to the method ([`ShapedPlanner::feedforward`]); `None`: it pulls the reference onto it.
     own: Option<Reference>,
+    /// The arrival's in-position wait (`None`: a move arrives when its path ends).
+    hold: Option<InPosition>,
+    /// Consecutive samples the crane has been in position ([`InPosition`]).
+    inside: u32,
+    /// Samples since the current move's path ended (`None`: it has not).
+    waited: Option<u32>,
     // signals of the last sample
     nominal: [[f64; 3]; 3],
     period: f64,
@@ -210,6 +257,9 @@ impl ShapedPlanner {
             finished: false,
             snap: None,
             own: None,
+            hold: None,
+            inside: 0,
+            waited: None,
             nominal: [[0.0; 3]; 3],
             period: 0.0,
         }
@@ -222,6 +272,30 @@ impl ShapedPlanner {
     pub fn feedforward(plan: Plan, shaper: Shaper, gravity: f64) -> Self {
         let start = plan.start();
         ShapedPlanner { own: Some(start.map(|p| [p, 0.0])), ..Self::new(plan, shaper, gravity) }
+    }
+
+    /// The same planner whose moves arrive in position ([`InPosition`]). Only a
+    /// [`ShapedPlanner::feedforward`] planner waits: the others pull the reference onto the path,
+    /// so there is no offset to wait for.
+    pub fn with_arrival_wait(self, wait: InPosition) -> Self {
+        ShapedPlanner { hold: Some(wait), ..self }
+    }
+
+    /// Whether the crane is on `target` within [`InPosition`]'s position windows, and whether
+    /// the reference is slower than its speed window.
+    fn in_position(
+        h: &InPosition,
+        target: &[f64; 2],
+        reference: &Reference,
+        y: &crate::Measurement,
+    ) -> [bool; 2] {
+        let measured = [y.x, y.y];
+        let on = (0..2).all(|i| {
+            libm::fabs(reference[i][0] - target[i]) <= h.reference[0]
+                && y.stale & (1 << i) == 0
+                && libm::fabs(measured[i] - target[i]) <= h.measured
+        });
+        [on, (0..2).all(|i| libm::fabs(reference[i][1]) <= h.reference[1])]
     }
 
     /// The residual correction of move `j`.
@@ -418,7 +492,7 @@ impl ShapedPlanner {
 }
 
 impl ReferenceSource for ShapedPlanner {
-    fn next(&mut self, reference: &Reference) -> ReferenceOutput {
+    fn next(&mut self, reference: &Reference, measurement: &crate::Measurement) -> ReferenceOutput {
         let ts = self.plan.ts();
         let t = self.k as f64 * ts;
         self.k += 1;
@@ -496,12 +570,37 @@ impl ReferenceSource for ShapedPlanner {
         } else {
             Zone::Decelerating
         };
-        if forced || self.arrived_at(j, t + ts) {
+        let wait = self.hold.filter(|h| self.own.is_some() && h.max > 0.0);
+        let mut slow = false;
+        if let Some(h) = &wait {
+            let [on, still] = Self::in_position(h, &m.to, reference, measurement);
+            self.inside = if on { self.inside.saturating_add(1) } else { 0 };
+            slow = still;
+        }
+        let path_done = self.waited.is_some() || self.arrived_at(j, t + ts);
+        if path_done && self.waited.is_none() && !forced {
+            self.snap = Some([[m.to[0], 0.0], [m.to[1], 0.0], [m.rope_end, 0.0]]);
+        }
+        let ready = match (&wait, self.waited) {
+            _ if forced => true,
+            _ if !path_done => false,
+            (None, _) => true,
+            (Some(h), waited) => {
+                let waited = waited.unwrap_or(0) as f64 * ts;
+                slow && self.inside > 0 && self.inside as f64 * ts >= h.settle - 1e-9
+                    || waited >= h.max - 1e-9
+            }
+        };
+        if ready {
             out.progress.arrived = true;
             self.arrived = true;
-            if !forced {
-                self.snap = Some([[m.to[0], 0.0], [m.to[1], 0.0], [m.rope_end, 0.0]]);
+            self.inside = 0;
+            self.waited = None;
+        } else if path_done {
+            if self.waited.is_some() {
+                out.command.zone = Zone::Settling;
             }
+            self.waited = Some(self.waited.map_or(1, |w| w + 1));
         }
         out
     }
@@ -512,6 +611,11 @@ impl ReferenceSource for ShapedPlanner {
 }
 
 const PERIOD: [Signal; 1] = [Signal::new("shaper_period", "s", "pendulum period 2π·√(l/g) the shaper uses")];
+const WAITED: Signal = Signal::new(
+    "arrival_wait",
+    "s",
+    "time the move has waited past its path's end for the crane to be in position",
+);
 
 impl Signals for ShapedPlanner {
     fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
@@ -519,5 +623,8 @@ impl Signals for ShapedPlanner {
             visit_each(f, s, self.nominal.map(|r| r[j]));
         }
         visit_each(f, &PERIOD, [self.period]);
+        if self.hold.is_some_and(|h| self.own.is_some() && h.max > 0.0) {
+            f(&WAITED, Value::Real(self.waited.unwrap_or(0) as f64 * self.plan.ts()));
+        }
     }
 }

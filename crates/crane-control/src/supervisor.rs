@@ -676,7 +676,8 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         let (stop, references_at_rest) = brake(&reference, self.stop_limits(), ts);
         let mut command = stop;
         if self.state.fault.is_none() && !self.state.stopped {
-            let p = self.source.next(&reference);
+            let seen = Measurement { stale: m.stale | self.state.distrusted, ..m };
+            let p = self.source.next(&reference, &seen);
             source_ran = true;
             self.check_braking(&ReferenceModel::predict(&reference, &p.command, ts), ts);
             if self.state.fault.is_none() {

@@ -3,8 +3,9 @@
 //! on a pendulum of any rope length, and a shaped reference that ends exactly on its target.
 
 use crane_control::planner::{design_move, Limits, Plan, Planner};
-use crane_control::reference::{ReferenceModel, ReferenceSource};
+use crane_control::reference::{Reference, ReferenceModel, ReferenceSource};
 use crane_control::shaper::{ShapedPlanner, Shaper, ShaperKind, EI_TOLERANCE};
+use crane_control::Measurement;
 use crane_model::Workspace;
 
 const TS: f64 = 0.01;
@@ -79,6 +80,11 @@ fn plan(rope: [f64; 3], to: [f64; 2]) -> Plan {
     Plan::new(&[m], lim, &Workspace::default(), TS).unwrap()
 }
 
+/// The crane exactly on reference `r`, the load hanging still.
+fn at(r: &Reference) -> Measurement {
+    Measurement::from_array([r[0][0], r[1][0], r[2][0], 0.0, 0.0])
+}
+
 /// Runs `source` through the reference model and a pendulum `l·θ̈ + 2·l̇·θ̇ + g·θ = −ẍ` driven by
 /// the reference's accelerations on the reference's rope length: the swing amplitude left at the
 /// end \[rad\], the reference at the end, and the largest reference speed and acceleration of x.
@@ -88,7 +94,7 @@ fn pendulum(source: &mut dyn ReferenceSource, start: [f64; 3]) -> (f64, [[f64; 2
     let (mut vmax, mut amax) = (0.0f64, 0.0f64);
     let mut k = 0;
     while !source.finished() && k < 100_000 {
-        let out = source.next(&r.state());
+        let out = source.next(&r.state(), &at(&r.state()));
         if let Some(reset) = out.command.reset {
             r.reset(reset);
         }
@@ -172,7 +178,7 @@ fn the_feedforward_planner_leaves_the_method_its_offset_and_still_ends_on_the_ta
         while !s.finished() && accels.len() < 100_000 {
             let mut seen = own.state();
             seen[0] = [seen[0][0] + offset, seen[0][1] + 2.0 * offset];
-            let out = s.next(&seen);
+            let out = s.next(&seen, &at(&seen));
             if let Some(reset) = out.command.reset {
                 own.reset(reset);
             }
@@ -190,4 +196,85 @@ fn the_feedforward_planner_leaves_the_method_its_offset_and_still_ends_on_the_ta
     let (shaped, ..) = pendulum(&mut ShapedPlanner::new(p, Shaper::of(ShaperKind::Zvd), G), p.start());
     let (ff, ..) = pendulum(&mut ShapedPlanner::feedforward(p, Shaper::of(ShaperKind::Zvd), G), p.start());
     assert!((shaped - ff).abs() < 1e-9, "residual swing {shaped} vs {ff}");
+}
+
+/// Runs a feedforward planner whose method holds its reference `offset(t)` \[m, m/s\] off the
+/// path on x (y on it) while the measured trolley stands `measured` off that reference on x,
+/// `stale` its flags: the sample of the arrival, and per sample the zone and the time to the
+/// arrival the planner hands on.
+fn arrival_of(
+    planner: ShapedPlanner,
+    offset: &dyn Fn(f64) -> [f64; 2],
+    measured: f64,
+    stale: u8,
+) -> (usize, Vec<(crane_control::Zone, Option<f64>)>) {
+    let mut s = planner;
+    let p = plan([0.2, 0.1, 0.2], [0.5, 0.3]);
+    let mut own = ReferenceModel::at_rest(p.start(), TS);
+    let mut commands = Vec::new();
+    for k in 0..100_000 {
+        let mut seen = own.state();
+        let [d, v] = offset(k as f64 * TS);
+        seen[0] = [seen[0][0] + d, seen[0][1] + v];
+        let mut y = at(&seen);
+        y.x += measured;
+        y.stale = stale;
+        let out = s.next(&seen, &y);
+        if let Some(reset) = out.command.reset {
+            own.reset(reset);
+        }
+        own.step(out.command.accel);
+        commands.push((out.command.zone, out.command.arrival_in));
+        if out.progress.arrived {
+            return (k, commands);
+        }
+    }
+    panic!("no arrival");
+}
+
+/// [`InPosition`]: a move waits past its path's end until the method's reference is at rest on
+/// the target and the measured trolley is on it, for `settle` seconds, at most `max`.
+/// - A crane on its path arrives when the path ends, with the commands of a planner that does
+///   not wait, sample for sample.
+/// - A regulator's offset decaying as `3 mm·e^(−(t − t_end)/0.2 s)` enters the 0.15 mm window
+///   0.6 s after the path's end (at 0.75 mm/s, inside 1 mm/s): the move arrives once it has been
+///   inside for `settle`, and the planner meanwhile says it is settling with the arrival 0 s
+///   away.
+/// - A measured trolley 1 mm off, or a stale x encoder, holds the arrival to exactly `max`.
+#[test]
+fn a_feedforward_move_arrives_in_position_or_after_its_longest_wait() {
+    use crane_control::shaper::InPosition;
+    let p = plan([0.2, 0.1, 0.2], [0.5, 0.3]);
+    let plain = || ShapedPlanner::feedforward(p, Shaper::of(ShaperKind::Zvd), G);
+    let wait = InPosition::default();
+    let waiting = || plain().with_arrival_wait(wait);
+    let none = |_: f64| [0.0; 2];
+    let (end, plain_commands) = arrival_of(plain(), &none, 0.0, 0);
+    let (k, commands) = arrival_of(waiting(), &none, 0.0, 0);
+    assert_eq!(k, end, "a crane on its path waited");
+    assert_eq!(commands, plain_commands);
+
+    let t_end = end as f64 * TS;
+    let tau = 0.2;
+    let decaying = |t: f64| {
+        let d = 3e-3 * (-(t - t_end) / tau).exp();
+        [d, -d / tau]
+    };
+    let (k, commands) = arrival_of(waiting(), &decaying, 0.0, 0);
+    // The first sample the method's reference is inside, and the arrival `settle` later.
+    let inside = (0..).find(|&j| decaying(j as f64 * TS)[0] <= wait.reference[0]).unwrap();
+    assert!(inside > end + 50, "inside at {inside}, the path ends at {end}");
+    let settle = (wait.settle / TS).round() as usize;
+    assert_eq!(k, inside + settle - 1, "arrived at {k}, inside from {inside}");
+    assert!(decaying(k as f64 * TS)[1].abs() <= wait.reference[1]);
+    for (zone, arrival_in) in &commands[end + 1..k] {
+        assert_eq!((*zone, *arrival_in), (crane_control::Zone::Settling, Some(0.0)));
+    }
+
+    let longest = end + (wait.max / TS).round() as usize;
+    assert_eq!(arrival_of(waiting(), &none, 1e-3, 0).0, longest, "a trolley held 1 mm off");
+    assert_eq!(arrival_of(waiting(), &none, 0.0, 1).0, longest, "a stale x encoder");
+    // No wait at all: the path's end.
+    let no_wait = plain().with_arrival_wait(InPosition { max: 0.0, ..wait });
+    assert_eq!(arrival_of(no_wait, &none, 1e-3, 0).0, end);
 }

@@ -5,7 +5,8 @@
 //!                # each with drive = "voltage" (Table 1's keys) | "force" | "speed" (mass, ...)
 //! [plant]        # overrides for the simulated crane only (mismatch studies), plus friction, damping
 //! [controller]   # method = "I" | "II" | "III" | ... (scenario: alias), gains (Table 3), swing_gain,
-//!                # voltage_limit (command_limit: its alias, in the drive's unit)
+//!                # voltage_limit (command_limit: its alias, in the drive's unit),
+//!                # arrival_wait \[s\] (zvd-damped, zvd-mpc), mpc_swing_limit \[deg\] (mpc)
 //! [trajectory]   # preset = "fast" | "slow", repetitions, dwell; or [[trajectory.moves]]
 //! [limits]       # v_max, a_max, v_hoist_max, a_hoist_max
 //! [workspace]    # x, y, l = { min, max } \[m\]
@@ -335,6 +336,8 @@ struct ControllerSection {
     command_limit: Option<[f64; 3]>,
     /// The `mpc` method's swing bound \[deg\].
     mpc_swing_limit: Option<f64>,
+    /// The longest in-position wait of `zvd-damped` and `zvd-mpc` \[s\].
+    arrival_wait: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -488,6 +491,10 @@ pub struct Experiment {
     pub supervisor: SupervisorConfig,
     /// The `mpc` method's swing bound (`[controller] mpc_swing_limit`) \[deg\]; `None`: its default.
     pub mpc_swing_limit_deg: Option<f64>,
+    /// How long a move of `zvd-damped` or `zvd-mpc` may wait past its path's end to arrive in
+    /// position (`[controller] arrival_wait`, [`crane_control::shaper::InPosition::max`]) \[s\];
+    /// 0: it arrives when its path ends.
+    pub arrival_wait: f64,
     /// What the file asks that works but is doubtful (a plan near the drives' limits, a simulated
     /// crane its hoist cannot lift), each naming its key: the command prints them on stderr.
     pub warnings: Vec<String>,
@@ -872,7 +879,17 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str, check_gains: bool) -> Result<
     let mut controller = ControllerConfig { params, ts, ..Default::default() };
     let mut method = &methods::METHODS[2];
     let mut mpc_swing_limit_deg = None;
+    let mut arrival_wait = crane_control::shaper::InPosition::default().max;
     if let Some(c) = &f.controller {
+        if let Some(v) = c.arrival_wait {
+            if !(v.is_finite() && (0.0..=60.0).contains(&v)) {
+                return Err(ctx.error(
+                    "controller.arrival_wait",
+                    format!("{} is invalid: must be in [0, 60] s (0: arrive when the path ends)", Num(v)),
+                ));
+            }
+            arrival_wait = v;
+        }
         if let Some(v) = c.mpc_swing_limit {
             if !(v.is_finite() && v > 0.0 && v <= 30.0) {
                 return Err(ctx.error(
@@ -1039,6 +1056,7 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str, check_gains: bool) -> Result<
         faults,
         supervisor,
         mpc_swing_limit_deg,
+        arrival_wait,
         warnings: Vec::new(),
         drives,
     };

@@ -56,7 +56,7 @@ const T: Signal = Signal::new("t", "s", "time k*Ts of the sample");
 const ZONE: Signal = Signal::new(
     "zone",
     "",
-    "idle, accelerating, constant_velocity, decelerating, dwell (arrival to next start, and after the last), stopping",
+    "idle, accelerating, constant_velocity, decelerating, settling (path ended, waiting to arrive in position), dwell (arrival to next start, and after the last), stopping",
 );
 const MOVE: Signal = Signal::new("move", "-", "current move, from 1 (0 before the first)");
 const FAULT: Signal = Signal::new("fault", "", "latched fault kind, or none");

@@ -341,6 +341,9 @@ pub struct Summary {
     pub arrival_swing_deg: Option<Stats>,
     /// Settled error, larger of x and y at the end of the dwells \[mm\].
     pub settled_error_mm: Option<Stats>,
+    /// Longest move of the run, from its start to its arrival \[s\] (a move that waits to
+    /// arrive in position takes longer than its path).
+    pub longest_move_s: Option<Stats>,
     /// Runs whose final error exceeds 1 mm on x or y.
     pub violations_final_error: u64,
     /// Runs that hit a voltage limit.
@@ -352,8 +355,11 @@ pub struct Summary {
 }
 
 /// Per-run numbers the summary and histograms use: `(max swing, residual swing, final error,
-/// max voltage, arrival swing, settled error)`; NaN where a run has none.
-pub fn key_figures(m: &Metrics) -> [f64; 6] {
+/// max voltage, arrival swing, settled error, longest move)`; NaN where a run has none.
+pub fn key_figures(m: &Metrics) -> [f64; 7] {
+    // NaN unless every move arrived.
+    let longest =
+        m.move_time_s.iter().try_fold(f64::NAN, |a: f64, t| t.actual.map(|v| a.max(v))).unwrap_or(f64::NAN);
     [
         m.max_swing_deg.x.max(m.max_swing_deg.y),
         m.residual_swing_deg.x.max(m.residual_swing_deg.y),
@@ -361,12 +367,13 @@ pub fn key_figures(m: &Metrics) -> [f64; 6] {
         m.max_voltage_v.x.max(m.max_voltage_v.y).max(m.max_voltage_v.l),
         m.arrival_swing_deg.unwrap_or(f64::NAN),
         m.settled_error_mm.x.max(m.settled_error_mm.y),
+        longest,
     ]
 }
 
 /// Summarises the rows.
 pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, method: &str) -> Summary {
-    let mut cols: [Vec<f64>; 6] = Default::default();
+    let mut cols: [Vec<f64>; 7] = Default::default();
     let mut s = Summary {
         runs_requested: requested,
         seed,
@@ -400,20 +407,21 @@ pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, method: &str) -> 
             Err(_) => s.runs_failed += 1,
         }
     }
-    let [a, b, c, d, e, f] = &mut cols;
+    let [a, b, c, d, e, f, g] = &mut cols;
     s.max_swing_deg = Stats::of(a);
     s.residual_swing_deg = Stats::of(b);
     s.final_error_mm = Stats::of(c);
     s.max_voltage_v = Stats::of(d);
     s.arrival_swing_deg = Stats::of(e);
     s.settled_error_mm = Stats::of(f);
+    s.longest_move_s = Stats::of(g);
     s
 }
 
 /// Header of `runs.csv`.
 pub const CSV_HEADER: &str = "index,load_mass,rope_offset,friction_x,friction_y,friction_l,damping_scale,gust_fx,gust_fy,\
 gust_start,gust_duration,position_noise,angle_noise,swing0_x,swing0_y,max_swing_deg,residual_swing_deg,final_error_mm,\
-max_voltage_v,arrival_swing_deg,settled_error_mm,saturated,fault,error";
+max_voltage_v,arrival_swing_deg,settled_error_mm,longest_move_s,saturated,fault,error";
 
 /// One row of `runs.csv`.
 pub fn csv_row(r: &SweepRow, nominal_mass: f64) -> String {
@@ -445,18 +453,19 @@ pub fn csv_row(r: &SweepRow, nominal_mass: f64) -> String {
             let fault = m.fault.as_ref().map(|f| format!("{}:{}", f.kind, f.channel)).unwrap_or_default();
             let num = |v: f64| if v.is_finite() { v.to_string() } else { String::new() };
             s.push_str(&format!(
-                ",{},{},{},{},{},{},{},{},",
+                ",{},{},{},{},{},{},{},{},{},",
                 num(k[0]),
                 num(k[1]),
                 num(k[2]),
                 num(k[3]),
                 num(k[4]),
                 num(k[5]),
+                num(k[6]),
                 sat,
                 fault
             ));
         }
-        Err(e) => s.push_str(&format!(",,,,,,,,,\"{}\"", e.replace('"', "'"))),
+        Err(e) => s.push_str(&format!(",,,,,,,,,,\"{}\"", e.replace('"', "'"))),
     }
     s
 }

@@ -76,6 +76,12 @@ fn errors_name_the_file_the_line_and_the_key() {
     assert_eq!((e.line, e.key.as_deref()), (Some(4), Some("controller.swing_gain")), "{e}");
     assert!(e.message.contains("(43)"), "{e}");
 
+    for bad in ["-1.0", "61.0", "nan"] {
+        let e = err(&format!("[trajectory]\npreset = \"fast\"\n[controller]\narrival_wait = {bad}\n"));
+        assert_eq!((e.line, e.key.as_deref()), (Some(4), Some("controller.arrival_wait")), "{e}");
+        assert!(e.message.contains("[0, 60] s"), "{e}");
+    }
+
     let e = err("[trajectory]\n[[trajectory.moves]]\nto = [0.9, 0.2]\n");
     assert!(e.key.as_deref().unwrap().starts_with("trajectory.moves[0]"), "{e}");
 

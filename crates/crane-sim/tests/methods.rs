@@ -332,36 +332,80 @@ fn zvd_mpc_plans_the_correction_to_the_arrival() {
     assert!(regulated[0].abs() > 3e-4 || amplitude(regulated) > 0.3, "{regulated:?}");
 }
 
-/// On the simulated crane: twelve gusts of 0.3–0.37 N for 0.3 s ending 1.3–0.9 s before the
-/// arrival (5.9 s) from four directions. Planning the correction to the arrival meets both
-/// 0.3° and 0.3 mm in more of them than the regulator alone, and misses by less on average.
+/// The twelve late gusts of the tests below: 0.3–0.37 N for 0.3 s ending 1.3–0.9 s before the
+/// path's arrival (5.9 s), from four directions; each run's metrics under `method`, the moves
+/// waiting at most `wait` seconds to arrive in position.
+fn late_gusts(method: &str, wait: f64) -> Vec<crane_sim::Metrics> {
+    let mut out = Vec::new();
+    for start in [4.3, 4.5, 4.7] {
+        for force in [[0.3, 0.0], [0.2, 0.2], [-0.1, 0.35], [0.25, -0.15]] {
+            let text = format!(
+                "[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n\
+                 [controller]\narrival_wait = {wait:?}\n\
+                 [[wind.gusts]]\nstart = {start}\nduration = 0.3\nforce = [{}, {}, 0.0]\n",
+                force[0], force[1]
+            );
+            let exp = parse(&text, "gust.toml", "gust").unwrap().with_method(method).unwrap();
+            let r = run(&exp).unwrap();
+            assert!(r.fault.is_none(), "{method}: {:?}", r.fault);
+            out.push(r.metrics);
+        }
+    }
+    out
+}
+
+/// The larger of arrival swing / 0.3° and final error / 0.3 mm: at most 1 meets both targets.
+fn worst_ratio(m: &crane_sim::Metrics) -> f64 {
+    (m.arrival_swing_deg.unwrap() / 0.3).max(m.final_error_mm.x / 0.3).max(m.final_error_mm.y / 0.3)
+}
+
+/// On the simulated crane, after the twelve late gusts, with the arrival where the path ends (no
+/// wait): planning the correction to the arrival meets both 0.3° and 0.3 mm in at least as many of
+/// them as the regulator alone, and misses by less on average. (Before the regulator's deadband
+/// acted on the excess and its friction at rest on the error, it met them in 3 against 5; now the
+/// count ties and the mean miss still tells them apart.)
 #[test]
-fn zvd_mpc_meets_the_arrival_targets_after_late_gusts_more_often_than_zvd_damped() {
+fn zvd_mpc_misses_the_arrival_targets_by_less_than_zvd_damped_after_late_gusts() {
     let mut score = std::collections::BTreeMap::new();
     for method in ["zvd-damped", "zvd-mpc"] {
-        let (mut met, mut miss) = (0, 0.0);
-        for start in [4.3, 4.5, 4.7] {
-            for force in [[0.3, 0.0], [0.2, 0.2], [-0.1, 0.35], [0.25, -0.15]] {
-                let text = format!(
-                    "[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n\
-                     [[wind.gusts]]\nstart = {start}\nduration = 0.3\nforce = [{}, {}, 0.0]\n",
-                    force[0], force[1]
-                );
-                let exp = parse(&text, "gust.toml", "gust").unwrap().with_method(method).unwrap();
-                let r = run(&exp).unwrap();
-                assert!(r.fault.is_none(), "{method}: {:?}", r.fault);
-                let m = &r.metrics;
-                let worst = (m.arrival_swing_deg.unwrap() / 0.3)
-                    .max(m.final_error_mm.x / 0.3)
-                    .max(m.final_error_mm.y / 0.3);
-                met += (worst <= 1.0) as usize;
-                miss += worst / 12.0;
-            }
-        }
+        let ratios: Vec<f64> = late_gusts(method, 0.0).iter().map(worst_ratio).collect();
+        let met = ratios.iter().filter(|&&r| r <= 1.0).count();
+        let miss = ratios.iter().sum::<f64>() / ratios.len() as f64;
         println!("{method}: both targets met after {met} of 12 gusts, mean worst ratio {miss:.2}");
         score.insert(method, (met, miss));
     }
     let (damped, mpc) = (score["zvd-damped"], score["zvd-mpc"]);
-    assert!(mpc.0 > damped.0, "met: zvd-mpc {} vs zvd-damped {}", mpc.0, damped.0);
+    assert!(mpc.0 >= damped.0, "met: zvd-mpc {} vs zvd-damped {}", mpc.0, damped.0);
     assert!(mpc.1 < damped.1, "mean miss: zvd-mpc {} vs zvd-damped {}", mpc.1, damped.1);
+}
+
+/// A move that waits to arrive in position: after the twelve late gusts, `zvd-damped` with its
+/// default wait meets both targets in at least as many runs as without one and misses by less
+/// on average, each move taking at most the path's 5.9 s plus the 2 s wait; on the calm crane
+/// every move arrives when its path ends.
+#[test]
+fn a_move_that_waits_to_arrive_in_position_meets_the_targets_after_late_gusts() {
+    let max = crane_control::shaper::InPosition::default().max;
+    let mut score = Vec::new();
+    for wait in [0.0, max] {
+        let runs = late_gusts("zvd-damped", wait);
+        let ratios: Vec<f64> = runs.iter().map(worst_ratio).collect();
+        let met = ratios.iter().filter(|&&r| r <= 1.0).count();
+        let miss = ratios.iter().sum::<f64>() / ratios.len() as f64;
+        let longest =
+            runs.iter().flat_map(|m| m.move_time_s.iter().map(|t| t.actual.unwrap())).fold(0.0f64, f64::max);
+        println!("wait {wait} s: both targets met after {met} of 12 gusts, mean worst ratio {miss:.2}, longest move {longest:.2} s");
+        assert!(longest <= 5.9 + wait + 1e-6, "a move of {longest} s");
+        score.push((met, miss));
+    }
+    assert!(score[1].0 >= score[0].0 && score[1].1 < score[0].1, "{score:?}");
+    assert!(score[1].0 >= 10, "{score:?}");
+    let calm = parse("[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n", "calm.toml", "calm")
+        .unwrap()
+        .with_method("zvd-damped")
+        .unwrap();
+    let r = run(&calm).unwrap();
+    for t in &r.metrics.move_time_s {
+        assert!((t.actual.unwrap() - 5.9).abs() < 1e-6, "a calm move of {:?} s", t.actual);
+    }
 }

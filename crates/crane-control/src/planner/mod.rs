@@ -238,7 +238,7 @@ impl Planner {
 }
 
 impl ReferenceSource for Planner {
-    fn next(&mut self, reference: &Reference) -> ReferenceOutput {
+    fn next(&mut self, reference: &Reference, _measurement: &crate::Measurement) -> ReferenceOutput {
         let p = self.step(reference);
         ReferenceOutput {
             command: p.command,

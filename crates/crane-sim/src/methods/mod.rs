@@ -123,8 +123,12 @@ impl crane_control::Signals for BoxedMethod {
 }
 
 impl ReferenceSource for BoxedSource {
-    fn next(&mut self, reference: &crane_control::Reference) -> crane_control::reference::ReferenceOutput {
-        (**self).next(reference)
+    fn next(
+        &mut self,
+        reference: &crane_control::Reference,
+        measurement: &crane_control::Measurement,
+    ) -> crane_control::reference::ReferenceOutput {
+        (**self).next(reference, measurement)
     }
     fn finished(&self) -> bool {
         (**self).finished()

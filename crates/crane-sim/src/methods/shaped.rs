@@ -76,9 +76,13 @@ pub fn zvd_damped_controller(exp: &Experiment, plan: &Plan) -> Result<Controller
     Controller::new(cfg, plan.start())
 }
 
-/// The ZVD-shaped planner that keeps its own path ([`ShapedPlanner::feedforward`]).
+/// The ZVD-shaped planner that keeps its own path ([`ShapedPlanner::feedforward`]), its moves
+/// arriving in position ([`crane_control::shaper::InPosition`], `[controller] arrival_wait`).
 pub fn zvd_feedforward(exp: &Experiment, plan: &Plan) -> BoxedSource {
-    Box::new(ShapedPlanner::feedforward(*plan, Shaper::of(ShaperKind::Zvd), exp.controller.params.gravity))
+    let planner =
+        ShapedPlanner::feedforward(*plan, Shaper::of(ShaperKind::Zvd), exp.controller.params.gravity);
+    let wait = crane_control::shaper::InPosition { max: exp.arrival_wait, ..Default::default() };
+    Box::new(planner.with_arrival_wait(wait))
 }
 
 fn build_damped(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, ControllerError> {
@@ -88,7 +92,7 @@ fn build_damped(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, Controller
 /// ZVD-shaped references with the swing regulated about them in every zone.
 pub const ZVD_DAMPED: MethodSpec = MethodSpec {
     name: "zvd-damped",
-    summary: "ZVD-shaped path as feedforward, swing and offset from it regulated by state feedback in every zone (poles at the pendulum's frequency), integral action in motion",
+    summary: "ZVD-shaped path as feedforward, swing and offset from it regulated by state feedback in every zone (poles at the pendulum's frequency), integral action in motion; each move arrives in position (at most [controller] arrival_wait, 2 s, past its path's end)",
     compared: true,
     build: build_damped,
     source: zvd_feedforward,

@@ -18,7 +18,9 @@
 //! [`BEFORE_WEIGHT`] before it (the offset's and the swing's), `D = 0.3 mm` and `Θ = 0.3°` (the
 //! issue's targets), `V = 0.375 mm/s`, `R = 1`,
 //! solved by Clarabel every block; the first block's correction goes to the controller
-//! ([`crane_control::Controller::override_correction`]). Elsewhere the regulator acts alone.
+//! ([`crane_control::Controller::override_correction`]). Elsewhere the regulator acts alone,
+//! also while a move waits past its path's end to arrive in position
+//! ([`crane_control::shaper::InPosition`], `[controller] arrival_wait`).
 //!
 //! The method needs `std` and a heap (the solver's); `zvd-damped` is the embeddable one.
 
@@ -163,9 +165,15 @@ impl ControlMethod for ZvdMpc {
         self.solve_us = 0.0;
         let moving = !matches!(
             command.zone,
-            crane_control::Zone::Stopping | crane_control::Zone::Dwell | crane_control::Zone::Idle
+            crane_control::Zone::Stopping
+                | crane_control::Zone::Settling
+                | crane_control::Zone::Dwell
+                | crane_control::Zone::Idle
         );
-        let window = command.arrival_in.filter(|&t| moving && t <= WINDOW);
+        // While a move waits to arrive in position (its path ended: `arrival_in` 0) the
+        // regulator acts alone: a plan whose arrival is now weighs the offset as much as the
+        // swing and, friction holding the trolley, left the swing to ring (1000 sweep runs).
+        let window = command.arrival_in.filter(|&t| moving && t > 0.0 && t <= WINDOW);
         match window {
             Some(t) => {
                 if self.plan.is_none() || self.in_block >= BLOCK {
