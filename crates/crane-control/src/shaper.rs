@@ -220,7 +220,8 @@ pub struct ShapedPlanner {
     /// The path's own reference model where the planner leaves the reference's offset from it
     /// to the method ([`ShapedPlanner::feedforward`]); `None`: it pulls the reference onto it.
     own: Option<Reference>,
-    /// The arrival's in-position wait (`None`: a move arrives when its path ends).
+    /// The arrival's in-position wait (`None`: a move arrives when its path ends); set only on a
+    /// feedforward planner and with a positive `max`.
     hold: Option<InPosition>,
     /// Consecutive samples the crane has been in position ([`InPosition`]).
     inside: u32,
@@ -278,7 +279,7 @@ impl ShapedPlanner {
     /// [`ShapedPlanner::feedforward`] planner waits: the others pull the reference onto the path,
     /// so there is no offset to wait for.
     pub fn with_arrival_wait(self, wait: InPosition) -> Self {
-        ShapedPlanner { hold: Some(wait), ..self }
+        ShapedPlanner { hold: (self.own.is_some() && wait.max > 0.0).then_some(wait), ..self }
     }
 
     /// Whether the crane is on `target` within [`InPosition`]'s position windows, and whether
@@ -570,7 +571,7 @@ impl ReferenceSource for ShapedPlanner {
         } else {
             Zone::Decelerating
         };
-        let wait = self.hold.filter(|h| self.own.is_some() && h.max > 0.0);
+        let wait = self.hold;
         let mut slow = false;
         if let Some(h) = &wait {
             let [on, still] = Self::in_position(h, &m.to, reference, measurement);
@@ -623,7 +624,7 @@ impl Signals for ShapedPlanner {
             visit_each(f, s, self.nominal.map(|r| r[j]));
         }
         visit_each(f, &PERIOD, [self.period]);
-        if self.hold.is_some_and(|h| self.own.is_some() && h.max > 0.0) {
+        if self.hold.is_some() {
             f(&WAITED, Value::Real(self.waited.unwrap_or(0) as f64 * self.plan.ts()));
         }
     }
