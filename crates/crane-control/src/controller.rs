@@ -32,7 +32,8 @@ use crane_model::dynamics::Coefficients;
 use crane_model::{CraneParams, ParamError};
 
 use crate::design::{swing_observer_radius, AxisCheck};
-use crate::disturbance::{coulomb, disturbance, DisturbanceInput};
+use crate::disturbance::{coulomb, load_terms, DisturbanceInput};
+use crate::friction::{FrictionEstimate, FrictionState};
 use crate::measurement::Measurement;
 use crate::method::ControlMethod;
 use crate::model::AxisModel;
@@ -78,6 +79,9 @@ pub struct ControllerConfig {
     /// Online estimate of the load's mass from the hoist, used in `f̂_d` (12)–(14) once known
     /// (beyond the paper). `None`: the paper's `m` of Table 1 throughout.
     pub mass_estimate: Option<MassEstimate>,
+    /// Online estimate of the trolleys' Coulomb friction, used in `f̂_d` (15) (beyond the paper,
+    /// [`crate::friction`]). `None`: Table 1's `α1`, `α2` throughout.
+    pub friction_estimate: Option<FrictionEstimate>,
     /// Swing regulation about a shaped path in every zone but a stop (the `zvd-damped` method;
     /// beyond the paper). `None`: none, or the paper's (39) and [`RestDamping`] where configured.
     pub regulator: Option<SwingRegulator>,
@@ -136,6 +140,16 @@ pub struct SwingRegulator {
     /// experiments/sweep.toml --method zvd-mpc`, 1000 runs, arrival waits as now: 25 runs ended
     /// more than 0.3 mm off with the switch, 15 with the excess).
     pub deadband: f64,
+    /// The deadband of the swing offset in the accelerating and constant-velocity zones \[rad\];
+    /// default 0. [`SwingRegulator::deadband`] is for a trolley that stands or is about to: on the
+    /// way there is no target for the offset it would hold to walk the trolley off, and with
+    /// 0.15° there too a dwell's residual swing below it (0.05° on the fast experiment) and the
+    /// trolley's lag rode uncorrected on the path's own 0.60° (`crane compare
+    /// experiments/fast.toml`: max swing 0.66–0.72° as the residual's phase fell, 0.61° with 0;
+    /// `crane sweep experiments/sweep.toml --method zvd-mpc`, 1000 runs: 6 runs arriving swinging
+    /// more than 0.3° and 4 more than 0.3 mm off, against 5 and 6). The decelerating zone keeps
+    /// the deadband: without it the fast experiment's moves ended 0.13 mm off instead of 0.03.
+    pub travel_deadband: f64,
     /// Time constant of the angle encoders' offset, learnt at rest as the mean measured angle \[s\];
     /// default 2 (over a pendulum period: the swing averages out). At rest the load hangs
     /// straight down on average, and the offset an encoder shows there (half a count, 0.044°, on
@@ -181,6 +195,7 @@ impl Default for SwingRegulator {
             trolley_zeta: 1.0,
             accel_limit: 0.4,
             deadband: 0.15f64.to_radians(),
+            travel_deadband: 0.0,
             bias_time: 2.0,
             observer_ratio: 2.0,
             friction_speed: 0.005,
@@ -369,6 +384,7 @@ impl Default for ControllerConfig {
             rest_damping: None,
             integral: None,
             mass_estimate: None,
+            friction_estimate: None,
             regulator: None,
         }
     }
@@ -566,6 +582,8 @@ pub struct ControllerState {
     pub integral: [f64; 3],
     /// [`MassEstimate`]'s sums and estimate.
     pub mass: MassState,
+    /// [`FrictionEstimate`]'s sums (empty without it).
+    pub friction: FrictionState,
     /// `[θ_nom, θ̇_nom]` of x and y, the nominal pendulum's swing on the source's path
     /// ([`SwingRegulator`]; zero without it) [rad, rad/s].
     pub nominal_swing: [[f64; 2]; 2],
@@ -645,6 +663,9 @@ impl Controller {
             const S: [&str; 3] = ["initial.x", "initial.y", "initial.l"];
             crane_model::params::require_finite(S[i], *v)?;
         }
+        if let Some(fe) = config.friction_estimate {
+            fe.validate()?;
+        }
         check(&config)?;
         let models = axis_models(&config);
         let state = ControllerState {
@@ -656,6 +677,7 @@ impl Controller {
             path: ReferenceModel::at_rest(start, config.ts),
             integral: [0.0; 3],
             mass: MassState::default(),
+            friction: FrictionState::default(),
             nominal_swing: [[0.0; 2]; 2],
             angle_bias: [0.0; 2],
             swing_model: [[0.0; 2]; 2],
@@ -812,11 +834,13 @@ impl Controller {
                 let states = self.regulator_state();
                 for (i, mut s) in states.into_iter().enumerate() {
                     let amplitude = swing_amplitude(s[2], s[3], w0);
-                    if amplitude.is_nan() || amplitude <= reg.deadband {
+                    let travelling = matches!(command.zone, Zone::Accelerating | Zone::ConstantVelocity);
+                    let db = if travelling { reg.travel_deadband } else { reg.deadband };
+                    if amplitude.is_nan() || amplitude <= db {
                         (s[2], s[3]) = (0.0, 0.0);
                     } else {
                         // The excess over the deadband.
-                        let excess = 1.0 - reg.deadband / amplitude;
+                        let excess = 1.0 - db / amplitude;
                         (s[2], s[3]) = (s[2] * excess, s[3] * excess);
                     }
                     let a = match self.external {
@@ -863,20 +887,25 @@ impl Controller {
         let uc = [accel_ref[0] + accel_corr[0], accel_ref[1] + accel_corr[1], accel_ref[2]];
 
         let xrm = self.state.reference.state();
-        let coef = match self.state.mass.estimate {
+        let mut coef = match self.state.mass.estimate {
             Some(m) => Coefficients { load_mass: m, ..self.coef },
             None => self.coef,
         };
-        let fd = disturbance(
-            &coef,
-            &DisturbanceInput {
-                accel: uc,
-                velocity: [xrm[0][1], xrm[1][1], xrm[2][1]],
-                rope: y[2],
-                theta,
-                omega,
-            },
-        );
+        if let Some(fe) = cfg.friction_estimate {
+            for (i, s) in self.state.friction.scales(&fe, &self.coef).into_iter().enumerate() {
+                coef.coulomb_pos[i] *= s;
+                coef.coulomb_neg[i] *= s;
+            }
+        }
+        let input = DisturbanceInput {
+            accel: uc,
+            velocity: [xrm[0][1], xrm[1][1], xrm[2][1]],
+            rope: y[2],
+            theta,
+            omega,
+        };
+        let load = load_terms(&coef, &input);
+        let fd: [f64; 3] = core::array::from_fn(|i| load[i] + coulomb(&coef, i, input.velocity[i]));
 
         let mut fd = fd;
         if let Some(reg) = cfg.regulator {
@@ -909,6 +938,17 @@ impl Controller {
             volts[i] = if unsaturated[i].is_finite() { unsaturated[i].clamp(-lim, lim) } else { 0.0 };
         }
 
+        if let Some(fe) = cfg.friction_estimate {
+            let now = [0, 1].map(|i| crate::friction::Sample {
+                x: y[i],
+                u: volts[i],
+                load: load[i],
+                v_ref: xrm[i][1],
+                v_est: self.state.estimate[i][1],
+                valid: rejected & (1 << i) == 0 && command.zone != Zone::Stopping,
+            });
+            self.state.friction.step(&fe, &self.models, &self.coef, now);
+        }
         let held = &mut self.state.mass.held;
         *held = if libm::fabs(uc[2] - self.state.mass.last[1]) < 1e-9 { held.saturating_add(1) } else { 0 };
         self.state.mass.last = [volts[2], uc[2], xrm[2][1]];
@@ -1158,6 +1198,7 @@ impl ControlMethod for Controller {
             path: ReferenceModel::at_rest(at, self.config.ts),
             integral: [0.0; 3],
             mass: self.state.mass,
+            friction: self.state.friction,
             nominal_swing: [[0.0; 2]; 2],
             angle_bias: self.state.angle_bias,
             swing_model: [[0.0; 2]; 2],
@@ -1171,6 +1212,9 @@ impl Signals for Controller {
         self.last.visit(f);
         if self.config.mass_estimate.is_some() {
             f(&LOAD_MASS, Value::Real(self.load_mass()));
+        }
+        if let Some(fe) = self.config.friction_estimate {
+            visit_each(f, &FRICTION_SCALE, self.state.friction.scales(&fe, &self.coef));
         }
         if self.config.regulator.is_some() {
             let (r, p) = (self.state.reference.state(), self.state.path.state());
@@ -1210,6 +1254,19 @@ const REGULATOR: [[Signal; 2]; 3] = [
             "regulator: its swing observer's angle, the encoder's offset removed",
         ),
     ],
+];
+
+const FRICTION_SCALE: [Signal; 2] = [
+    Signal::new(
+        "friction_scale_x",
+        "-",
+        "x's Coulomb friction in use for f_d over Table 1's: the online estimate",
+    ),
+    Signal::new(
+        "friction_scale_y",
+        "-",
+        "y's Coulomb friction in use for f_d over Table 1's: the online estimate",
+    ),
 ];
 
 const LOAD_MASS: Signal =

@@ -29,6 +29,7 @@ extern crate std;
 pub mod controller;
 pub mod design;
 pub mod disturbance;
+pub mod friction;
 pub mod linalg;
 pub mod lqr;
 pub mod measurement;

@@ -6,7 +6,7 @@
 //! [plant]        # overrides for the simulated crane only (mismatch studies), plus friction, damping
 //! [controller]   # method = "I" | "II" | "III" | ... (scenario: alias), gains (Table 3), swing_gain,
 //!                # voltage_limit (command_limit: its alias, in the drive's unit),
-//!                # arrival_wait \[s\] (zvd-damped, zvd-mpc), mpc_swing_limit \[deg\] (mpc)
+//!                # arrival_wait \[s\], friction_estimate (zvd-damped, zvd-mpc), mpc_swing_limit \[deg\] (mpc)
 //! [trajectory]   # preset = "fast" | "slow", repetitions, dwell; or [[trajectory.moves]]
 //! [limits]       # v_max, a_max, v_hoist_max, a_hoist_max
 //! [workspace]    # x, y, l = { min, max } \[m\]
@@ -338,6 +338,8 @@ struct ControllerSection {
     mpc_swing_limit: Option<f64>,
     /// The longest in-position wait of `zvd-damped` and `zvd-mpc` \[s\].
     arrival_wait: Option<f64>,
+    /// Whether `zvd-damped` and `zvd-mpc` learn the trolleys' friction online.
+    friction_estimate: Option<bool>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -495,6 +497,10 @@ pub struct Experiment {
     /// position (`[controller] arrival_wait`, [`crane_control::shaper::InPosition::max`]) \[s\];
     /// 0: it arrives when its path ends.
     pub arrival_wait: f64,
+    /// Whether `zvd-damped` and `zvd-mpc` learn the trolleys' Coulomb friction online and use it
+    /// in `f̂_d` (`[controller] friction_estimate`, [`crane_control::friction`]); default true.
+    /// false: Table 1's (the `[crane]` section's) friction throughout.
+    pub friction_estimate: bool,
     /// What the file asks that works but is doubtful (a plan near the drives' limits, a simulated
     /// crane its hoist cannot lift), each naming its key: the command prints them on stderr.
     pub warnings: Vec<String>,
@@ -880,6 +886,7 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str, check_gains: bool) -> Result<
     let mut method = &methods::METHODS[2];
     let mut mpc_swing_limit_deg = None;
     let mut arrival_wait = crane_control::shaper::InPosition::default().max;
+    let friction_estimate = f.controller.as_ref().and_then(|c| c.friction_estimate).unwrap_or(true);
     if let Some(c) = &f.controller {
         if let Some(v) = c.arrival_wait {
             if !(v.is_finite() && (0.0..=60.0).contains(&v)) {
@@ -1057,6 +1064,7 @@ fn build(ctx: &Ctx, f: ExperimentFile, name: &str, check_gains: bool) -> Result<
         supervisor,
         mpc_swing_limit_deg,
         arrival_wait,
+        friction_estimate,
         warnings: Vec::new(),
         drives,
     };

@@ -82,6 +82,10 @@ fn errors_name_the_file_the_line_and_the_key() {
         assert!(e.message.contains("[0, 60] s"), "{e}");
     }
 
+    let e = err("[trajectory]\npreset = \"fast\"\n[controller]\nfriction_estimate = 1\n");
+    assert_eq!((e.line, e.key.as_deref()), (Some(4), Some("controller.friction_estimate")), "{e}");
+    assert!(e.message.contains("bool"), "{e}");
+
     let e = err("[trajectory]\n[[trajectory.moves]]\nto = [0.9, 0.2]\n");
     assert!(e.key.as_deref().unwrap().starts_with("trajectory.moves[0]"), "{e}");
 

@@ -409,3 +409,68 @@ fn a_move_that_waits_to_arrive_in_position_meets_the_targets_after_late_gusts() 
         assert!((t.actual.unwrap() - 5.9).abs() < 1e-6, "a calm move of {:?} s", t.actual);
     }
 }
+
+/// The fast experiment's round trip on a simulated crane whose trolleys have `friction` times
+/// Table 1's Coulomb friction (x, y) and `damping` times its viscous damping, the controller
+/// keeping Table 1; `extra` is appended to the file.
+fn on_crane(method: &str, friction: [f64; 2], damping: f64, extra: &str) -> crane_sim::RunResult {
+    let text = format!("[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n{extra}");
+    let mut exp = parse(&text, "crane.toml", "crane").unwrap().with_method(method).unwrap();
+    let p = &mut exp.plant.params;
+    for (a, f) in [&mut p.x, &mut p.y].into_iter().zip(friction) {
+        a.coulomb_pos *= f;
+        a.coulomb_neg *= f;
+        a.damping *= damping;
+    }
+    let r = run(&exp).unwrap();
+    assert!(r.fault.is_none(), "{method}: {:?}", r.fault);
+    r
+}
+
+/// `zvd-damped` learns the crane's friction while the trolleys slide: at the end of the round
+/// trip, the scale it uses is within 5 % of the simulated crane's, on x and y, whether the
+/// crane's damping is above or below Table 1's (at 0.1 m/s it is as large as the friction and
+/// must be told apart from it); with `[controller] friction_estimate = false` the log carries no
+/// estimate and the controller keeps Table 1's.
+#[test]
+fn zvd_damped_learns_the_trolleys_friction_while_they_slide() {
+    for (friction, damping) in [([1.0, 1.0], 1.0), ([1.4, 0.6], 0.85), ([0.6, 1.45], 1.15)] {
+        let r = on_crane("zvd-damped", friction, damping, "");
+        let learnt =
+            ["friction_scale_x", "friction_scale_y"].map(|k| *r.log.real(k).unwrap().last().unwrap());
+        println!("crane friction {friction:?}, damping x{damping}: learnt {learnt:?}");
+        for (l, f) in learnt.into_iter().zip(friction) {
+            assert!((l - f).abs() < 0.05 * f, "learnt {l} for {f} (damping x{damping})");
+        }
+    }
+    let r = on_crane("zvd-damped", [1.4, 1.4], 1.0, "[controller]\nfriction_estimate = false\n");
+    assert!(r.log.real("friction_scale_x").is_none());
+}
+
+/// What learning the friction is for: after the twelve late gusts on a crane with 1.4 times
+/// Table 1's trolley friction, `zvd-damped` meets both 0.3° and 0.3 mm at the arrival in more of
+/// them with the estimate than with Table 1's friction, and misses by less on average.
+#[test]
+fn learning_the_friction_meets_the_arrival_targets_after_late_gusts_on_a_crane_of_more_friction() {
+    let mut score = Vec::new();
+    for learn in [false, true] {
+        let mut ratios = Vec::new();
+        for start in [4.3, 4.5, 4.7] {
+            for force in [[0.3, 0.0], [0.2, 0.2], [-0.1, 0.35], [0.25, -0.15]] {
+                let extra = format!(
+                    "[controller]\nfriction_estimate = {learn}\n\
+                     [[wind.gusts]]\nstart = {start}\nduration = 0.3\nforce = [{}, {}, 0.0]\n",
+                    force[0], force[1]
+                );
+                ratios.push(worst_ratio(&on_crane("zvd-damped", [1.4, 1.4], 1.0, &extra).metrics));
+            }
+        }
+        let met = ratios.iter().filter(|&&r| r <= 1.0).count();
+        let miss = ratios.iter().sum::<f64>() / ratios.len() as f64;
+        println!(
+            "friction learnt {learn}: both targets met after {met} of 12 gusts, mean worst ratio {miss:.2}"
+        );
+        score.push((met, miss));
+    }
+    assert!(score[1].0 > score[0].0 && score[1].1 < score[0].1, "{score:?}");
+}

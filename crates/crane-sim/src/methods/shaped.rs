@@ -4,6 +4,7 @@
 //! swing damping in the dwells and at rest.
 
 use crane_control::controller::{IntegralAction, MassEstimate, RestDamping, SwingRegulator};
+use crane_control::friction::FrictionEstimate;
 use crane_control::planner::Plan;
 use crane_control::shaper::{ShapedPlanner, Shaper, ShaperKind};
 use crane_control::{Controller, ControllerConfig, ControllerError};
@@ -66,11 +67,15 @@ pub fn zvd_damped_controller(exp: &Experiment, plan: &Plan) -> Result<Controller
     });
     // The integrator runs in motion too: the shaped path is swing-free only if the trolley
     // follows it, and damping other than Table 1's leaves it mm behind at speed.
+    // The trolleys' Coulomb friction is learnt while they slide (`[controller]
+    // friction_estimate`): with Table 1's, a trolley of more friction follows the regulator's
+    // sub-millimetre corrections at rest in stick-slip and the swing it should drain stays.
     let integral = Some(IntegralAction { speed: f64::INFINITY, ..IntegralAction::default() });
     let cfg = ControllerConfig {
         regulator,
         integral,
         mass_estimate: Some(MassEstimate::default()),
+        friction_estimate: exp.friction_estimate.then(FrictionEstimate::default),
         ..exp.controller.with_switches(true, false)
     };
     Controller::new(cfg, plan.start())
@@ -92,7 +97,7 @@ fn build_damped(exp: &Experiment, plan: &Plan) -> Result<BoxedMethod, Controller
 /// ZVD-shaped references with the swing regulated about them in every zone.
 pub const ZVD_DAMPED: MethodSpec = MethodSpec {
     name: "zvd-damped",
-    summary: "ZVD-shaped path as feedforward, swing and offset from it regulated by state feedback in every zone (poles at the pendulum's frequency), integral action in motion; each move arrives in position (at most [controller] arrival_wait, 2 s, past its path's end)",
+    summary: "ZVD-shaped path as feedforward, swing and offset from it regulated by state feedback in every zone (poles at the pendulum's frequency), integral action in motion, the trolleys' Coulomb friction learnt while they slide; each move arrives in position (at most [controller] arrival_wait, 2 s, past its path's end)",
     compared: true,
     build: build_damped,
     source: zvd_feedforward,
