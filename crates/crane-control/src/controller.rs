@@ -145,10 +145,10 @@ pub struct SwingRegulator {
     /// way there is no target for the offset it would hold to walk the trolley off, and with
     /// 0.15° there too a dwell's residual swing below it (0.05° on the fast experiment) and the
     /// trolley's lag rode uncorrected on the path's own 0.60° (`crane compare
-    /// experiments/fast.toml`: max swing 0.66–0.72° as the residual's phase fell, 0.61° with 0;
-    /// `crane sweep experiments/sweep.toml --method zvd-mpc`, 1000 runs: 6 runs arriving swinging
-    /// more than 0.3° and 4 more than 0.3 mm off, against 5 and 6). The decelerating zone keeps
-    /// the deadband: without it the fast experiment's moves ended 0.13 mm off instead of 0.03.
+    /// experiments/fast.toml --methods zvd-damped,zvd-mpc`: max swing 0.73° and 0.72°, `zvd-damped`
+    /// arriving with 0.15°; with 0, 0.65° and 0.06° for both; `crane sweep experiments/sweep.toml`
+    /// alike either way). The decelerating zone keeps the deadband: without it the fast
+    /// experiment's moves ended 0.13 mm off instead of 0.03.
     pub travel_deadband: f64,
     /// Time constant of the angle encoders' offset, learnt at rest as the mean measured angle \[s\];
     /// default 2 (over a pendulum period: the swing averages out). At rest the load hangs
