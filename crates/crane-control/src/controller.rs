@@ -891,8 +891,8 @@ impl Controller {
             Some(m) => Coefficients { load_mass: m, ..self.coef },
             None => self.coef,
         };
-        if let Some(fe) = cfg.friction_estimate {
-            for (i, s) in self.state.friction.scales(&fe, &self.coef).into_iter().enumerate() {
+        if cfg.friction_estimate.is_some() {
+            for (i, s) in self.state.friction.scales().into_iter().enumerate() {
                 coef.coulomb_pos[i] *= s;
                 coef.coulomb_neg[i] *= s;
             }
@@ -1213,8 +1213,8 @@ impl Signals for Controller {
         if self.config.mass_estimate.is_some() {
             f(&LOAD_MASS, Value::Real(self.load_mass()));
         }
-        if let Some(fe) = self.config.friction_estimate {
-            visit_each(f, &FRICTION_SCALE, self.state.friction.scales(&fe, &self.coef));
+        if self.config.friction_estimate.is_some() {
+            visit_each(f, &FRICTION_SCALE, self.state.friction.scales());
         }
         if self.config.regulator.is_some() {
             let (r, p) = (self.state.reference.state(), self.state.path.state());

@@ -200,10 +200,18 @@ impl AxisFriction {
 }
 
 /// The friction estimate's state of both trolley axes.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrictionState {
     /// x and y.
     pub axes: [AxisFriction; 2],
+    /// `ŝ` of x and y, fitted anew whenever a sample counts (1 until then).
+    scale: [f64; 2],
+}
+
+impl Default for FrictionState {
+    fn default() -> Self {
+        FrictionState { axes: [AxisFriction::default(); 2], scale: [1.0; 2] }
+    }
 }
 
 impl FrictionState {
@@ -217,13 +225,17 @@ impl FrictionState {
         now: [Sample; 2],
     ) {
         for (i, s) in now.into_iter().enumerate() {
+            let before = self.axes[i].count;
             self.axes[i].push(cfg, &models[i], c, i, s);
+            if self.axes[i].count != before {
+                self.scale[i] = self.axes[i].fit(cfg, c.damping[i])[0];
+            }
         }
     }
 
     /// `ŝ` of x and y, the scale of the believed friction in use \[-\].
-    pub fn scales(&self, cfg: &FrictionEstimate, c: &Coefficients) -> [f64; 2] {
-        core::array::from_fn(|i| self.axes[i].fit(cfg, c.damping[i])[0])
+    pub fn scales(&self) -> [f64; 2] {
+        self.scale
     }
 }
 
@@ -288,11 +300,9 @@ mod tests {
     fn on_the_rig_encoder_a_slide_at_three_speeds_gives_the_scale_within_three_percent() {
         let q = 2.0 * core::f64::consts::PI * 0.0375 / 4096.0;
         let steps = |k: usize| [4.0, 12.0, 7.0][(k / 150).min(2)];
-        let cfg = FrictionEstimate::default();
-        let c = Coefficients::from_params(&CraneParams::default());
         for (scale, beta) in [(1.0, 0.0), (1.4, -30.0), (0.6, 25.0)] {
             let st = slide(scale, beta, q, steps, 450);
-            let s = st.scales(&cfg, &c)[0];
+            let s = st.scales()[0];
             assert!((s - scale).abs() < 0.03 * scale, "scale {s} for {scale}");
         }
     }
@@ -303,10 +313,8 @@ mod tests {
     #[test]
     fn on_the_rig_encoder_one_slide_gives_the_scale_within_ten_percent() {
         let q = 2.0 * core::f64::consts::PI * 0.0375 / 4096.0;
-        let cfg = FrictionEstimate::default();
-        let c = Coefficients::from_params(&CraneParams::default());
         for (scale, beta) in [(1.0, 0.0), (1.4, -30.0), (0.6, 25.0)] {
-            let s = slide(scale, beta, q, ramp, 400).scales(&cfg, &c)[0];
+            let s = slide(scale, beta, q, ramp, 400).scales()[0];
             assert!((s - scale).abs() < 0.1 * scale, "scale {s} for {scale}");
         }
     }
@@ -326,7 +334,7 @@ mod tests {
             st.step(&cfg, &models, &c, [held, at(creep, 1.0, 0.01)]);
         }
         assert_eq!(st.axes.map(|a| a.count()), [0, 0]);
-        assert_eq!(st.scales(&cfg, &c), [1.0, 1.0]);
+        assert_eq!(st.scales(), [1.0, 1.0]);
         // Non-finite and untrusted samples: not counted, and the fit stays finite.
         let mut st = FrictionState::default();
         for k in 0..50 {
@@ -336,7 +344,7 @@ mod tests {
             st.step(&cfg, &models, &c, [at(x, bad, 0.05), y]);
         }
         assert!(st.axes[0].count() < 50 && st.axes[1].count() < 50, "{:?}", st.axes.map(|a| a.count()));
-        for s in st.scales(&cfg, &c) {
+        for s in st.scales() {
             assert!(s.is_finite() && (cfg.range[0]..=cfg.range[1]).contains(&s), "{s}");
         }
     }

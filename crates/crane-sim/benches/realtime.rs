@@ -1,5 +1,5 @@
 //! Speed of the real-time parts and of the simulator (issue 7 targets in brackets):
-//! one controller step [≤ 500 ns], the worst-case re-plan [≤ 10 µs], one plant sample of 10 RK4
+//! one controller step [≤ 500 ns] (the paper's, and `zvd-damped`'s), the worst-case re-plan [≤ 10 µs], one plant sample of 10 RK4
 //! substeps [≤ 5 µs], one `mpc` step [within the 10 ms sample], one `zvd-mpc` plan at its longest
 //! horizon (the arrival 2.5 s away: 70 blocks; two a planning step) [within the 10 ms sample], a
 //! whole closed-loop run of the fast experiment [≥ 2000× real time].
@@ -14,8 +14,9 @@ use crane_control::{ControlMethod, Controller, ControllerConfig, ReferenceComman
 use crane_model::{Plant, PlantConfig, State, Workspace};
 use criterion::{criterion_group, criterion_main, Criterion};
 
-fn controller_step(c: &mut Criterion) {
-    let mut ctl = Controller::new(ControllerConfig::default(), [0.05, 0.05, 0.2]).unwrap();
+/// One step of a controller built from `config`, as the loop runs it.
+fn bench_step(c: &mut Criterion, name: &str, config: ControllerConfig) {
+    let mut ctl = Controller::new(config, [0.05, 0.05, 0.2]).unwrap();
     let cmd = ReferenceCommand {
         accel: [0.075, 0.075, -0.1],
         zone: Zone::Accelerating,
@@ -24,7 +25,7 @@ fn controller_step(c: &mut Criterion) {
         arrival_in: None,
     };
     let mut k = 0u32;
-    c.bench_function("controller_step", |b| {
+    c.bench_function(name, |b| {
         b.iter(|| {
             k = k.wrapping_add(1);
             let t = k as f64 * 1e-3;
@@ -40,6 +41,25 @@ fn controller_step(c: &mut Criterion) {
             black_box(ControlMethod::step(&mut ctl, black_box(&m), black_box(&cmd)))
         })
     });
+}
+
+/// The paper's Scenario III.
+fn controller_step(c: &mut Criterion) {
+    bench_step(c, "controller_step", ControllerConfig::default());
+}
+
+/// `zvd-damped`'s controller: the swing regulator, integral action, the load-mass and the
+/// friction estimates (the friction's fit runs whenever a sample counts, here every step).
+fn zvd_damped_controller_step(c: &mut Criterion) {
+    use crane_control::controller::{IntegralAction, MassEstimate, SwingRegulator};
+    let config = ControllerConfig {
+        regulator: Some(SwingRegulator::default()),
+        integral: Some(IntegralAction { speed: f64::INFINITY, ..IntegralAction::default() }),
+        mass_estimate: Some(MassEstimate::default()),
+        friction_estimate: Some(crane_control::friction::FrictionEstimate::default()),
+        ..ControllerConfig::default().with_switches(true, false)
+    };
+    bench_step(c, "zvd_damped_controller_step", config);
 }
 
 fn planner_step(c: &mut Criterion) {
@@ -136,6 +156,7 @@ fn fast_run(c: &mut Criterion) {
 criterion_group!(
     benches,
     controller_step,
+    zvd_damped_controller_step,
     planner_step,
     replan_worst_case,
     plant_sample,
