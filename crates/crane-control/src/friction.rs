@@ -30,7 +30,7 @@
 //! weighs them against a prior (`s = 1`, `β = 0`) by their scatter, so that a coarse encoder's
 //! noise leaves the believed friction in place.
 //!
-//! `no_std`, no heap: six sums per axis and the last two samples.
+//! `no_std`, no heap: seven sums per axis and the last two samples.
 
 use crate::disturbance::coulomb;
 use crate::model::AxisModel;
@@ -121,7 +121,7 @@ pub struct AxisFriction {
     square: f64,
     /// `Σ 1`, forgotten as the sums are.
     weight: f64,
-    /// Samples counted (before forgetting).
+    /// Samples counted (before forgetting; it stops at `u32::MAX`, the sums do not).
     count: u32,
     /// The samples `k − 2` and `k − 1`; `None` until seen.
     last: [Option<Sample>; 2],
@@ -145,8 +145,10 @@ impl AxisFriction {
         if self.weight < 3.0 {
             return [1.0, 0.0];
         }
+        // No prior on β for an axis believed undamped (a force drive may be given 0).
         let sd_b = cfg.damping_sd * damping;
-        let (p_s, p_b) = (1.0 / (cfg.scale_sd * cfg.scale_sd), 1.0 / (sd_b * sd_b));
+        let p_b = if sd_b > 0.0 { 1.0 / (sd_b * sd_b) } else { 0.0 };
+        let p_s = 1.0 / (cfg.scale_sd * cfg.scale_sd);
         let [g11, g12, g22] = self.gram;
         let [m1, m2] = self.moment;
         // Σ(F − φᵀθ)²/n, at least 1e-12 of the mean F_c² (exact data).
@@ -168,8 +170,16 @@ impl AxisFriction {
         }
     }
 
-    /// Takes sample `k`; counts sample `k − 2` if the axis slid one way throughout.
-    fn push(&mut self, cfg: &FrictionEstimate, m: &AxisModel, c: &Coefficients, axis: usize, now: Sample) {
+    /// Takes sample `k`; counts sample `k − 2` if the axis slid one way throughout (then true).
+    fn push(
+        &mut self,
+        cfg: &FrictionEstimate,
+        m: &AxisModel,
+        c: &Coefficients,
+        axis: usize,
+        now: Sample,
+    ) -> bool {
+        let mut counted = false;
         if let [Some(s0), Some(s1)] = self.last {
             let (v0, v1) = ((s1.x - s0.x) / m.ts, (now.x - s1.x) / m.ts);
             // Chosen by smooth speeds, the reference's and the observer's, not by the measured
@@ -192,10 +202,12 @@ impl AxisFriction {
                     self.square = self.square * keep + f * f;
                     self.weight = self.weight * keep + 1.0;
                     self.count = self.count.saturating_add(1);
+                    counted = true;
                 }
             }
         }
         self.last = [self.last[1], Some(now)];
+        counted
     }
 }
 
@@ -225,9 +237,7 @@ impl FrictionState {
         now: [Sample; 2],
     ) {
         for (i, s) in now.into_iter().enumerate() {
-            let before = self.axes[i].count;
-            self.axes[i].push(cfg, &models[i], c, i, s);
-            if self.axes[i].count != before {
+            if self.axes[i].push(cfg, &models[i], c, i, s) {
                 self.scale[i] = self.axes[i].fit(cfg, c.damping[i])[0];
             }
         }

@@ -336,7 +336,32 @@ fn gain_design_agrees_with_scipy() {
 
 #[test]
 fn absurd_measurements_never_give_a_non_finite_or_out_of_range_voltage() {
-    let mut c = Controller::new(ControllerConfig::default(), [0.1, 0.1, 0.2]).unwrap();
+    absurd_measurements_on(ControllerConfig::default());
+}
+
+/// The same with everything `zvd-damped` adds: the swing regulator, integral action, the load-mass
+/// and the friction estimates (whose sums see the absurd samples too).
+#[test]
+fn absurd_measurements_never_give_a_non_finite_voltage_with_the_estimates() {
+    use crane_control::controller::{IntegralAction, MassEstimate, SwingRegulator};
+    let config = ControllerConfig {
+        regulator: Some(SwingRegulator::default()),
+        integral: Some(IntegralAction { speed: f64::INFINITY, ..IntegralAction::default() }),
+        mass_estimate: Some(MassEstimate::default()),
+        friction_estimate: Some(crane_control::friction::FrictionEstimate::default()),
+        ..ControllerConfig::default().with_switches(true, false)
+    };
+    let c = absurd_measurements_on(config);
+    let range = crane_control::friction::FrictionEstimate::default().range;
+    for s in c.state().friction.scales() {
+        assert!(s.is_finite() && (range[0]..=range[1]).contains(&s), "friction scale {s}");
+    }
+}
+
+/// 20 000 steps of random and absurd measurements and commands: every voltage finite and within
+/// ±24 V, the observers' and the reference's states finite.
+fn absurd_measurements_on(config: ControllerConfig) -> Controller {
+    let mut c = Controller::new(config, [0.1, 0.1, 0.2]).unwrap();
     let mut rng = Rng::new(6);
     let specials = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -1e308, 0.0, -0.0, 1e-320, 5.0, -5.0];
     for k in 0..20_000 {
@@ -375,6 +400,7 @@ fn absurd_measurements_never_give_a_non_finite_or_out_of_range_voltage() {
             .flatten()
             .all(|v| v.is_finite()));
     }
+    c
 }
 
 /// The swing regulator's gains put the poles of `d̈ = a`, `l·φ̈ = −a − g·φ`, `a = −k·[d, ḋ, φ, φ̇]`
