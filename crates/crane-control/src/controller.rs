@@ -32,7 +32,7 @@ use crane_model::dynamics::Coefficients;
 use crane_model::{CraneParams, ParamError};
 
 use crate::design::{swing_observer_radius, AxisCheck};
-use crate::disturbance::{coulomb, load_terms, DisturbanceInput};
+use crate::disturbance::{coulomb, load_terms, with_friction, DisturbanceInput};
 use crate::friction::{FrictionEstimate, FrictionState};
 use crate::measurement::Measurement;
 use crate::method::ControlMethod;
@@ -832,10 +832,10 @@ impl Controller {
                 let r = self.state.reference.state();
                 let w0 = libm::sqrt(g / rope);
                 let states = self.regulator_state();
+                let travelling = matches!(command.zone, Zone::Accelerating | Zone::ConstantVelocity);
+                let db = if travelling { reg.travel_deadband } else { reg.deadband };
                 for (i, mut s) in states.into_iter().enumerate() {
                     let amplitude = swing_amplitude(s[2], s[3], w0);
-                    let travelling = matches!(command.zone, Zone::Accelerating | Zone::ConstantVelocity);
-                    let db = if travelling { reg.travel_deadband } else { reg.deadband };
                     if amplitude.is_nan() || amplitude <= db {
                         (s[2], s[3]) = (0.0, 0.0);
                     } else {
@@ -904,10 +904,9 @@ impl Controller {
             theta,
             omega,
         };
+        // The load terms apart: the friction estimate takes them.
         let load = load_terms(&coef, &input);
-        let fd: [f64; 3] = core::array::from_fn(|i| load[i] + coulomb(&coef, i, input.velocity[i]));
-
-        let mut fd = fd;
+        let mut fd = with_friction(&coef, load, input.velocity);
         if let Some(reg) = cfg.regulator {
             let path = self.state.path.state();
             for (i, f) in fd.iter_mut().enumerate().take(2) {

@@ -60,9 +60,15 @@ pub fn load_terms(c: &Coefficients, d: &DisturbanceInput) -> [f64; 3] {
 
 /// `f̂_d` of (12)–(15): load terms plus Coulomb friction \[N\].
 pub fn disturbance(c: &Coefficients, d: &DisturbanceInput) -> [f64; 3] {
-    let mut f = load_terms(c, d);
+    with_friction(c, load_terms(c, d), d.velocity)
+}
+
+/// `f̂_d` of (12)–(15) from its load terms `load` (12)–(14) \[N\] and the velocities that sign
+/// the friction (15) [m/s], for a caller that needs the load terms too.
+pub fn with_friction(c: &Coefficients, load: [f64; 3], velocity: [f64; 3]) -> [f64; 3] {
+    let mut f = load;
     for (i, fi) in f.iter_mut().enumerate() {
-        *fi += coulomb(c, i, d.velocity[i]);
+        *fi += coulomb(c, i, velocity[i]);
     }
     f
 }

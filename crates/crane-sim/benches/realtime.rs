@@ -14,9 +14,8 @@ use crane_control::{ControlMethod, Controller, ControllerConfig, ReferenceComman
 use crane_model::{Plant, PlantConfig, State, Workspace};
 use criterion::{criterion_group, criterion_main, Criterion};
 
-/// One step of a controller built from `config`, as the loop runs it.
-fn bench_step(c: &mut Criterion, name: &str, config: ControllerConfig) {
-    let mut ctl = Controller::new(config, [0.05, 0.05, 0.2]).unwrap();
+/// One step of a method at rest at the fast experiment's start, as the loop runs it.
+fn bench_step(c: &mut Criterion, name: &str, mut ctl: impl ControlMethod) {
     let cmd = ReferenceCommand {
         accel: [0.075, 0.075, -0.1],
         zone: Zone::Accelerating,
@@ -45,21 +44,21 @@ fn bench_step(c: &mut Criterion, name: &str, config: ControllerConfig) {
 
 /// The paper's Scenario III.
 fn controller_step(c: &mut Criterion) {
-    bench_step(c, "controller_step", ControllerConfig::default());
+    bench_step(
+        c,
+        "controller_step",
+        Controller::new(ControllerConfig::default(), [0.05, 0.05, 0.2]).unwrap(),
+    );
 }
 
-/// `zvd-damped`'s controller: the swing regulator, integral action, the load-mass and the
-/// friction estimates (the friction's fit runs whenever a sample counts, here every step).
+/// `zvd-damped`'s controller as the method builds it for the fast experiment: the swing
+/// regulator, integral action, the load-mass and the friction estimates (the friction's fit runs
+/// whenever a sample counts).
 fn zvd_damped_controller_step(c: &mut Criterion) {
-    use crane_control::controller::{IntegralAction, MassEstimate, SwingRegulator};
-    let config = ControllerConfig {
-        regulator: Some(SwingRegulator::default()),
-        integral: Some(IntegralAction { speed: f64::INFINITY, ..IntegralAction::default() }),
-        mass_estimate: Some(MassEstimate::default()),
-        friction_estimate: Some(crane_control::friction::FrictionEstimate::default()),
-        ..ControllerConfig::default().with_switches(true, false)
-    };
-    bench_step(c, "zvd_damped_controller_step", config);
+    let exp = crane_sim::parse(crane_sim::FAST_TOML, "fast", "fast").unwrap();
+    let crane_sim::Drive::ClosedLoop(plan) = &exp.drive else { unreachable!() };
+    let method = crane_sim::methods::find("zvd-damped").unwrap();
+    bench_step(c, "zvd_damped_controller_step", (method.build)(&exp, plan).unwrap());
 }
 
 fn planner_step(c: &mut Criterion) {
