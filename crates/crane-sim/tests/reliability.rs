@@ -359,3 +359,22 @@ fn iii_holds_a_stop_behind_an_encoder_that_froze_unnoticed() {
     let r = run(&parse(&text, "f.toml", "f").unwrap()).unwrap();
     assert_stop_holds(&r, "III");
 }
+
+/// A known defect, found by `under_any_combination_of_faults_the_stop_holds_with_integral_action`
+/// (a random case): the hoist encoder freezes in the dwell, where its reference is at rest and
+/// nothing shows it, and `zvd`'s hoist integrator winds on the frozen reading's sub-count error
+/// (0.026 mm) until, at −2.1 V, it breaks the hoist away; the load then lowers unobserved at
+/// 0.6 mm/s. An x encoder lost at 6.7 s stops the crane, and the stop holds the integrator where it
+/// is, so the lowering goes on through the stop; when the hoist encoder comes back at 10.02 s the
+/// loop pulls the load back up and the run ends with the hoist at 7 mm/s. It was so before this
+/// test (e10f561: the same log). `cargo test --release -p crane-sim --test reliability -- --ignored`.
+#[test]
+#[ignore = "known defect: zvd's hoist integrator winds behind a hoist encoder frozen at rest"]
+fn zvd_holds_a_stop_behind_a_hoist_encoder_that_froze_unnoticed_at_rest() {
+    let faults = "[[faults.sensor]]\nchannel = \"x\"\nkind = \"lost\"\nstart = 6.71630702556744\n\
+                  [[faults.sensor]]\nchannel = \"l\"\nkind = \"frozen\"\nstart = 5.252409161484187\n\
+                  duration = 4.76565126981863\n";
+    let text = format!("{FAST_ONE_TRIP}{faults}");
+    let exp = parse(&text, "f.toml", "f").unwrap().with_method("zvd").unwrap();
+    assert_stop_holds(&run(&exp).unwrap(), "zvd");
+}
