@@ -1,11 +1,11 @@
 //! `crane identify LOG.csv`: the paper's axis model (7)–(9) with Coulomb friction (15) fitted to a
-//! measured log (see `crane_sim::identify`); writes the `[crane]` fragment an experiment file
+//! measured log (see `crane_identify`); writes the `[crane]` fragment an experiment file
 //! takes, and a figure of the measured velocity against the fitted axis simulated with the
 //! measured voltage. Velocities in mm/s at this edge.
 
 use std::path::{Path, PathBuf};
 
-use crane_sim::identify::{self, Identification, Options, Prior, Validation};
+use crane_identify::{self as identify, Identification, Options, Prior, Validation};
 use plotters::prelude::*;
 
 use crate::{emit, Failure};
@@ -40,7 +40,7 @@ pub(crate) fn run(args: Args) -> Result<(), Failure> {
     let bad = |e: &dyn std::fmt::Display| Failure::BadInput(e.to_string());
     let data = identify::read_log(&args.log).map_err(|e| bad(&e))?;
     let prior = match &args.crane {
-        Some(p) => Prior::load(p).map_err(|e| bad(&e))?,
+        Some(p) => crane_sim::experiment::load_prior(p).map_err(|e| bad(&e))?,
         None => Prior::table1(),
     };
     let started = std::time::Instant::now();
@@ -54,7 +54,7 @@ pub(crate) fn run(args: Args) -> Result<(), Failure> {
         written.push(fig);
     }
     if let Some(text) = id.toml(args.partial) {
-        crane_sim::output::write_atomic(&out, text.as_bytes())
+        crane_runtime::output::write_atomic(&out, text.as_bytes())
             .map_err(|e| Failure::Other(format!("{}: {e}", out.display())))?;
         written.push(out.clone());
     }
@@ -128,7 +128,7 @@ fn figure(path: &Path, id: &Identification) -> Result<(), String> {
     image::codecs::png::PngEncoder::new(&mut png)
         .write_image(&buf, SIZE.0, SIZE.1, image::ColorType::Rgb8)
         .map_err(|e| format!("{}: {e}", path.display()))?;
-    crane_sim::output::write_atomic(path, &png).map_err(|e| format!("{}: {e}", path.display()))
+    crane_runtime::output::write_atomic(path, &png).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 fn draw(path: &Path, buf: &mut [u8], id: &Identification) -> Result<(), String> {

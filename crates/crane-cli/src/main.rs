@@ -15,11 +15,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use crane_sim::experiment::{parse_scenario, Drive, Experiment};
-use crane_sim::methods::{self, MethodSpec};
-use crane_sim::output::{events_csv, write_atomic, LOG_FORMATS};
-use crane_sim::sweep::SweepConfig;
-use crane_sim::{Metrics, RunResult};
+use crane_methods::MethodSpec;
+use crane_runtime::output::{events_csv, write_atomic, LOG_FORMATS};
+use crane_runtime::{Metrics, RunResult};
+use crane_sim::experiment::{parse_scenario, Drive, Experiment, Purpose, SweepConfig};
 
 #[derive(Parser)]
 #[command(
@@ -28,8 +27,9 @@ use crane_sim::{Metrics, RunResult};
     about = "Real-time crane control (Khatamianfar & Savkin 2019) on a simulated 3D crane"
 )]
 #[command(
-    long_about = "Without a command: the paper's fast experiment under Scenarios I, II and III, a comparison \
-                        table on the terminal, and logs, metrics and figures under out/."
+    long_about = "Without a command: the paper's fast experiment under Scenarios I, II and III and the \
+                  recommended method, a comparison table on the terminal, and logs, metrics and figures \
+                  under out/fast."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -42,8 +42,8 @@ enum Command {
     Run {
         /// Experiment file (TOML).
         file: PathBuf,
-        /// Control method [default: the file's]: I, II, III (the paper's scenarios), zero.
-        #[arg(long, value_parser = method_arg, conflicts_with = "scenario")]
+        /// Control method [default: the file's, else III].
+        #[arg(long, value_parser = method_arg(), conflicts_with = "scenario")]
         method: Option<&'static MethodSpec>,
         /// The paper's scenario, an alias of --method: I, II or III.
         #[arg(long, value_parser = scenario_arg)]
@@ -55,12 +55,12 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Run an experiment under several methods side by side (default: the paper's I, II, III).
+    /// Run an experiment under several methods side by side (default: every method but zero).
     Compare {
         /// Experiment file (TOML).
         file: PathBuf,
-        /// Methods to compare, comma separated.
-        #[arg(long, value_delimiter = ',', value_parser = method_arg)]
+        /// Methods to compare, comma separated [default: every registered method but zero].
+        #[arg(long, value_delimiter = ',', value_parser = method_arg())]
         methods: Vec<&'static MethodSpec>,
         /// Output directory [default: out/EXPERIMENT].
         #[arg(long)]
@@ -79,8 +79,8 @@ enum Command {
         /// Seed; run i is reproducible alone from (seed, i).
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Control method [default: the file's].
-        #[arg(long, value_parser = method_arg, conflicts_with = "scenario")]
+        /// Control method [default: the file's, else III].
+        #[arg(long, value_parser = method_arg(), conflicts_with = "scenario")]
         method: Option<&'static MethodSpec>,
         /// The paper's scenario, an alias of --method.
         #[arg(long, value_parser = scenario_arg)]
@@ -117,7 +117,7 @@ enum Command {
         /// Two real poles of A-LC [rad/s, negative] [default: 2.5 times the feedback's].
         #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         observer_poles: Option<Vec<f64>>,
-        /// Damping ratio the swing gain (39) gives the pendulum [default: 0.07, Table 3's on the lab rig].
+        /// Damping ratio the swing gain (39) gives the pendulum (0.07 is Table 3's on the lab rig).
         #[arg(long, default_value_t = 0.07)]
         swing_damping: f64,
         /// Write the `[controller]` section to this file (atomically) instead of standard output.
@@ -130,8 +130,11 @@ fn scenario_arg(s: &str) -> Result<&'static MethodSpec, String> {
     parse_scenario(s).ok_or_else(|| format!("`{s}`: must be I, II or III"))
 }
 
-fn method_arg(s: &str) -> Result<&'static MethodSpec, String> {
-    methods::find(s).ok_or_else(|| format!("`{s}`: must be one of {}", methods::names()))
+/// The registered methods, which `--help` lists and the parser accepts.
+fn method_arg() -> impl clap::builder::TypedValueParser<Value = &'static MethodSpec> {
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(crane_methods::names())
+        .map(|s| crane_methods::find(&s).expect("a registered name"))
 }
 
 /// Failure: bad input (exit 2), a run the crane did not complete (exit 3), a closed standard
@@ -200,16 +203,14 @@ fn main() -> ExitCode {
             design(&file, poles, lqr, observer_poles, swing_damping, out)
         }
         Some(Command::Sweep { file, runs, seed, method, scenario, out, json, replay }) => {
-            crane_sim::sweep::load(&file).map_err(|e| Failure::BadInput(e.to_string())).and_then(
-                |(e, cfg)| {
-                    let cfg = cfg.unwrap_or_default();
-                    let e = with_method(e, method.or(scenario))?;
-                    match replay {
-                        Some(i) => replay_one(&e, &cfg, seed, i, out, json),
-                        None => sweep::sweep(&e, &cfg, runs, seed, out, json),
-                    }
-                },
-            )
+            load_file(&file, Purpose::Run).and_then(|loaded| {
+                let cfg = loaded.sweep.unwrap_or_default();
+                let e = with_method(loaded.experiment, method.or(scenario))?;
+                match replay {
+                    Some(i) => replay_one(&e, &cfg, seed, i, out, json),
+                    None => sweep::sweep(&e, &cfg, runs, seed, out, json),
+                }
+            })
         }
     };
     match result {
@@ -229,12 +230,17 @@ fn main() -> ExitCode {
     }
 }
 
-fn load(path: &Path) -> Result<Experiment, Failure> {
-    let exp = crane_sim::load(path).map_err(|e| Failure::BadInput(e.to_string()))?;
-    for w in &exp.warnings {
-        eprintln!("warning: {w}");
+/// The one loader: the experiment file (and its `[sweep]`), its warnings printed.
+fn load_file(path: &Path, purpose: Purpose) -> Result<crane_sim::Loaded, Failure> {
+    let loaded = crane_sim::experiment::load(path, purpose).map_err(|e| Failure::BadInput(e.to_string()))?;
+    for w in &loaded.experiment.warnings {
+        errln!("warning: {w}");
     }
-    Ok(exp)
+    Ok(loaded)
+}
+
+fn load(path: &Path) -> Result<Experiment, Failure> {
+    Ok(load_file(path, Purpose::Run)?.experiment)
 }
 
 fn with_method(exp: Experiment, method: Option<&'static MethodSpec>) -> Result<Experiment, Failure> {
@@ -248,9 +254,11 @@ fn default_job() -> Result<(), Failure> {
     let exp = crane_sim::parse(crane_sim::FAST_TOML, "experiments/fast.toml (built in)", "fast")
         .map_err(|e| Failure::Other(format!("the built-in experiment is invalid: {e}")))?;
     // The paper's comparison and the method the README recommends.
-    let chosen: Vec<&'static MethodSpec> = ["I", "II", "III", methods::RECOMMENDED]
+    let chosen: Vec<&'static MethodSpec> = ["I", "II", "III", crane_methods::RECOMMENDED]
         .iter()
-        .map(|n| methods::find(n).ok_or_else(|| Failure::Other(format!("method {n} is not registered"))))
+        .map(|n| {
+            crane_methods::find(n).ok_or_else(|| Failure::Other(format!("method {n} is not registered")))
+        })
         .collect::<Result<_, _>>()?;
     compare(&exp, &chosen, Some(PathBuf::from("out").join("fast")), false)
 }
@@ -277,9 +285,9 @@ fn write_run(dir: &Path, exp: &Experiment, r: &RunResult, m: &Metrics) -> Result
     }
     if let Drive::ClosedLoop(_) = exp.drive {
         let title = format!("{} / method {}", exp.name, exp.method.name);
-        let units = exp.drives.map(crane_sim::experiment::DriveKind::unit);
+        let d = &exp.description;
         files.extend(
-            plots::run_figures(dir, &title, r, exp.controller.voltage_limit, units)
+            plots::run_figures(dir, &title, r, d.command_limit, d.crane.command_units())
                 .map_err(Failure::Other)?,
         );
     }
@@ -333,7 +341,7 @@ fn compare(
         )));
     }
     let chosen: Vec<&MethodSpec> = if chosen.is_empty() {
-        methods::METHODS.iter().filter(|m| m.compared).collect()
+        crane_methods::METHODS.iter().filter(|m| m.compared).collect()
     } else {
         chosen.to_vec()
     };
@@ -409,7 +417,7 @@ fn design(
     out: Option<PathBuf>,
 ) -> Result<(), Failure> {
     use crane_sim::design::{Feedback, Spec};
-    let exp = crane_sim::experiment::load_for_design(file).map_err(|e| Failure::BadInput(e.to_string()))?;
+    let exp = load_file(file, Purpose::Design)?.experiment;
     let pair = |v: &[f64]| [v[0], v[1]];
     let bad = |what: &str, v: &[f64]| {
         Failure::BadInput(format!("--{what} {v:?}: every value must be finite and negative [rad/s]"))
@@ -442,22 +450,18 @@ fn design(
     let spec = Spec { feedback, observer: observer.as_deref().map(pair), swing_damping };
     let d = crane_sim::design::design(&exp, &spec)
         .map_err(|e| Failure::BadInput(format!("{}: {e}", file.display())))?;
-    let units = exp.drives.map(crane_sim::experiment::DriveKind::unit);
     let toml = crane_sim::design::to_toml(&d, &file.display().to_string());
     match out {
         Some(path) => {
             write_atomic(&path, toml.as_bytes())
                 .map_err(|e| Failure::Other(format!("{}: {e}", path.display())))?;
-            out!("{}", crane_sim::design::describe(&d, units));
+            out!("{}", crane_sim::design::describe(&d));
             outln!("gains written to {}", path.display());
         }
         None => {
             out!(
                 "{}",
-                crane_sim::design::describe(&d, units)
-                    .lines()
-                    .map(|l| format!("# {l}\n"))
-                    .collect::<String>()
+                crane_sim::design::describe(&d).lines().map(|l| format!("# {l}\n")).collect::<String>()
             );
             out!("{toml}");
         }
@@ -473,7 +477,7 @@ fn replay_one(
     out: Option<PathBuf>,
     json: bool,
 ) -> Result<(), Failure> {
-    cfg.validate(exp).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
+    cfg.validate(&exp.drive).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
     let draw = cfg.draw(seed, index);
     let mut e = cfg.apply(exp, &draw, seed).map_err(Failure::Other)?;
     e.name = format!("{}-sweep-{seed}-{index}", exp.name);

@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use crane_control::signals::Value;
-use crane_sim::observe::Log;
-use crane_sim::run::RunResult;
+use crane_runtime::observe::Log;
+use crane_runtime::RunResult;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -134,7 +134,7 @@ pub fn figure(path: &Path, title: &str, rows: usize, cols: usize, panels: &[Pane
 const ROW_HEIGHT: u32 = 280;
 
 /// Draws an RGB picture of `size` in memory, encodes it as PNG and writes it with
-/// [`crane_sim::output::write_atomic`]; on failure nothing is left behind.
+/// [`crane_runtime::output::write_atomic`]; on failure nothing is left behind.
 fn png_atomic(
     path: &Path,
     size: (u32, u32),
@@ -148,7 +148,7 @@ fn png_atomic(
     image::codecs::png::PngEncoder::new(&mut png)
         .write_image(&buf, size.0, size.1, image::ColorType::Rgb8)
         .map_err(|e| format!("{}: {e}", path.display()))?;
-    crane_sim::output::write_atomic(path, &png).map_err(|e| format!("{}: {e}", path.display()))
+    crane_runtime::output::write_atomic(path, &png).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 fn draw(

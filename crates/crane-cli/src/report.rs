@@ -3,9 +3,8 @@
 use std::fmt::Write as _;
 
 use crane_control::check_swing_gain;
+use crane_runtime::{Metrics, RunResult};
 use crane_sim::experiment::{Drive, Experiment};
-use crane_sim::run::RunResult;
-use crane_sim::Metrics;
 
 fn row(s: &mut String, label: &str, values: &[String], paper: &str) {
     let _ = write!(s, "{label:<34}");
@@ -22,11 +21,8 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
     let lab = crane_model::CraneParams::default();
     let crane =
         if exp.plant.params == lab { "simulated crane Table 1" } else { "the file's simulated crane" };
-    let gains = if exp.controller.gains == crane_control::ControllerConfig::default().gains {
-        "Table 3"
-    } else {
-        "the file's"
-    };
+    let gains =
+        if exp.description.gains == crane_control::controller::TABLE_3 { "Table 3" } else { "the file's" };
     let _ = writeln!(s, "{}: {} moves, {crane}, controller gains {gains}", exp.name, m[0].moves);
     let head: Vec<String> = m.iter().map(|m| m.method.clone()).collect();
     row(&mut s, "", &head, "paper, experiment (notes §8)");
@@ -137,7 +133,7 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
 /// Summary of one run.
 pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     let mut s = String::new();
-    let u = exp.drives.map(crane_sim::experiment::DriveKind::unit);
+    let u = exp.description.crane.command_units();
     let _ =
         writeln!(s, "{} / method {}: {:.2} s simulated, {} moves", exp.name, m.method, m.duration_s, m.moves);
     let _ =
@@ -206,8 +202,8 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
 pub fn check(exp: &Experiment) -> Result<String, String> {
     let mut s = String::new();
     let _ = writeln!(s, "{}: valid", exp.name);
-    let report = crane_control::check(&exp.controller).map_err(|e| e.to_string())?;
-    let _ = writeln!(s, "design checks (section 4), Ts = {} s:", exp.ts);
+    let report = crane_control::check(&exp.controller()).map_err(|e| e.to_string())?;
+    let _ = writeln!(s, "design checks (section 4), Ts = {} s:", exp.ts());
     let _ = writeln!(s, "  axis   rho(A-BK)  rho(A-LC)  rho(A-BK-LC)   all must be < 1");
     for (name, a) in ["x", "y", "l"].iter().zip(report.axes) {
         let _ = writeln!(
@@ -221,7 +217,7 @@ pub fn check(exp: &Experiment) -> Result<String, String> {
     match &exp.drive {
         Drive::ClosedLoop(plan) => {
             let v = plan.max_hoist_speed();
-            let cfg = exp.controller.with_switches(true, true);
+            let cfg = exp.controller().with_switches(true, true);
             let verdict = match check_swing_gain(&cfg, v) {
                 Ok(()) => "holds".to_string(),
                 Err(e) => format!("FAILS: {e}"),
@@ -229,8 +225,8 @@ pub fn check(exp: &Experiment) -> Result<String, String> {
             let _ = writeln!(
                 s,
                 "swing-gain condition (43): k_theta = [{}, {}] >= 1.5*|l'|max = {:.4} m/s: {verdict}",
-                exp.controller.swing_gain[0],
-                exp.controller.swing_gain[1],
+                exp.description.swing_gain[0],
+                exp.description.swing_gain[1],
                 1.5 * v
             );
             let lim = plan.limits();

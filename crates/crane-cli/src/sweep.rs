@@ -3,9 +3,9 @@
 
 use std::path::PathBuf;
 
-use crane_sim::experiment::Experiment;
-use crane_sim::output::write_atomic;
-use crane_sim::sweep::{csv_row, key_figures, run_one, summarize, SweepConfig, SweepRow, CSV_HEADER};
+use crane_runtime::output::{csv, schema, write_atomic, Cell, Table as _};
+use crane_sim::experiment::{Experiment, SweepConfig};
+use crane_sim::sweep::{run_one, runs_table, summarize, SweepRow};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
@@ -25,7 +25,7 @@ pub fn sweep(
     if runs == 0 || runs > MAX_RUNS {
         return Err(Failure::BadInput(format!("--runs {runs}: must be in [1, {MAX_RUNS}]")));
     }
-    cfg.validate(exp).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
+    cfg.validate(&exp.drive).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
     let bar = ProgressBar::new(runs);
     bar.set_style(
         ProgressStyle::with_template(
@@ -54,35 +54,36 @@ pub fn sweep(
     let dir = set.path().to_path_buf();
     let summary = summarize(&rows, runs, seed, scenario);
 
-    let mut csv = String::with_capacity(rows.len() * 200);
-    csv.push_str(CSV_HEADER);
-    csv.push('\n');
-    for r in &rows {
-        csv.push_str(&csv_row(r, exp.plant.params.load_mass));
-        csv.push('\n');
-    }
+    let table = runs_table(exp, &rows);
     let io = |p: &std::path::Path, e: std::io::Error| Failure::Other(format!("{}: {e}", p.display()));
-    let p = dir.join("runs.csv");
-    write_atomic(&p, csv.as_bytes()).map_err(|e| io(&p, e))?;
+    for (name, bytes) in
+        [("runs.csv", csv::render(&table)), ("runs.json", schema::render(&table, "runs.csv"))]
+    {
+        let p = dir.join(name);
+        write_atomic(&p, &bytes.map_err(Failure::Other)?).map_err(|e| io(&p, e))?;
+    }
     let mut value = serde_json::to_value(&summary).map_err(|e| Failure::Other(e.to_string()))?;
     value["elapsed_s"] = serde_json::json!(elapsed);
     value["interrupted"] = serde_json::json!(interrupted);
     let text = serde_json::to_string_pretty(&value).map_err(|e| Failure::Other(e.to_string()))?;
     let p = dir.join("summary.json");
     write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))?;
-    let figures: Vec<[f64; 7]> =
-        rows.iter().filter_map(|r| r.result.as_ref().ok().map(key_figures)).collect();
-    for (i, (file, title, label)) in [
-        ("hist_max_swing.png", "largest swing per run", "max swing [deg]"),
-        ("hist_residual_swing.png", "residual swing per run (dwells)", "residual swing [deg]"),
-        ("hist_final_error.png", "final positioning error per run (x, y)", "final error [mm]"),
-    ]
-    .iter()
-    .enumerate()
-    {
-        let v: Vec<f64> = figures.iter().map(|f| f[i]).collect();
+    for (file, name, title) in [
+        ("hist_max_swing.png", "max_swing_deg", "largest swing per run"),
+        ("hist_residual_swing.png", "residual_swing_deg", "residual swing per run (dwells)"),
+        ("hist_final_error.png", "final_error_mm", "final positioning error per run (x, y)"),
+    ] {
+        let unit = table.columns().iter().find(|c| c.name == name).map_or("", |c| c.unit);
+        let v: Vec<f64> = (0..rows.len())
+            .filter(|&i| rows[i].result.is_ok())
+            .filter_map(|i| match table.get(i, name) {
+                Some(Cell::Real(v)) => Some(*v),
+                _ => None,
+            })
+            .collect();
+        let label = format!("{} [{unit}]", name.rsplit_once('_').map_or(name, |(n, _)| n).replace('_', " "));
         let t = format!("{}: {title}, {} runs, method {scenario}", exp.name, v.len());
-        plots::histogram(&dir.join(file), &t, label, &v, 40).map_err(Failure::Other)?;
+        plots::histogram(&dir.join(file), &t, &label, &v, 40).map_err(Failure::Other)?;
     }
     set.commit()?;
     let dir = target;
@@ -98,15 +99,17 @@ pub fn sweep(
             summary.runs_done as f64 / elapsed.max(1e-9)
         );
         outln!("{:<28}{:>10}{:>10}{:>10}{:>10}", "", "median", "p95", "p99", "worst");
-        for (label, s) in [
-            ("max swing [deg]", summary.max_swing_deg),
-            ("residual swing [deg]", summary.residual_swing_deg),
-            ("final error x/y [mm]", summary.final_error_mm),
-            ("max voltage [V]", summary.max_voltage_v),
-            ("arrival swing [deg]", summary.arrival_swing_deg),
-            ("settled error x/y [mm]", summary.settled_error_mm),
-            ("longest move [s]", summary.longest_move_s),
+        let unit = crane_sim::sweep::command_unit(exp);
+        for (label, name) in [
+            ("max swing [deg]".to_string(), "max_swing_deg"),
+            ("residual swing [deg]".to_string(), "residual_swing_deg"),
+            ("final error x/y [mm]".to_string(), "final_error_mm"),
+            (format!("max command [{unit}]"), "max_voltage_v"),
+            ("arrival swing [deg]".to_string(), "arrival_swing_deg"),
+            ("settled error x/y [mm]".to_string(), "settled_error_mm"),
+            ("longest move [s]".to_string(), "longest_move_s"),
         ] {
+            let s = summary.figure(name);
             match s {
                 Some(s) => {
                     outln!("{label:<28}{:>10.3}{:>10.3}{:>10.3}{:>10.3}", s.median, s.p95, s.p99, s.worst)
@@ -118,7 +121,7 @@ pub fn sweep(
             "limits violated: final error > 1 mm in {}, voltage saturation in {}, a fault in {}, incomplete {}, failed runs {}",
             summary.violations_final_error, summary.violations_saturation, summary.violations_fault, summary.runs_incomplete, summary.runs_failed
         );
-        outln!("outputs in {}: runs.csv, summary.json, hist_max_swing.png, hist_residual_swing.png, hist_final_error.png", dir.display());
+        outln!("outputs in {}: runs.csv, runs.json, summary.json, hist_max_swing.png, hist_residual_swing.png, hist_final_error.png", dir.display());
     }
     if summary.runs_done > 0 && summary.runs_failed == summary.runs_done {
         return Err(Failure::Other(format!(

@@ -139,11 +139,12 @@ fn same(path: &str, golden: &Json, now: &Json, diffs: &mut Vec<String>) {
                 same(&format!("{path}[{i}]"), a, b, diffs);
             }
         }
-        (Json::Number(a), Json::Number(b)) => {
-            if a.as_f64().map(f64::to_bits) != b.as_f64().map(f64::to_bits) {
-                diffs.push(format!("{path}: {a} then, {b} now"));
-            }
+        (Json::Number(a), Json::Number(b))
+            if a.as_f64().map(f64::to_bits) != b.as_f64().map(f64::to_bits) =>
+        {
+            diffs.push(format!("{path}: {a} then, {b} now"));
         }
+        (Json::Number(_), Json::Number(_)) => {}
         (a, b) if a != b => diffs.push(format!("{path}: {a} then, {b} now")),
         _ => {}
     }

@@ -31,7 +31,7 @@ fn identify_writes_a_fragment_the_experiment_parser_reads_and_a_figure() {
     let fragment = std::fs::read_to_string(dir.join("crane.toml")).unwrap();
     let exp = crane_sim::parse(&format!("{fragment}{OPEN_LOOP}"), "crane.toml", "crane").unwrap();
     // The simulated crane is Table 1's.
-    let (got, truth) = (exp.controller.params, crane_model::CraneParams::default());
+    let (got, truth) = (exp.description.crane, crane_model::CraneParams::default());
     assert!((got.load_mass / truth.load_mass - 1.0).abs() < 0.03, "{}", got.load_mass);
     for a in crane_model::Axis::ALL {
         let (g, t) = (got.axis(a), truth.axis(a));

@@ -3,6 +3,8 @@
 //!
 //! The seams (what an embedder or a new method needs):
 //!
+//! - [`description`]: what a method needs to be built ([`Description`]: the crane as believed,
+//!   the gains, the limits, the options), and [`build`]: the embeddable methods built from it.
 //! - [`method`]: the [`ControlMethod`] trait a control method implements, and [`Control`], the
 //!   object-safe stack a loop drives.
 //! - [`reference`](mod@reference): the reference model (24)–(25), the [`ReferenceCommand`] and the
@@ -26,7 +28,9 @@
 #[cfg(test)]
 extern crate std;
 
+pub mod build;
 pub mod controller;
+pub mod description;
 pub mod design;
 pub mod disturbance;
 pub mod friction;
@@ -44,8 +48,10 @@ pub mod swing;
 
 pub use controller::{
     check, check_swing_gain, AxisGains, Controller, ControllerConfig, ControllerError, ControllerState,
-    DesignReport, IntegralAction, MassEstimate, Output, RestDamping, SwingRegulator, Telemetry,
+    CorrectionPlanner, DesignReport, IntegralAction, MassEstimate, Output, RestDamping, SwingRegulator,
+    Telemetry,
 };
+pub use description::{Description, MethodOptions};
 pub use measurement::Measurement;
 pub use method::{Control, ControlMethod, StepOutput};
 pub use reference::{Reference, ReferenceCommand, ReferenceModel, ReferenceSource, Zone};

@@ -70,7 +70,7 @@ impl LqrWeights {
     /// coarsest position encoder's resolution over the rig's (`2π·37.5 mm/4096`), so that one
     /// count weighs the same; the swing's scales are angles and stay. The lab rig gets
     /// [`LqrWeights::default`].
-    pub fn for_crane(voltage_limit: [f64; 3], position_resolution: f64) -> Self {
+    pub fn for_crane(command_limit: [f64; 3], position_resolution: f64) -> Self {
         let lab = core::f64::consts::TAU * 37.5e-3 / 4096.0;
         let ratio = position_resolution / lab;
         let stretch = if ratio > 1.0 + 1e-9 { ratio } else { 1.0 };
@@ -80,7 +80,7 @@ impl LqrWeights {
         LqrWeights {
             trolley: [d.trolley[0] * s2, d.trolley[1] * s2, d.trolley[2], d.trolley[3], d.trolley[4] * s2],
             hoist: [d.hoist[0] * s2, d.hoist[1] * s2, d.hoist[2] * s2],
-            r: [half(voltage_limit[0].max(voltage_limit[1])), half(voltage_limit[2])],
+            r: [half(command_limit[0].max(command_limit[1])), half(command_limit[2])],
         }
     }
 }
@@ -294,7 +294,7 @@ impl Lqr {
             swing: [[0.0; 2]; 2],
             integral: [0.0; 3],
             last_valid: [start[0], start[1], start[2], 0.0, 0.0],
-            last: Telemetry::default(),
+            last: Telemetry { units: config.params.command_units(), ..Telemetry::default() },
         })
     }
 
@@ -401,7 +401,7 @@ impl Lqr {
         let StepInput { y, rejected, accel, reference: xr, feedforward, .. } = *input;
         let mut volts = [0.0; 3];
         for i in 0..3 {
-            let lim = cfg.voltage_limit[i];
+            let lim = cfg.command_limit[i];
             volts[i] = if unsaturated[i].is_finite() { unsaturated[i].clamp(-lim, lim) } else { 0.0 };
             // Integral of the position error: only while the reference rests, and from zero at
             // each rest. It is there for the friction that holds the axis short of its target,
@@ -456,6 +456,7 @@ impl Lqr {
             unsaturated,
             zone: command.zone,
             rejected,
+            units: self.last.units,
         };
         volts
     }
@@ -488,7 +489,7 @@ impl ControlMethod for Lqr {
         self.swing = [[0.0; 2]; 2];
         self.integral = [0.0; 3];
         self.last_valid = [at[0], at[1], at[2], 0.0, 0.0];
-        self.last = Telemetry::default();
+        self.last = Telemetry { units: self.last.units, ..Telemetry::default() };
     }
 }
 

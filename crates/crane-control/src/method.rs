@@ -36,8 +36,8 @@ pub trait ControlMethod: Signals {
 /// What one step of a control stack produced.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct StepOutput {
-    /// Motor voltages `[u_x, u_y, u_l]` to hold over the next sample \[V\].
-    pub volts: [f64; 3],
+    /// Commands `[u_x, u_y, u_l]` to hold over the next sample, in the drives' units (V, N or m/s).
+    pub command: [f64; 3],
     /// The phase of the motion.
     pub zone: Zone,
     /// The reference tracked at this sample, `x_rm[k]` (`None` without a reference).

@@ -215,9 +215,9 @@ pub struct SupervisorConfig {
     pub margin: f64,
     /// Encoder resolution per channel [m or rad per count], for the jump bound.
     pub resolution: [f64; 5],
-    /// Voltages of the open-loop fallback per motor `[x, y, l]` \[V\]: 0 for the trolleys, the
-    /// voltage that holds the load's weight for the hoist (see [`SupervisorConfig::with_crane`]).
-    pub hold_volts: [f64; 3],
+    /// Commands of the open-loop fallback per drive `[x, y, l]`, in the drives' units: 0 for the trolleys, the
+    /// command that holds the load's weight for the hoist (see [`SupervisorConfig::with_crane`]).
+    pub hold_command: [f64; 3],
     /// The drives, for the check that a voltage moved its axis (off unless set, see
     /// [`SupervisorConfig::with_crane`]).
     pub drive: [AxisDrive; 3],
@@ -276,7 +276,7 @@ impl SupervisorConfig {
             lost_time: 0.1,
             margin: Self::DEFAULT_MARGIN,
             resolution,
-            hold_volts: [0.0; 3],
+            hold_command: [0.0; 3],
             drive: [AxisDrive::default(); 3],
             frozen_counts: 10.0,
             rest_speed: 0.005,
@@ -284,11 +284,11 @@ impl SupervisorConfig {
         }
     }
 
-    /// The fallback's voltages limited to the drives' `voltage_limit` \[V\]: a hoist that needs
+    /// The fallback's commands limited to the drives' `command_limit`: a hoist that needs
     /// more to hold its load gets what the drive can give (the load then sinks, slowly, against
     /// the hoist's damping; the supervisor reports the axis in open loop).
-    pub fn with_voltage_limit(mut self, voltage_limit: [f64; 3]) -> Self {
-        for (v, lim) in self.hold_volts.iter_mut().zip(voltage_limit) {
+    pub fn with_command_limit(mut self, command_limit: [f64; 3]) -> Self {
+        for (v, lim) in self.hold_command.iter_mut().zip(command_limit) {
             *v = v.clamp(-lim, lim);
         }
         self
@@ -300,7 +300,7 @@ impl SupervisorConfig {
     /// for friction the controller does not know exactly).
     pub fn with_crane(mut self, p: &CraneParams) -> Self {
         let l = &p.l;
-        self.hold_volts =
+        self.hold_command =
             [0.0, 0.0, -l.gear_ratio * l.pulley_radius * p.load_mass * p.gravity / l.voltage_gain];
         let weight = p.load_mass * p.gravity;
         self.gravity = p.gravity;
@@ -338,8 +338,8 @@ impl SupervisorConfig {
         require_in("crane.gravity", self.gravity, 0.1, 100.0, "in [0.1, 100] m/s^2")?;
         require_in("supervisor.lost_time", self.lost_time, 1e-6, 100.0, "in [1e-6, 100] s")?;
         require_in("supervisor.margin", self.margin, 1e-6, 1.0, "in [1e-6, 1] m")?;
-        for v in self.hold_volts {
-            require_in("supervisor.hold_volts", v, -1e9, 1e9, "in [-1e9, 1e9] (the drive's unit)")?;
+        for v in self.hold_command {
+            require_in("supervisor.hold_command", v, -1e9, 1e9, "in [-1e9, 1e9] (the drive's unit)")?;
         }
         require_in("supervisor.frozen_counts", self.frozen_counts, 1.0, 1e6, "in [1, 1e6] counts")?;
         require_in("supervisor.rest_speed", self.rest_speed, 1e-6, 100.0, "in [1e-6, 100] m/s")?;
@@ -374,7 +374,7 @@ struct State {
     /// Filtered measured speed per axis [m/s], for the stop's end.
     speed: [f64; 3],
     /// Voltages held over the last sample [V].
-    last_volts: [f64; 3],
+    last_command: [f64; 3],
     /// Per axis: the drive model's speed [m/s] and the travel it predicts since the reading last
     /// changed [m].
     model_speed: [f64; 3],
@@ -442,7 +442,7 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 excited: [0; 2],
                 accel: [0.0; 2],
                 speed: [0.0; 3],
-                last_volts: [0.0; 3],
+                last_command: [0.0; 3],
                 model_speed: [0.0; 3],
                 expected_travel: [0.0; 3],
                 at_rest: 0,
@@ -587,7 +587,7 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
             }
             let angle = if i < 2 && self.trusted(3 + i) { self.state.previous[3 + i] } else { 0.0 };
             let v = &mut self.state.model_speed[i];
-            *v = d.next_speed(*v, self.state.last_volts[i], angle, ts);
+            *v = d.next_speed(*v, self.state.last_command[i], angle, ts);
             if self.state.unchanged[i] == 0 {
                 self.state.expected_travel[i] = 0.0;
                 continue;
@@ -687,7 +687,7 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         }
         // Distrusted channels bring the method no information from now on.
         m.stale |= self.state.distrusted;
-        let mut volts = self.method.step(&m, &command);
+        let mut u = self.method.step(&m, &command);
         // Follow check after the step (it uses x_rm[k] and y[k]).
         let y = measurement.to_array();
         for i in 0..3 {
@@ -707,10 +707,10 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         // Axes that cannot be held in closed loop: the safe open-loop action, never driven.
         for i in 0..3 {
             if self.state.open_loop & (1 << i) != 0 {
-                volts[i] = self.config.hold_volts[i];
+                u[i] = self.config.hold_command[i];
             }
         }
-        self.state.last_volts = volts;
+        self.state.last_command = u;
         let stopping = command.zone == Zone::Stopping;
         let closed_at_rest = (0..3)
             .filter(|i| self.state.open_loop & (1 << i) == 0)
@@ -729,7 +729,7 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         self.state.source_ran = source_ran && !stopping;
         self.state.k += 1;
         StepOutput {
-            volts,
+            command: u,
             zone: command.zone,
             reference: Some(ReferenceModel::with_reset(&reference, command.reset)),
             move_index: progress.move_index,

@@ -56,9 +56,9 @@ fn linear_loop(
             Measurement { x: x[0][0], y: x[1][0], l: x[2][0], theta_x: 0.01, theta_y: -0.02, stale: 0 };
         let out = c.step(&meas, &command(k));
         let tel = out.telemetry;
-        assert_eq!(tel.unsaturated, out.volts, "the analysis assumes no saturation");
+        assert_eq!(tel.unsaturated, out.command, "the analysis assumes no saturation");
         let fd = disturbance_of(&tel.disturbance);
-        let next: [[f64; 2]; 3] = std::array::from_fn(|i| models[i].step(x[i], out.volts[i], fd[i]));
+        let next: [[f64; 2]; 3] = std::array::from_fn(|i| models[i].step(x[i], out.command[i], fd[i]));
         let s1 = *c.state();
         let gains = config.gains;
         for i in 0..3 {
@@ -388,7 +388,7 @@ fn absurd_measurements_on(config: ControllerConfig) -> Controller {
             arrival_in: None,
         };
         let out = c.step(&m, &cmd);
-        for v in out.volts {
+        for v in out.command {
             assert!(v.is_finite() && v.abs() <= 24.0, "step {k}: {v}");
         }
         let s = c.state();

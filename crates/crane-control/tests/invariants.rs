@@ -39,7 +39,7 @@ proptest! {
             let a = accels[k % accels.len()];
             let cmd = ReferenceCommand { accel: [a.0, a.1, a.2], zone: Zone::Accelerating, swing_control: [swing; 2], reset: None, arrival_in: None };
             let out = c.step(m, &cmd);
-            for v in out.volts {
+            for v in out.command {
                 prop_assert!(v.is_finite() && v.abs() <= 24.0, "{v}");
             }
         }
@@ -57,7 +57,7 @@ proptest! {
         let mut s = Supervisor::new(cfg, 0.01, Planner::new(plan), ctl).unwrap();
         for m in &ms {
             let out = s.step(m);
-            for v in out.volts {
+            for v in out.command {
                 prop_assert!(v.is_finite() && v.abs() <= 24.0);
             }
             if let Some(f) = out.fault {

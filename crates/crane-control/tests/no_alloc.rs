@@ -48,7 +48,7 @@ fn controller_and_planner_steps_allocate_nothing() {
             stale: 0,
         };
         let out = controller.step(&m, &p.command);
-        assert!(out.volts.iter().all(|v| v.is_finite()));
+        assert!(out.command.iter().all(|v| v.is_finite()));
         k += 1;
     }
     let after = ALLOCATIONS.load(Ordering::SeqCst);

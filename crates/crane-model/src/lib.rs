@@ -22,6 +22,6 @@ pub mod rng;
 pub mod sensors;
 
 pub use dynamics::State;
-pub use params::{Axis, AxisParams, CraneParams, ParamError, Range, Workspace};
+pub use params::{Axis, AxisParams, CraneParams, DriveKind, ParamError, Range, Workspace};
 pub use plant::{AxisMode, Gust, Plant, PlantConfig, PlantState, RandomWind, StepReport, Wind};
 pub use sensors::{SensorConfig, Sensors};

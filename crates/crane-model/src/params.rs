@@ -107,11 +107,65 @@ pub fn require_in(
     }
 }
 
-/// One actuated axis in Table 1's units: a PM DC motor behind a gearbox and a pulley, eqs. (6)–(9).
+/// What an axis' drive takes as its command, and so the unit of the command `u`, of its limit
+/// and of the feedback gains.
+///
+/// The paper's axis is a DC motor on a voltage, (7)–(9): `J_e·q̈ + B_e·q̇ + f = K_e·v` in the
+/// units of its shaft, `r_g·R_p` between them and force units. The other two are the same
+/// equation with `r_g = R_p = 1 m`, so the controller, the observers and the plant run unchanged:
+///
+/// - **force** (a torque-controlled industrial drive): `M·q̈ + B·q̇ + f = F`, `K_e = 1` N per N;
+/// - **speed** (a drive with its own speed loop, a first-order lag `τ`): the loop's force
+///   `(M/τ)·(v_ref − q̇)`, so `K_e = M/τ` \[N per m/s\] and `B_e = B + M/τ`; the command is the
+///   speed reference \[m/s\].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum DriveKind {
+    /// A DC motor on a voltage \[V\] (Table 1).
+    #[default]
+    Voltage,
+    /// A force (torque) reference \[N\].
+    Force,
+    /// A speed reference \[m/s\].
+    Speed,
+}
+
+impl DriveKind {
+    /// Every kind.
+    pub const ALL: [DriveKind; 3] = [DriveKind::Voltage, DriveKind::Force, DriveKind::Speed];
+
+    /// The name in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            DriveKind::Voltage => "voltage",
+            DriveKind::Force => "force",
+            DriveKind::Speed => "speed",
+        }
+    }
+    /// The unit of the command.
+    pub const fn unit(self) -> &'static str {
+        match self {
+            DriveKind::Voltage => "V",
+            DriveKind::Force => "N",
+            DriveKind::Speed => "m/s",
+        }
+    }
+    /// The kind called `name` in files.
+    pub fn parse(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+/// One actuated axis in Table 1's units: a PM DC motor behind a gearbox and a pulley, eqs. (6)–(9)
+/// (or a force or speed drive written in the same form, [`DriveKind`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct AxisParams {
+    /// What the drive takes as its command: the unit of `u` on this axis.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub drive: DriveKind,
     /// `J_e`, total effective inertia of the axis, motor and crane parts [kg·m].
     pub inertia: f64,
     /// `B_e`, total effective viscous damping, including back EMF [N·s].
@@ -183,6 +237,7 @@ impl Default for CraneParams {
             load_mass: 0.8,
             gravity: 9.81,
             x: AxisParams {
+                drive: DriveKind::Voltage,
                 inertia: 75e-4,
                 damping: 96.3e-3,
                 gear_ratio: 13e-3,
@@ -192,6 +247,7 @@ impl Default for CraneParams {
                 coulomb_neg: 21e-4,
             },
             y: AxisParams {
+                drive: DriveKind::Voltage,
                 inertia: 40e-4,
                 damping: 97.5e-3,
                 gear_ratio: 13e-3,
@@ -201,6 +257,7 @@ impl Default for CraneParams {
                 coulomb_neg: 11e-4,
             },
             l: AxisParams {
+                drive: DriveKind::Voltage,
                 inertia: 66e-4,
                 damping: 24.5e-2,
                 gear_ratio: 13e-3,
@@ -214,6 +271,11 @@ impl Default for CraneParams {
 }
 
 impl CraneParams {
+    /// The unit of each axis' command `[x, y, l]`: `V`, `N` or `m/s` by its drive.
+    pub fn command_units(&self) -> [&'static str; 3] {
+        [self.x.drive.unit(), self.y.drive.unit(), self.l.drive.unit()]
+    }
+
     /// The parameters of one axis.
     pub fn axis(&self, axis: Axis) -> &AxisParams {
         match axis {

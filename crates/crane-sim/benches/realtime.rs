@@ -51,14 +51,14 @@ fn controller_step(c: &mut Criterion) {
     );
 }
 
-/// `zvd-damped`'s controller as the method builds it for the fast experiment: the swing
+/// `zvd-damped`'s controller as the registry builds it for the fast experiment: the swing
 /// regulator, integral action, the load-mass and the friction estimates (the friction's fit runs
 /// whenever a sample counts).
 fn zvd_damped_controller_step(c: &mut Criterion) {
     let exp = crane_sim::parse(crane_sim::FAST_TOML, "fast", "fast").unwrap();
     let crane_sim::Drive::ClosedLoop(plan) = &exp.drive else { unreachable!() };
-    let method = crane_sim::methods::find("zvd-damped").unwrap();
-    bench_step(c, "zvd_damped_controller_step", (method.build)(&exp, plan).unwrap());
+    let method = crane_methods::find("zvd-damped").unwrap();
+    bench_step(c, "zvd_damped_controller_step", (method.build)(&exp.description, plan).unwrap());
 }
 
 fn planner_step(c: &mut Criterion) {
@@ -104,11 +104,12 @@ fn plant_sample(c: &mut Criterion) {
 /// trolley 2 mm behind a reference accelerating at 0.075 m/s², the load swinging.
 fn mpc_step(c: &mut Criterion) {
     use crane_control::lqr::{Lqr, LqrWeights};
-    use crane_sim::methods::mpc::{Mpc, MpcLimits};
+    use crane_methods::mpc::{Mpc, MpcLimits};
     let exp = crane_sim::parse(crane_sim::FAST_TOML, "fast", "fast").unwrap();
+    let cfg = exp.controller().with_switches(true, false);
     let crane_sim::Drive::ClosedLoop(plan) = exp.drive else { unreachable!() };
     let w = LqrWeights::default();
-    let lqr = Lqr::new(exp.controller.with_switches(true, false), w, [0.08, 0.22], plan.start()).unwrap();
+    let lqr = Lqr::new(cfg, w, [0.08, 0.22], plan.start()).unwrap();
     let limits = MpcLimits { swing: 0.6f64.to_radians(), travel: [[0.01, 0.71], [0.01, 0.87]] };
     let mut mpc = Mpc::new(lqr, w, limits, *plan).unwrap();
     let cmd =
@@ -135,7 +136,7 @@ fn mpc_step(c: &mut Criterion) {
 }
 
 fn zvd_mpc_plan(c: &mut Criterion) {
-    use crane_sim::methods::zvd_mpc::{plan, WINDOW};
+    use crane_methods::zvd_mpc::{plan, WINDOW};
     // A 3° swing and a 5 mm offset drifting at 2 cm/s on a 0.15 m rope, the arrival as far as the
     // layer plans.
     let z = [0.005, 0.02, 3f64.to_radians(), 0.1];

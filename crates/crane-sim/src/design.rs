@@ -81,9 +81,9 @@ pub struct Design {
     pub rope: f64,
 }
 
-/// Designs the gains for the crane `exp.controller.params` believes in.
+/// Designs the gains for the crane the experiment's controller believes in ([`Experiment::description`]).
 pub fn design(exp: &Experiment, spec: &Spec) -> Result<Design, String> {
-    let mut cfg = exp.controller;
+    let mut cfg = exp.controller();
     let ts = cfg.ts;
     let p = cfg.params;
     // The encoders the experiment was validated with (the supervisor keeps their resolution).
@@ -96,7 +96,7 @@ pub fn design(exp: &Experiment, spec: &Spec) -> Result<Design, String> {
         let a = p.axis(axis);
         let m = AxisModel::discretize(a, ts);
         let moving = a.effective_mass() + p.load_mass;
-        let quant = (0.05 * a.force_per_volt() * cfg.voltage_limit[i] / (moving * resolution[i])).sqrt();
+        let quant = (0.05 * a.force_per_volt() * cfg.command_limit[i] / (moving * resolution[i])).sqrt();
         let omega = quant.min(20.0);
         let (k, fb) = match spec.feedback {
             Feedback::Default => (place(&m, [-omega, -omega])?, [-omega, -omega]),
@@ -215,9 +215,10 @@ pub fn to_toml(d: &Design, source: &str) -> String {
 }
 
 /// The design and its checks in words.
-pub fn describe(d: &Design, units: [&str; 3]) -> String {
+pub fn describe(d: &Design) -> String {
     use std::fmt::Write as _;
     let c = &d.controller;
+    let units = c.params.command_units();
     let mut s = String::new();
     let _ = writeln!(s, "design (Ts = {} s), section 4 checks and gain margins:", c.ts);
     let _ = writeln!(

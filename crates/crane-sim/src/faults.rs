@@ -4,35 +4,8 @@
 use crane_control::Measurement;
 use serde::Deserialize;
 
-use crate::events::{Event, EventKind};
-
-/// What a sensor fault does.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SensorFaultKind {
-    /// The reading is NaN.
-    Nan,
-    /// The reading is +∞.
-    Inf,
-    /// One sample off by `amount`.
-    Spike,
-    /// The reading stays at its value at `start`.
-    Frozen,
-    /// Samples lost: the last value repeats and is flagged stale.
-    Lost,
-    /// An offset growing at `amount` per second [m/s or rad/s].
-    Drift,
-}
-
-/// What a motor fault does.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MotorFaultKind {
-    /// The motor gives no force: 0 V reaches it.
-    Dead,
-    /// The drive clips at `limit` volts.
-    Limit,
-}
+use crane_runtime::events::{Event, EventKind};
+pub use crane_runtime::events::{MotorFault, MotorFaultKind, SensorFault, SensorFaultKind};
 
 /// A sensor fault as written in a file.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
@@ -60,7 +33,7 @@ pub struct MotorFaultSpec {
     pub kind: MotorFaultKind,
     /// When it starts \[s\].
     pub start: f64,
-    /// The lowered voltage limit for `kind = "limit"` \[V\].
+    /// The lowered command limit for `kind = "limit"`, in the drive's unit.
     pub limit: Option<f64>,
 }
 
@@ -102,34 +75,6 @@ pub struct FaultsSection {
     /// Motor faults.
     #[serde(default)]
     pub motor: Vec<MotorFaultSpec>,
-}
-
-/// A validated sensor fault.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SensorFault {
-    /// Channel index (0..5).
-    pub channel: usize,
-    /// Kind.
-    pub kind: SensorFaultKind,
-    /// Start \[s\].
-    pub start: f64,
-    /// End \[s\].
-    pub end: f64,
-    /// Amount (spike size or drift rate).
-    pub amount: f64,
-}
-
-/// A validated motor fault.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MotorFault {
-    /// Motor index (0..3).
-    pub motor: usize,
-    /// Kind.
-    pub kind: MotorFaultKind,
-    /// Start \[s\].
-    pub start: f64,
-    /// Voltage limit \[V\] (0 for a dead motor).
-    pub limit: f64,
 }
 
 /// The faults of an experiment.
@@ -186,7 +131,10 @@ impl Faults {
                 }
                 (MotorFaultKind::Limit, Some(l)) if l.is_finite() && l >= 0.0 => l,
                 (MotorFaultKind::Limit, v) => {
-                    return Err((key("limit"), format!("{v:?} is invalid: a voltage limit >= 0 V is needed")))
+                    return Err((
+                        key("limit"),
+                        format!("{v:?} is invalid: a limit >= 0 (the drive's unit) is needed"),
+                    ))
                 }
             };
             out.motor.push(MotorFault { motor: f.motor as usize, kind: f.kind, start: f.start, limit });
@@ -252,8 +200,8 @@ impl FaultInjector {
         out
     }
 
-    /// The voltages that reach the motors at time `t`.
-    pub fn volts(&self, t: f64, mut u: [f64; 3]) -> [f64; 3] {
+    /// The commands that reach the drives at time `t`.
+    pub fn command(&self, t: f64, mut u: [f64; 3]) -> [f64; 3] {
         for f in &self.faults.motor {
             if t + 1e-9 >= f.start {
                 u[f.motor] = u[f.motor].clamp(-f.limit, f.limit);

@@ -1,54 +1,42 @@
-//! Crane experiments: experiment files, the sampled loop over an I/O seam, logs and metrics.
+//! The simulator: experiment files, the simulated crane behind the runtime's I/O seam, injected
+//! faults, whole runs, robustness sweeps, and gain design for a crane. The loop, its records,
+//! metrics and log formats are the runtime's (`crane-runtime`), the methods the registry's
+//! (`crane-methods`), identification its own crate's (`crane-identify`); this crate joins them
+//! into experiments.
 //!
-//! The seams:
-//!
-//! - [`methods`]: the registry of control methods; a new method is one file and one line there.
-//! - [`io`]: the [`io::CraneIo`] trait and the clock; [`sim_crane::SimulatedCrane`] (plant,
-//!   encoders, injected faults) is one I/O, a link to a real rig another.
-//! - [`stepper`]: the one loop, one [`record::Record`] per sample.
-//! - [`observe`]: observers of the records (log, moves, events); [`metrics`] is one too.
-//! - [`output`]: the file formats; a new format is one file there.
-//!
-//! And:
-//!
-//! - [`experiment`]: the TOML experiment format and its validation.
-//! - [`faults`]: injected sensor and motor faults.
-//! - [`events`]: typed events.
+//! - [`experiment`]: the TOML experiment format, one loader ([`experiment::load`]), a section
+//!   per function, and the [`crane_control::Description`] the methods are built from.
+//! - [`sim_crane`]: [`sim_crane::SimulatedCrane`], the nonlinear plant, its encoders and the
+//!   injected faults ([`faults`]), as a [`crane_runtime::CraneIo`].
 //! - [`run`](mod@run): a whole run of an experiment on the simulated crane.
 //! - [`sweep`]: robustness sweeps over randomly drawn cranes (depends on experiments, not the
 //!   reverse).
+//! - [`design`]: gains for the crane of a file; [`plausible`]: what its drives can do.
 #![deny(missing_docs)]
 
 pub mod design;
-pub mod events;
 pub(crate) mod exact;
 pub mod experiment;
 pub mod faults;
-pub mod identify;
-pub mod io;
-pub mod methods;
-pub mod metrics;
-pub mod observe;
-pub mod output;
 pub mod plausible;
-pub mod record;
 pub mod run;
 pub mod sim_crane;
-pub mod stepper;
 pub mod sweep;
 
-pub use experiment::{Drive, Experiment, ExperimentError};
-pub use metrics::Metrics;
-pub use run::{run, run_metrics, RunResult};
+pub use experiment::{Drive, Experiment, Loaded, Purpose};
+pub use run::{run, run_metrics};
+pub use sim_crane::SimulatedCrane;
 
-/// Reads and validates an experiment file, its `[sweep]` section included.
-pub fn load(path: &std::path::Path) -> Result<Experiment, ExperimentError> {
-    Ok(sweep::load(path)?.0)
+/// Reads and validates an experiment file to run it ([`experiment::load`], which gives its
+/// `[sweep]` ranges too).
+pub fn load(path: &std::path::Path) -> Result<Experiment, crane_runtime::FileError> {
+    Ok(experiment::load(path, Purpose::Run)?.experiment)
 }
 
-/// Parses and validates experiment text, its `[sweep]` section included; `file` names it in errors.
-pub fn parse(src: &str, file: &str, name: &str) -> Result<Experiment, ExperimentError> {
-    Ok(sweep::parse_document(src, file, name)?.0)
+/// Parses and validates experiment text to run it ([`experiment::parse`], which gives its
+/// `[sweep]` ranges too); `file` names it in errors, `name` is the experiment's.
+pub fn parse(src: &str, file: &str, name: &str) -> Result<Experiment, crane_runtime::FileError> {
+    Ok(experiment::parse(src, file, name, Purpose::Run)?.experiment)
 }
 
 /// The paper's fast experiment (`experiments/fast.toml`), built in.

@@ -65,16 +65,11 @@ pub fn command(params: &CraneParams, axis: Axis, v: f64, a: f64) -> f64 {
 }
 
 /// What the drives of `params` cannot do under the plan (`plan = None`: an open-loop run, only
-/// the hoist's lift), with a command limit per axis `limit` in `units` (`V`, `N`, `m/s`):
+/// the hoist's lift), with a command limit per axis `limit` in the drives' units (`V`, `N`, `m/s`):
 /// a load the hoist cannot lift, a plan beyond a limit. `section` is the file's section for the
 /// crane's keys (`crane` or `plant`).
-pub fn check(
-    params: &CraneParams,
-    plan: Option<&Plan>,
-    limit: [f64; 3],
-    units: [&str; 3],
-    section: &str,
-) -> Vec<Finding> {
+pub fn check(params: &CraneParams, plan: Option<&Plan>, limit: [f64; 3], section: &str) -> Vec<Finding> {
+    let units = params.command_units();
     let mut errors = Vec::new();
     let l = &params.l;
     let weight = params.load_mass * params.gravity;
@@ -150,14 +145,14 @@ mod tests {
         let p = CraneParams::default();
         let u = command(&p, Axis::L, 0.0, 0.0);
         assert!((u + 0.8 * 9.81 / 7.977).abs() < 1e-3, "{u}");
-        let e = check(&p, None, [24.0; 3], ["V"; 3], "crane");
+        let e = check(&p, None, [24.0; 3], "crane");
         assert!(e.is_empty(), "{e:?}");
     }
 
     #[test]
     fn grams_typed_as_kilograms_name_the_load() {
         let p = CraneParams { load_mass: 2000.0, ..Default::default() };
-        let e = check(&p, None, [24.0; 3], ["V"; 3], "crane");
+        let e = check(&p, None, [24.0; 3], "crane");
         assert_eq!(e.len(), 1);
         assert_eq!(e[0].key, "crane.load_mass");
         assert!(e[0].message.contains("2000 kg"), "{}", e[0].message);

@@ -1,74 +1,23 @@
-//! Robustness sweeps: the same experiment on many simulated cranes drawn at random from ranges,
-//! while the controller keeps the nominal model.
+//! Robustness sweeps: the same experiment on many simulated cranes drawn at random from the
+//! `[sweep]` ranges ([`SweepConfig`]), while the controller keeps the nominal model.
 //!
 //! Run `i` of a sweep with seed `s` draws its crane from `Rng::for_stream(s, i)` alone, so it can
-//! be reproduced by itself whatever the number of threads or runs.
+//! be reproduced by itself whatever the number of threads or runs. What a run drew and what came
+//! out of it is one row of the runs table (`runs.csv`, its schema `runs.json`), described by the
+//! signal schema as a log is ([`visit_run`]); the summary's statistics are those of the table's
+//! figures, by the same names ([`visit_figures`]).
 
-use crane_control::planner::{Move, Plan};
+use std::collections::BTreeMap;
+
+use crane_control::signals::{Signal, Value};
 use crane_model::rng::Rng;
 use crane_model::Gust;
-use serde::{Deserialize, Serialize};
+use crane_runtime::output::{Cell, Rows};
+use crane_runtime::Metrics;
+use serde::Serialize;
 
-use crate::experiment::{locate_key, Drive, Experiment, ExperimentError};
-use crate::metrics::Metrics;
+use crate::experiment::{Drive, Experiment, Span, SweepConfig};
 use crate::run::run_metrics;
-
-/// A closed interval `[lo, hi]` to draw from uniformly.
-pub type Span = [f64; 2];
-
-/// The `[sweep]` section: what varies, and over which ranges. Missing keys keep the nominal
-/// value; without a `[sweep]` section the defaults below apply.
-#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SweepConfig {
-    /// Load mass \[kg\]; default `[0.6, 1.0]` (0.8 ± 25 %).
-    #[serde(deserialize_with = "crate::exact::opt")]
-    pub load_mass: Option<Span>,
-    /// Offset added to every rope length of the moves \[m\]; default `[0, 0.2]`.
-    #[serde(deserialize_with = "crate::exact::opt")]
-    pub rope_offset: Option<Span>,
-    /// Scale of the Coulomb friction per axis `[x, y, l]`; default `[0.5, 1.5]` each.
-    #[serde(deserialize_with = "crate::exact::opt_spans3")]
-    pub friction_scale: Option<[Span; 3]>,
-    /// Scale of the viscous damping of all axes; default `[0.8, 1.2]`.
-    #[serde(deserialize_with = "crate::exact::opt")]
-    pub damping_scale: Option<Span>,
-    /// Peak force of one horizontal wind gust in a random direction \[N\]; default `[0, 0.5]`.
-    #[serde(deserialize_with = "crate::exact::opt")]
-    pub gust_force: Option<Span>,
-    /// Start of the gust \[s\]; default `[0, 5]`.
-    #[serde(deserialize_with = "crate::exact::opt")]
-    pub gust_start: Option<Span>,
-    /// Duration of the gust \[s\]; default `[0.1, 0.5]`.
-    #[serde(deserialize_with = "crate::exact::opt")]
-    pub gust_duration: Option<Span>,
-    /// Encoder noise on positions \[m\]; default `[0, 5e-5]`.
-    #[serde(deserialize_with = "crate::exact::opt")]
-    pub position_noise: Option<Span>,
-    /// Encoder noise on angles \[rad\]; default `[0, 1e-3]`.
-    #[serde(deserialize_with = "crate::exact::opt")]
-    pub angle_noise: Option<Span>,
-    /// Initial swing amplitude in a random direction \[rad\]; default `[0, 0.035]` (2°).
-    #[serde(deserialize_with = "crate::exact::opt")]
-    pub initial_swing: Option<Span>,
-}
-
-impl Default for SweepConfig {
-    fn default() -> Self {
-        SweepConfig {
-            load_mass: Some([0.6, 1.0]),
-            rope_offset: Some([0.0, 0.2]),
-            friction_scale: Some([[0.5, 1.5]; 3]),
-            damping_scale: Some([0.8, 1.2]),
-            gust_force: Some([0.0, 0.5]),
-            gust_start: Some([0.0, 5.0]),
-            gust_duration: Some([0.1, 0.5]),
-            position_noise: Some([0.0, 5e-5]),
-            angle_noise: Some([0.0, 1e-3]),
-            initial_swing: Some([0.0, 0.035]),
-        }
-    }
-}
 
 /// One drawn crane.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -106,47 +55,7 @@ pub struct SweepRow {
     pub result: Result<Metrics, String>,
 }
 
-fn check_span(key: &str, s: Option<Span>, lo: f64, hi: f64) -> Result<(), (String, String)> {
-    if let Some([a, b]) = s {
-        if !(a.is_finite() && b.is_finite() && a <= b && a >= lo && b <= hi) {
-            return Err((
-                format!("sweep.{key}"),
-                format!("[{a}, {b}] is invalid: must be an ordered range inside [{lo}, {hi}]"),
-            ));
-        }
-    }
-    Ok(())
-}
-
 impl SweepConfig {
-    /// Validates the ranges against the experiment (the rope offsets must keep the plan valid).
-    pub fn validate(&self, exp: &Experiment) -> Result<(), (String, String)> {
-        check_span("load_mass", self.load_mass, 1e-3, 1e3)?;
-        check_span("rope_offset", self.rope_offset, -1.0, 1.0)?;
-        if let Some(f) = self.friction_scale {
-            for s in f {
-                check_span("friction_scale", Some(s), 0.0, 100.0)?;
-            }
-        }
-        check_span("damping_scale", self.damping_scale, 1e-3, 100.0)?;
-        check_span("gust_force", self.gust_force, 0.0, 1e3)?;
-        check_span("gust_start", self.gust_start, 0.0, 1e5)?;
-        check_span("gust_duration", self.gust_duration, 0.0, 1e5)?;
-        check_span("position_noise", self.position_noise, 0.0, 0.1)?;
-        check_span("angle_noise", self.angle_noise, 0.0, 0.1)?;
-        check_span("initial_swing", self.initial_swing, 0.0, 1.0)?;
-        if let (Some([a, b]), Drive::ClosedLoop(plan)) = (self.rope_offset, &exp.drive) {
-            for off in [a, b] {
-                shifted(plan, off)
-                    .map_err(|e| ("sweep.rope_offset".into(), format!("offset {off} m: {e}")))?;
-            }
-        }
-        if let Drive::OpenLoop(_) = exp.drive {
-            return Err(("sweep".into(), "a sweep needs a [trajectory]: it tests the controller".into()));
-        }
-        Ok(())
-    }
-
     /// The crane of run `index`.
     pub fn draw(&self, seed: u64, index: u64) -> Draw {
         let mut rng = Rng::for_stream(seed, index);
@@ -217,7 +126,7 @@ impl SweepConfig {
         }
         e.sensors.seed = crane_model::rng::splitmix64(seed ^ d.index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
         if let Drive::ClosedLoop(plan) = &exp.drive {
-            let shifted = shifted(plan, d.rope_offset)?;
+            let shifted = plan.with_rope_offset(d.rope_offset).map_err(|e| e.to_string())?;
             e.initial.q[2] = shifted.start()[2];
             e.drive = Drive::ClosedLoop(Box::new(shifted));
         }
@@ -227,22 +136,6 @@ impl SweepConfig {
     }
 }
 
-/// The plan with every rope length shifted by `offset` \[m\].
-fn shifted(plan: &Plan, offset: f64) -> Result<Plan, String> {
-    let moves: Vec<Move> = plan
-        .moves()
-        .iter()
-        .map(|m| Move {
-            rope_start: m.rope_start + offset,
-            rope_lift: m.rope_lift + offset,
-            rope_end: m.rope_end + offset,
-            ..*m
-        })
-        .collect();
-    // In the workspace the plan was validated in (less the supervisor's margin), as the file's was.
-    Plan::new(&moves, *plan.limits(), plan.workspace(), plan.ts()).map_err(|e| e.to_string())
-}
-
 /// Runs sweep run `index` (metrics only, no log).
 pub fn run_one(exp: &Experiment, cfg: &SweepConfig, seed: u64, index: u64) -> SweepRow {
     let draw = cfg.draw(seed, index);
@@ -250,41 +143,139 @@ pub fn run_one(exp: &Experiment, cfg: &SweepConfig, seed: u64, index: u64) -> Sw
     SweepRow { draw, result }
 }
 
-#[derive(Deserialize)]
-struct SweepDocument {
-    sweep: Option<SweepConfig>,
+/// The figures of a run that a sweep tabulates and summarises, each with its name, unit and
+/// meaning: `f` is called once per figure, in a fixed order, with NaN where the run has none.
+/// `command_unit` is the unit of the drives' commands.
+pub fn visit_figures(m: &Metrics, command_unit: &'static str, f: &mut dyn FnMut(&Signal, f64)) {
+    // NaN unless every move arrived.
+    let longest =
+        m.move_time_s.iter().try_fold(f64::NAN, |a: f64, t| t.actual.map(|v| a.max(v))).unwrap_or(f64::NAN);
+    f(
+        &Signal::new("max_swing_deg", "deg", "largest swing, the larger of theta_x and theta_y"),
+        m.max_swing_deg.x.max(m.max_swing_deg.y),
+    );
+    f(
+        &Signal::new(
+            "residual_swing_deg",
+            "deg",
+            "largest swing in the dwells after the moves, either angle",
+        ),
+        m.residual_swing_deg.x.max(m.residual_swing_deg.y),
+    );
+    f(
+        &Signal::new("final_error_mm", "mm", "largest error of the trolley at the arrivals, the larger of x and y (empty or NaN: a move did not arrive)"),
+        m.final_error_mm.x.max(m.final_error_mm.y),
+    );
+    f(
+        &Signal::new("max_voltage_v", command_unit, "largest command of any drive, in the drives' unit"),
+        m.max_voltage_v.x.max(m.max_voltage_v.y).max(m.max_voltage_v.l),
+    );
+    f(
+        &Signal::new("arrival_swing_deg", "deg", "arrival swing: the largest swing amplitude from a move's arrival to the end of its dwell, worst move"),
+        m.arrival_swing_deg.unwrap_or(f64::NAN),
+    );
+    f(
+        &Signal::new(
+            "settled_error_mm",
+            "mm",
+            "largest error of the trolley at the end of the dwells, the larger of x and y",
+        ),
+        m.settled_error_mm.x.max(m.settled_error_mm.y),
+    );
+    f(&Signal::new("longest_move_s", "s", "longest move of the run, from its start to its arrival"), longest);
 }
 
-/// Reads an experiment file and its `[sweep]` section (`None` when it has none).
-pub fn load(path: &std::path::Path) -> Result<(Experiment, Option<SweepConfig>), ExperimentError> {
-    let (src, file, name) = crate::experiment::read(path)?;
-    parse_document(&src, &file, &name)
-}
-
-/// Parses an experiment and its `[sweep]` section.
-pub fn parse_document(
-    src: &str,
-    file: &str,
-    name: &str,
-) -> Result<(Experiment, Option<SweepConfig>), ExperimentError> {
-    let exp = crate::experiment::parse(src, file, name)?;
-    let spec = parse_spec(src, file, &exp)?;
-    Ok((exp, spec))
-}
-
-/// The `[sweep]` section of an experiment file, if it has one; errors name the file, the line and
-/// the key. The experiment itself is read by [`crate::experiment::parse`].
-pub fn parse_spec(src: &str, file: &str, exp: &Experiment) -> Result<Option<SweepConfig>, ExperimentError> {
-    let doc: SweepDocument = toml::from_str(src).map_err(|e| crate::experiment::toml_error(src, file, &e))?;
-    if let Some(cfg) = &doc.sweep {
-        cfg.validate(exp).map_err(|(key, message)| ExperimentError {
-            file: file.to_string(),
-            line: locate_key(src, &key).or_else(|| locate_key(src, "sweep")),
-            key: Some(key),
-            message,
-        })?;
+/// The unit of the drives' commands, `-` where they differ.
+pub fn command_unit(exp: &Experiment) -> &'static str {
+    match exp.description.crane.command_units() {
+        [a, b, c] if a == b && b == c => a,
+        _ => "-",
     }
-    Ok(doc.sweep)
+}
+
+/// One row of the runs table: what was drawn (the nominal value where a quantity was not), the
+/// run's figures, whether a drive saturated, the fault, and the error of a run that failed; `f`
+/// is called once per column, in a fixed order.
+pub fn visit_run(
+    r: &SweepRow,
+    nominal_mass: f64,
+    command_unit: &'static str,
+    f: &mut dyn FnMut(&Signal, Cell),
+) {
+    let d = &r.draw;
+    f(
+        &Signal::new("index", "-", "run index: the run is reproduced alone from (seed, index)"),
+        Cell::from(Value::Int(d.index as i64)),
+    );
+    let drawn = [
+        ("load_mass", "kg", "load mass", if d.load_mass.is_finite() { d.load_mass } else { nominal_mass }),
+        ("rope_offset", "m", "offset added to every rope length of the moves", d.rope_offset),
+        ("friction_x", "-", "scale of the x axis' Coulomb friction", d.friction_scale[0]),
+        ("friction_y", "-", "scale of the y axis' Coulomb friction", d.friction_scale[1]),
+        ("friction_l", "-", "scale of the hoist's Coulomb friction", d.friction_scale[2]),
+        ("damping_scale", "-", "scale of every axis' viscous damping", d.damping_scale),
+        ("gust_fx", "N", "the gust's peak force along x", d.gust_force[0]),
+        ("gust_fy", "N", "the gust's peak force along y", d.gust_force[1]),
+        ("gust_start", "s", "when the gust starts", d.gust_start),
+        ("gust_duration", "s", "how long the gust lasts", d.gust_duration),
+        (
+            "position_noise",
+            "m",
+            "encoder noise on positions (standard deviation)",
+            if d.position_noise.is_finite() { d.position_noise } else { 0.0 },
+        ),
+        (
+            "angle_noise",
+            "rad",
+            "encoder noise on angles (standard deviation)",
+            if d.angle_noise.is_finite() { d.angle_noise } else { 0.0 },
+        ),
+        ("swing0_x", "rad", "initial swing theta_x", d.initial_swing[0]),
+        ("swing0_y", "rad", "initial swing theta_y", d.initial_swing[1]),
+    ];
+    for (name, unit, doc, v) in drawn {
+        f(&Signal::new(name, unit, doc), Cell::Real(v));
+    }
+    const SATURATED: Signal =
+        Signal::new("saturated", "", "true when a drive's command reached its limit in the run");
+    const FAULT: Signal =
+        Signal::new("fault", "", "the fault the supervisor latched, kind:channel (empty: none)");
+    const ERROR: Signal = Signal::new("error", "", "why the run failed to simulate (empty: it ran)");
+    match &r.result {
+        Ok(m) => {
+            visit_figures(m, command_unit, &mut |s, v| f(s, Cell::Real(v)));
+            let sat =
+                m.saturated_fraction.x > 0.0 || m.saturated_fraction.y > 0.0 || m.saturated_fraction.l > 0.0;
+            f(&SATURATED, Cell::Text(sat.to_string()));
+            f(
+                &FAULT,
+                Cell::Text(m.fault.as_ref().map(|x| format!("{}:{}", x.kind, x.channel)).unwrap_or_default()),
+            );
+            f(&ERROR, Cell::Text(String::new()));
+        }
+        Err(e) => {
+            visit_figures(&Metrics::default(), command_unit, &mut |s, _| f(s, Cell::Real(f64::NAN)));
+            f(&SATURATED, Cell::Text(String::new()));
+            f(&FAULT, Cell::Text(String::new()));
+            f(&ERROR, Cell::Text(e.clone()));
+        }
+    }
+}
+
+/// The runs table of a sweep of `exp`.
+pub fn runs_table(exp: &Experiment, rows: &[SweepRow]) -> Rows {
+    let mass = exp.plant.params.load_mass;
+    let unit = command_unit(exp);
+    let mut columns = Vec::new();
+    let template = SweepRow { draw: Draw::default(), result: Err(String::new()) };
+    visit_run(rows.first().unwrap_or(&template), mass, unit, &mut |s, _| columns.push(*s));
+    let mut table = Rows::new(columns);
+    for r in rows {
+        let mut cells = Vec::with_capacity(28);
+        visit_run(r, mass, unit, &mut |_, c| cells.push(c));
+        table.push(cells);
+    }
+    table
 }
 
 /// Median, 95th and 99th percentiles and the worst of a sample.
@@ -329,24 +320,13 @@ pub struct Summary {
     pub method: String,
     /// The same as `method` (the name older summaries used).
     pub scenario: String,
-    /// Largest swing over both angles \[deg\].
-    pub max_swing_deg: Option<Stats>,
-    /// Residual swing over both angles \[deg\].
-    pub residual_swing_deg: Option<Stats>,
-    /// Final error, larger of x and y \[mm\].
-    pub final_error_mm: Option<Stats>,
-    /// Largest voltage over the axes \[V\].
-    pub max_voltage_v: Option<Stats>,
-    /// Arrival swing (worst move, from its arrival to the end of its dwell) \[deg\].
-    pub arrival_swing_deg: Option<Stats>,
-    /// Settled error, larger of x and y at the end of the dwells \[mm\].
-    pub settled_error_mm: Option<Stats>,
-    /// Longest move of the run, from its start to its arrival \[s\] (a move that waits to
-    /// arrive in position takes longer than its path).
-    pub longest_move_s: Option<Stats>,
+    /// Median, p95, p99 and worst of each figure of [`visit_figures`], by its name (`null` where
+    /// no run has the figure).
+    #[serde(flatten)]
+    pub figures: BTreeMap<&'static str, Option<Stats>>,
     /// Runs whose final error exceeds 1 mm on x or y.
     pub violations_final_error: u64,
-    /// Runs that hit a voltage limit.
+    /// Runs that hit a command limit.
     pub violations_saturation: u64,
     /// Runs in which a fault was detected.
     pub violations_fault: u64,
@@ -354,26 +334,17 @@ pub struct Summary {
     pub runs_incomplete: u64,
 }
 
-/// Per-run numbers the summary and histograms use: `(max swing, residual swing, final error,
-/// max voltage, arrival swing, settled error, longest move)`; NaN where a run has none.
-pub fn key_figures(m: &Metrics) -> [f64; 7] {
-    // NaN unless every move arrived.
-    let longest =
-        m.move_time_s.iter().try_fold(f64::NAN, |a: f64, t| t.actual.map(|v| a.max(v))).unwrap_or(f64::NAN);
-    [
-        m.max_swing_deg.x.max(m.max_swing_deg.y),
-        m.residual_swing_deg.x.max(m.residual_swing_deg.y),
-        m.final_error_mm.x.max(m.final_error_mm.y),
-        m.max_voltage_v.x.max(m.max_voltage_v.y).max(m.max_voltage_v.l),
-        m.arrival_swing_deg.unwrap_or(f64::NAN),
-        m.settled_error_mm.x.max(m.settled_error_mm.y),
-        longest,
-    ]
+impl Summary {
+    /// The statistics of the figure `name`.
+    pub fn figure(&self, name: &str) -> Option<Stats> {
+        self.figures.get(name).copied().flatten()
+    }
 }
 
 /// Summarises the rows.
 pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, method: &str) -> Summary {
-    let mut cols: [Vec<f64>; 7] = Default::default();
+    let mut cols: Vec<(&'static str, Vec<f64>)> = Vec::new();
+    visit_figures(&Metrics::default(), "", &mut |s, _| cols.push((s.name, Vec::with_capacity(rows.len()))));
     let mut s = Summary {
         runs_requested: requested,
         seed,
@@ -385,9 +356,11 @@ pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, method: &str) -> 
         s.runs_done += 1;
         match &r.result {
             Ok(m) => {
-                for (c, v) in cols.iter_mut().zip(key_figures(m)) {
-                    c.push(v);
-                }
+                let mut j = 0;
+                visit_figures(m, "", &mut |_, v| {
+                    cols[j].1.push(v);
+                    j += 1;
+                });
                 if m.final_error_mm.x > 1.0 || m.final_error_mm.y > 1.0 || m.moves_within_1mm < m.moves {
                     s.violations_final_error += 1;
                 }
@@ -407,65 +380,6 @@ pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, method: &str) -> 
             Err(_) => s.runs_failed += 1,
         }
     }
-    let [a, b, c, d, e, f, g] = &mut cols;
-    s.max_swing_deg = Stats::of(a);
-    s.residual_swing_deg = Stats::of(b);
-    s.final_error_mm = Stats::of(c);
-    s.max_voltage_v = Stats::of(d);
-    s.arrival_swing_deg = Stats::of(e);
-    s.settled_error_mm = Stats::of(f);
-    s.longest_move_s = Stats::of(g);
-    s
-}
-
-/// Header of `runs.csv`.
-pub const CSV_HEADER: &str = "index,load_mass,rope_offset,friction_x,friction_y,friction_l,damping_scale,gust_fx,gust_fy,\
-gust_start,gust_duration,position_noise,angle_noise,swing0_x,swing0_y,max_swing_deg,residual_swing_deg,final_error_mm,\
-max_voltage_v,arrival_swing_deg,settled_error_mm,longest_move_s,saturated,fault,error";
-
-/// One row of `runs.csv`.
-pub fn csv_row(r: &SweepRow, nominal_mass: f64) -> String {
-    let d = &r.draw;
-    let mass = if d.load_mass.is_finite() { d.load_mass } else { nominal_mass };
-    let mut s = format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-        d.index,
-        mass,
-        d.rope_offset,
-        d.friction_scale[0],
-        d.friction_scale[1],
-        d.friction_scale[2],
-        d.damping_scale,
-        d.gust_force[0],
-        d.gust_force[1],
-        d.gust_start,
-        d.gust_duration,
-        if d.position_noise.is_finite() { d.position_noise } else { 0.0 },
-        if d.angle_noise.is_finite() { d.angle_noise } else { 0.0 },
-        d.initial_swing[0],
-        d.initial_swing[1]
-    );
-    match &r.result {
-        Ok(m) => {
-            let k = key_figures(m);
-            let sat =
-                m.saturated_fraction.x > 0.0 || m.saturated_fraction.y > 0.0 || m.saturated_fraction.l > 0.0;
-            let fault = m.fault.as_ref().map(|f| format!("{}:{}", f.kind, f.channel)).unwrap_or_default();
-            let num = |v: f64| if v.is_finite() { v.to_string() } else { String::new() };
-            s.push_str(&format!(
-                ",{},{},{},{},{},{},{},{},{},",
-                num(k[0]),
-                num(k[1]),
-                num(k[2]),
-                num(k[3]),
-                num(k[4]),
-                num(k[5]),
-                num(k[6]),
-                sat,
-                fault
-            ));
-        }
-        Err(e) => s.push_str(&format!(",,,,,,,,,,\"{}\"", e.replace('"', "'"))),
-    }
+    s.figures = cols.into_iter().map(|(name, mut v)| (name, Stats::of(&mut v))).collect();
     s
 }

@@ -3,7 +3,7 @@
 use crane_sim::experiment::{locate_key, Drive};
 use crane_sim::parse;
 
-fn err(src: &str) -> crane_sim::ExperimentError {
+fn err(src: &str) -> crane_runtime::FileError {
     parse(src, "bad.toml", "bad").unwrap_err()
 }
 

@@ -1,8 +1,9 @@
 //! Faults and the controlled stop, on the fast experiment.
 
-use crane_sim::events::EventKind;
-use crane_sim::run::RunResult;
-use crane_sim::{parse, run, Metrics, FAST_TOML};
+use crane_runtime::events::EventKind;
+use crane_runtime::Metrics;
+use crane_runtime::RunResult;
+use crane_sim::{parse, run, FAST_TOML};
 
 fn fast_with(extra: &str) -> (RunResult, Metrics) {
     let src = format!("{FAST_TOML}\n{extra}");

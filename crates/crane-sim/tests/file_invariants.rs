@@ -97,7 +97,7 @@ proptest! {
                 exp.duration = Some(exp.duration.unwrap_or(1.0).min(1.0));
                 let r = run(&exp);
                 if let Ok(r) = r {
-                    for (axis, lim) in ["u_x", "u_y", "u_l"].iter().zip(exp.controller.voltage_limit) {
+                    for (axis, lim) in ["u_x", "u_y", "u_l"].iter().zip(exp.description.command_limit) {
                         for v in r.log.real(axis).unwrap() {
                             prop_assert!(v.is_finite() && v.abs() <= lim);
                         }

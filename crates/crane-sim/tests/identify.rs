@@ -2,10 +2,10 @@
 //! excitation `experiments/identify.toml` as `crane run` runs it, their `log.csv` read back as a
 //! user's file would be.
 
+use crane_identify::{identify, parse_log, Identification, Options, Prior};
 use crane_model::{Axis, CraneParams, Plant, PlantConfig, SensorConfig, Sensors, State};
+use crane_runtime::output::{LogCsv as Csv, LogFormat};
 use crane_sim::experiment::Drive;
-use crane_sim::identify::{identify, parse_log, Identification, Options, Prior};
-use crane_sim::output::{csv::Csv, LogFormat};
 use crane_sim::Experiment;
 
 const EXCITATION: &str = include_str!("../../../experiments/identify.toml");
@@ -93,7 +93,7 @@ fn check_outputs(id: &Identification) {
     assert!(!json.contains("null") && !json.contains("NaN"), "{json}");
     let fragment = id.toml(false).expect("a complete fit writes its fragment");
     let exp = crane_sim::parse(&format!("{fragment}{OPEN_LOOP}"), "crane.toml", "c").unwrap();
-    let back = exp.controller.params;
+    let back = exp.description.crane;
     for a in Axis::ALL {
         let (x, y) = (back.axis(a), id.params.axis(a));
         for (u, v) in [
@@ -198,7 +198,7 @@ fn the_excitation_stays_inside_the_workspace_and_swings_the_load_on_every_corner
         let exp = experiment(&plant_toml(&p, 0.0, 0.0, 0));
         let Drive::OpenLoop(rows) = &exp.drive else { panic!("open loop") };
         for r in rows {
-            for (v, lim) in r[1..].iter().zip(exp.controller.voltage_limit) {
+            for (v, lim) in r[1..].iter().zip(exp.description.command_limit) {
                 assert!(v.abs() <= lim);
             }
         }
@@ -279,7 +279,7 @@ fn an_axis_without_voltage_fails_by_name_and_the_others_are_still_identified() {
     let partial = id.toml(true).unwrap();
     assert!(partial.contains("NOT IDENTIFIED"), "{partial}");
     let exp = crane_sim::parse(&format!("{partial}{OPEN_LOOP}"), "p.toml", "p").unwrap();
-    assert_eq!(exp.controller.params.y, CraneParams::default().y);
+    assert_eq!(exp.description.crane.y, CraneParams::default().y);
 }
 
 #[test]

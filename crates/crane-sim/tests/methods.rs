@@ -125,7 +125,7 @@ fn zvd_damped_stays_on_the_shaped_path_when_nothing_disturbs_it() {
 
 #[test]
 fn every_compared_method_completes_the_fast_experiment_within_the_limits() {
-    for spec in crane_sim::methods::METHODS.iter().filter(|m| m.compared) {
+    for spec in crane_methods::METHODS.iter().filter(|m| m.compared) {
         let exp = parse(crane_sim::FAST_TOML, "fast.toml", "fast").unwrap().with_method(spec.name).unwrap();
         let r = run(&exp).unwrap();
         let m = &r.metrics;
@@ -204,7 +204,7 @@ const TIGHT: &str = "[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4
 #[test]
 fn mpc_keeps_the_constraints_that_the_unconstrained_law_breaks() {
     let exp = parse(TIGHT, "tight.toml", "tight").unwrap();
-    let column = |r: &crane_sim::RunResult, name: &str| r.log.real(name).unwrap();
+    let column = |r: &crane_runtime::RunResult, name: &str| r.log.real(name).unwrap();
     let lqr = run(&exp.with_method("lqr").unwrap()).unwrap();
     let mpc = run(&exp.with_method("mpc").unwrap()).unwrap();
     for r in [&lqr, &mpc] {
@@ -233,10 +233,10 @@ fn mpc_keeps_the_constraints_that_the_unconstrained_law_breaks() {
 #[test]
 fn the_mpc_program_keeps_limits_that_its_unconstrained_optimum_breaks() {
     use crane_control::lqr::{Lqr, LqrWeights};
-    use crane_sim::methods::mpc::{Mpc, MpcLimits};
+    use crane_methods::mpc::{Mpc, MpcLimits};
     let exp = parse(crane_sim::FAST_TOML, "fast.toml", "fast").unwrap();
+    let cfg = exp.controller().with_switches(true, false);
     let crane_sim::Drive::ClosedLoop(plan) = exp.drive else { panic!() };
-    let cfg = exp.controller.with_switches(true, false);
     let w = LqrWeights::default();
     let travel = [[0.01, 0.71], [0.01, 0.87]];
     let mpc = |swing_deg: f64| {
@@ -288,7 +288,7 @@ fn the_mpc_program_keeps_limits_that_its_unconstrained_optimum_breaks() {
 #[test]
 fn zvd_mpc_plans_the_correction_to_the_arrival() {
     use crane_control::controller::SwingRegulator;
-    use crane_sim::methods::zvd_mpc::{exact_zoh, plan, BLOCK};
+    use crane_methods::zvd_mpc::{exact_zoh, plan, BLOCK};
     let (g, ts, rope, limit) = (9.81, 0.01, 0.2, 0.4);
     let dt = BLOCK as f64 * ts;
     let (a, b) = exact_zoh(rope, g, ts);
@@ -335,7 +335,7 @@ fn zvd_mpc_plans_the_correction_to_the_arrival() {
 /// The twelve late gusts of the tests below: 0.3–0.37 N for 0.3 s ending 1.3–0.9 s before the
 /// path's arrival (5.9 s), from four directions; each run's metrics under `method`, the moves
 /// waiting at most `wait` seconds to arrive in position.
-fn late_gusts(method: &str, wait: f64) -> Vec<crane_sim::Metrics> {
+fn late_gusts(method: &str, wait: f64) -> Vec<crane_runtime::Metrics> {
     let mut out = Vec::new();
     for start in [4.3, 4.5, 4.7] {
         for force in [[0.3, 0.0], [0.2, 0.2], [-0.1, 0.35], [0.25, -0.15]] {
@@ -355,7 +355,7 @@ fn late_gusts(method: &str, wait: f64) -> Vec<crane_sim::Metrics> {
 }
 
 /// The larger of arrival swing / 0.3° and final error / 0.3 mm: at most 1 meets both targets.
-fn worst_ratio(m: &crane_sim::Metrics) -> f64 {
+fn worst_ratio(m: &crane_runtime::Metrics) -> f64 {
     (m.arrival_swing_deg.unwrap() / 0.3).max(m.final_error_mm.x / 0.3).max(m.final_error_mm.y / 0.3)
 }
 
@@ -413,7 +413,7 @@ fn a_move_that_waits_to_arrive_in_position_meets_the_targets_after_late_gusts() 
 /// The fast experiment's round trip on a simulated crane whose trolleys have `friction` times
 /// Table 1's Coulomb friction (x, y) and `damping` times its viscous damping, the controller
 /// keeping Table 1; `extra` is appended to the file.
-fn on_crane(method: &str, friction: [f64; 2], damping: f64, extra: &str) -> crane_sim::RunResult {
+fn on_crane(method: &str, friction: [f64; 2], damping: f64, extra: &str) -> crane_runtime::RunResult {
     let text = format!("[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n{extra}");
     let mut exp = parse(&text, "crane.toml", "crane").unwrap().with_method(method).unwrap();
     let p = &mut exp.plant.params;

@@ -1,8 +1,8 @@
 //! Where users go: ordinary moves anywhere in the workspace never fault and end within 1 mm, and
 //! under any combination of faults the stop holds, checked on the true plant state.
 
-use crane_sim::events::EventKind;
-use crane_sim::run::RunResult;
+use crane_runtime::events::EventKind;
+use crane_runtime::RunResult;
 use crane_sim::{parse, run};
 use proptest::prelude::*;
 

@@ -1,8 +1,9 @@
 //! Section 6 on the simulated crane: the fast experiment under Scenarios I, II and III.
 
-use crane_sim::output::{csv::Csv, LogFormat};
-use crane_sim::run::RunResult;
-use crane_sim::{parse, run, Metrics, FAST_TOML, SLOW_TOML};
+use crane_runtime::output::{LogCsv as Csv, LogFormat};
+use crane_runtime::Metrics;
+use crane_runtime::RunResult;
+use crane_sim::{parse, run, FAST_TOML, SLOW_TOML};
 
 fn metrics(toml: &str, method: &str) -> Metrics {
     let exp = parse(toml, "builtin", "fast").unwrap().with_method(method).unwrap();
@@ -73,7 +74,7 @@ fn the_controller_sees_only_sensor_values() {
     let toml = format!("{FAST_TOML}\n[plant]\nload_mass = 1.0\n");
     let exp = parse(&toml, "mismatch", "mismatch").unwrap();
     assert_eq!(exp.plant.params.load_mass, 1.0);
-    assert_eq!(exp.controller.params.load_mass, 0.8);
+    assert_eq!(exp.description.crane.load_mass, 0.8);
     let r = run(&exp).unwrap();
     let res = 2.0 * std::f64::consts::PI * 0.0375 / 4096.0;
     let (x, x_meas) = (r.log.real("x").unwrap(), r.log.real("x_meas").unwrap());

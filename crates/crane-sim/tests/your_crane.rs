@@ -1,8 +1,9 @@
 //! Cranes that are not the paper's: designed gains, force and speed drives, a gantry, and what the
 //! drives cannot do.
 
+use crane_model::DriveKind;
 use crane_sim::design::{design, Spec};
-use crane_sim::experiment::{load_for_design, DriveKind};
+use crane_sim::experiment::Purpose;
 use crane_sim::{parse, run};
 
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
@@ -41,10 +42,8 @@ fn scaled_gantry(m: f64, method: &str) -> String {
 }
 
 fn design_text(src: &str, name: &str) -> crane_sim::design::Design {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join(format!("{name}.toml"));
-    std::fs::write(&path, src).unwrap();
-    let exp = load_for_design(&path).unwrap();
+    let exp =
+        crane_sim::experiment::parse(src, &format!("{name}.toml"), name, Purpose::Design).unwrap().experiment;
     design(&exp, &Spec::default()).unwrap()
 }
 
@@ -100,7 +99,7 @@ fn a_ten_tonne_gantry_with_designed_gains_arrives_without_a_fault() {
 
 /// Runs a gantry of 15 m and 6 m moves: no warning, no fault, every move arrived within 0.1 % of
 /// its length (15 and 6 mm) and with the arrival swing (0.3°).
-fn arrives_within_a_thousandth(exp: &crane_sim::Experiment) -> crane_sim::RunResult {
+fn arrives_within_a_thousandth(exp: &crane_sim::Experiment) -> crane_runtime::RunResult {
     assert!(exp.warnings.is_empty(), "{:?}", exp.warnings);
     let r = run(exp).unwrap();
     let m = &r.metrics;
@@ -114,17 +113,18 @@ fn arrives_within_a_thousandth(exp: &crane_sim::Experiment) -> crane_sim::RunRes
 #[test]
 fn gantry_gains_are_crane_designs() {
     let exp = crane_sim::load(&gantry_path()).unwrap();
-    let d = design(&load_for_design(&gantry_path()).unwrap(), &Spec::default()).unwrap();
+    let designed = crane_sim::experiment::load(&gantry_path(), Purpose::Design).unwrap().experiment;
+    let d = design(&designed, &Spec::default()).unwrap();
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1.0);
     for i in 0..3 {
-        let (g, want) = (exp.controller.gains[i], d.controller.gains[i]);
+        let (g, want) = (exp.description.gains[i], d.controller.gains[i]);
         for j in 0..2 {
             assert!(close(g.feedback[j], want.feedback[j]), "axis {i}: {:?} vs {:?}", g, want);
             assert!(close(g.observer[j], want.observer[j]), "axis {i}: {:?} vs {:?}", g, want);
         }
     }
-    assert!(close(exp.controller.swing_gain[0], d.controller.swing_gain[0]));
-    assert_eq!(exp.drives, [DriveKind::Force; 3]);
+    assert!(close(exp.description.swing_gain[0], d.controller.swing_gain[0]));
+    assert_eq!(exp.description.crane.command_units(), [DriveKind::Force.unit(); 3]);
 }
 
 #[test]
@@ -177,9 +177,12 @@ fn speed_drives_follow_their_reference() {
     assert!(text.contains("time_constant = 0.3") && text.contains("[0.8, 0.8,"), "{text}");
     let d = design_text(&text, "speed");
     let exp = parse(&with_gains(&text, &d), "speed.toml", "speed").unwrap();
-    assert_eq!(exp.drives, [DriveKind::Speed, DriveKind::Speed, DriveKind::Force]);
+    assert_eq!(
+        [exp.description.crane.x.drive, exp.description.crane.y.drive, exp.description.crane.l.drive],
+        [DriveKind::Speed, DriveKind::Speed, DriveKind::Force]
+    );
     // K_e = M/τ, B_e = M/τ: the drive's loop.
-    assert!((exp.controller.params.x.voltage_gain - 12000.0 / 0.3).abs() < 1e-6);
+    assert!((exp.description.crane.x.voltage_gain - 12000.0 / 0.3).abs() < 1e-6);
     let r = run(&exp).unwrap();
     assert!(r.fault.is_none(), "{:?}", r.fault);
     let m = &r.metrics;
@@ -188,7 +191,7 @@ fn speed_drives_follow_their_reference() {
     assert!(m.max_voltage_v.x <= 0.8 + 1e-9);
 }
 
-fn error_of(src: &str) -> crane_sim::ExperimentError {
+fn error_of(src: &str) -> crane_runtime::FileError {
     match parse(src, "bad.toml", "bad") {
         Ok(_) => panic!("accepted:\n{src}"),
         Err(e) => e,
@@ -266,7 +269,7 @@ fn the_lab_rig_keeps_its_supervisor_thresholds() {
 }
 
 /// The fast round trip on a simulated crane the controller was not told about.
-fn mismatch(plant: &str, method: &str) -> crane_sim::Metrics {
+fn mismatch(plant: &str, method: &str) -> crane_runtime::Metrics {
     let text = format!(
         "{plant}\n[controller]\nmethod = \"{method}\"\n[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n"
     );
@@ -275,7 +278,7 @@ fn mismatch(plant: &str, method: &str) -> crane_sim::Metrics {
     r.metrics
 }
 
-fn worst(m: &crane_sim::Metrics) -> f64 {
+fn worst(m: &crane_runtime::Metrics) -> f64 {
     let e = m.final_error_mm;
     e.x.abs().max(e.y.abs()).max(e.l.abs())
 }

@@ -347,6 +347,21 @@ impl Plan {
     pub fn moves(&self) -> &[Move] {
         &self.moves[..self.len]
     }
+
+    /// The same plan with every rope length shifted by `offset` \[m\], validated in the same
+    /// workspace and limits (a sweep's longer or shorter ropes).
+    pub fn with_rope_offset(&self, offset: f64) -> Result<Plan, PlanError> {
+        let mut moves = [self.moves[0]; MAX_MOVES];
+        for (m, o) in moves.iter_mut().zip(self.moves()) {
+            *m = Move {
+                rope_start: o.rope_start + offset,
+                rope_lift: o.rope_lift + offset,
+                rope_end: o.rope_end + offset,
+                ..*o
+            };
+        }
+        Plan::new(&moves[..self.len], self.limits, &self.workspace, self.ts)
+    }
     /// Sampling time \[s\].
     pub fn ts(&self) -> f64 {
         self.ts

@@ -1,0 +1,274 @@
+//! The registry of control methods: a name, what it is, and how to build it from a plain
+//! [`Description`] of the crane and the controller and a [`Plan`] of the moves. Nothing of a
+//! simulation: a rig's runtime, a test or a binding builds any method here the same way.
+//!
+//! ```
+//! use crane_control::planner::{Plan, Preset};
+//! use crane_control::{Control, Description, Measurement};
+//!
+//! let desc = Description::default(); // the paper's lab rig
+//! let plan = Plan::round_trip(Preset::Fast, 1, 4.0, desc.limits, &desc.usable_workspace(), desc.ts).unwrap();
+//! let spec = crane_methods::find(crane_methods::RECOMMENDED).unwrap();
+//! let mut stack = crane_methods::supervised(spec, &desc, &plan, desc.supervisor()).unwrap();
+//! let [x, y, l] = plan.start();
+//! let out = stack.step(&Measurement { x, y, l, ..Default::default() });
+//! assert!(out.command.iter().all(|u| u.is_finite()));
+//! ```
+//!
+//! A new method is one file (or, for a `no_std` law, one in `crane-control`) that implements
+//! [`crane_control::ControlMethod`] and [`crane_control::Signals`], plus one line in
+//! [`METHODS`]. It then runs through `crane run --method NAME`, `[controller] method = "NAME"`,
+//! sweeps and comparisons, under the same supervisor, sensors, plant and metrics as every other
+//! method. `zero.rs` is the smallest example.
+//!
+//! The methods that solve a quadratic program online, `mpc` and `zvd-mpc`, need a heap and the
+//! Clarabel solver: they are behind the default feature `solver`; without it the registry holds
+//! the embeddable methods only.
+
+#[cfg(feature = "solver")]
+pub mod mpc;
+mod open_loop;
+#[cfg(feature = "solver")]
+mod qp;
+mod zero;
+#[cfg(feature = "solver")]
+pub mod zvd_mpc;
+
+pub use open_loop::Schedule;
+
+use crane_control::build;
+use crane_control::method::Control;
+use crane_control::planner::Plan;
+use crane_control::shaper::ShaperKind;
+use crane_control::supervisor::{Supervisor, SupervisorConfig};
+use crane_control::{ControlMethod, ControllerError, Description, ReferenceSource};
+
+/// A control stack the loop can hold.
+pub type BoxedControl = Box<dyn Control + Send>;
+/// A control method the registry builds.
+pub type BoxedMethod = Box<dyn ControlMethodSend>;
+/// How a registered method is built for a crane and its controller, at the plan's start.
+pub type Build = fn(&Description, &Plan) -> Result<BoxedMethod, ControllerError>;
+/// A reference source the registry builds.
+pub type BoxedSource = Box<dyn ReferenceSourceSend>;
+/// How a registered method's reference source is built for a plan.
+pub type SourceBuild = fn(&Description, &Plan) -> BoxedSource;
+
+/// A registered method.
+#[derive(Clone, Copy)]
+pub struct MethodSpec {
+    /// The name in files, on the command line and in JSON.
+    pub name: &'static str,
+    /// One line on what it is.
+    pub summary: &'static str,
+    /// Whether `crane compare` runs it when no `--methods` are given.
+    pub compared: bool,
+    /// Builds it.
+    pub build: Build,
+    /// Builds the reference source it follows (the paper's planner for most).
+    pub source: SourceBuild,
+}
+
+impl PartialEq for MethodSpec {
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name
+    }
+}
+
+impl std::fmt::Debug for MethodSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name)
+    }
+}
+
+/// A control method that can move to another thread (sweeps run in parallel).
+pub trait ControlMethodSend: ControlMethod + Send {}
+impl<T: ControlMethod + Send> ControlMethodSend for T {}
+
+/// A reference source that can move to another thread.
+pub trait ReferenceSourceSend: ReferenceSource + Send {}
+impl<T: ReferenceSource + Send> ReferenceSourceSend for T {}
+
+impl ControlMethod for BoxedMethod {
+    fn step(&mut self, m: &crane_control::Measurement, c: &crane_control::ReferenceCommand) -> [f64; 3] {
+        (**self).step(m, c)
+    }
+    fn reference(&self) -> crane_control::Reference {
+        (**self).reference()
+    }
+    fn reset(&mut self, at: [f64; 3]) {
+        (**self).reset(at)
+    }
+    fn load_mass_estimate(&self) -> Option<f64> {
+        (**self).load_mass_estimate()
+    }
+}
+
+impl crane_control::Signals for BoxedMethod {
+    fn visit(&self, f: &mut dyn FnMut(&crane_control::Signal, crane_control::Value)) {
+        (**self).visit(f)
+    }
+}
+
+impl ReferenceSource for BoxedSource {
+    fn next(
+        &mut self,
+        reference: &crane_control::Reference,
+        measurement: &crane_control::Measurement,
+    ) -> crane_control::reference::ReferenceOutput {
+        (**self).next(reference, measurement)
+    }
+    fn finished(&self) -> bool {
+        (**self).finished()
+    }
+}
+
+impl crane_control::Signals for BoxedSource {
+    fn visit(&self, f: &mut dyn FnMut(&crane_control::Signal, crane_control::Value)) {
+        (**self).visit(f)
+    }
+}
+
+/// The paper's planner (section 5): LSPB references with the decelerating-zone re-plan.
+fn planner(_desc: &Description, plan: &Plan) -> BoxedSource {
+    Box::new(build::planner(plan))
+}
+
+fn boxed<M: ControlMethodSend + 'static>(
+    m: Result<M, ControllerError>,
+) -> Result<BoxedMethod, ControllerError> {
+    Ok(Box::new(m?))
+}
+
+fn shaped_source(desc: &Description, plan: &Plan, kind: ShaperKind) -> BoxedSource {
+    Box::new(build::shaped_source(desc, plan, kind))
+}
+
+fn zvd_feedforward(desc: &Description, plan: &Plan) -> BoxedSource {
+    Box::new(build::zvd_feedforward(desc, plan))
+}
+
+/// Every method, in the order comparisons list them.
+pub const METHODS: &[MethodSpec] = &[
+    MethodSpec {
+        name: "I",
+        summary: "the paper's Scenario I: state feedback and observer, no feedforward, no swing control",
+        compared: true,
+        build: |d, p| boxed(build::paper(d, p, false, false)),
+        source: planner,
+    },
+    MethodSpec {
+        name: "II",
+        summary: "the paper's Scenario II: with the computed-torque feedforward (27)",
+        compared: true,
+        build: |d, p| boxed(build::paper(d, p, true, false)),
+        source: planner,
+    },
+    MethodSpec {
+        name: "III",
+        summary: "the paper's Scenario III: feedforward and load-swing control (39)",
+        compared: true,
+        build: |d, p| boxed(build::paper(d, p, true, true)),
+        source: planner,
+    },
+    MethodSpec {
+        name: "damped",
+        summary: "Scenario III plus swing damping in the dwells and at rest (ζ = 0.5, the reference pulled back to the target)",
+        compared: true,
+        build: |d, p| boxed(build::damped(d, p)),
+        source: planner,
+    },
+    MethodSpec {
+        name: "zv",
+        summary: "ZV-shaped references (Singer-Seering; period 2*pi*sqrt(l/g) following the rope) on the paper's tracking loop, damping at rest",
+        compared: true,
+        build: |d, p| boxed(build::shaped(d, p)),
+        source: |d, p| shaped_source(d, p, ShaperKind::Zv),
+    },
+    MethodSpec {
+        name: "zvd",
+        summary: "ZVD-shaped references (robust to the period, a whole period long) on the paper's tracking loop, damping at rest",
+        compared: true,
+        build: |d, p| boxed(build::shaped(d, p)),
+        source: |d, p| shaped_source(d, p, ShaperKind::Zvd),
+    },
+    MethodSpec {
+        name: "ei",
+        summary: "EI-shaped references (Singhose, 5 % tolerance, the widest insensitivity) on the paper's tracking loop, damping at rest",
+        compared: true,
+        build: |d, p| boxed(build::shaped(d, p)),
+        source: |d, p| shaped_source(d, p, ShaperKind::Ei),
+    },
+    MethodSpec {
+        name: "zvd-damped",
+        summary: "ZVD-shaped path as feedforward, swing and offset from it regulated by state feedback in every zone (poles at the pendulum's frequency), integral action in motion, the trolleys' Coulomb friction learnt while they slide; each move arrives in position (at most [controller] arrival_wait, 2 s, past its path's end)",
+        compared: true,
+        build: |d, p| boxed(build::zvd_damped(d, p)),
+        source: zvd_feedforward,
+    },
+    #[cfg(feature = "solver")]
+    MethodSpec {
+        name: "zvd-mpc",
+        summary: "zvd-damped with its correction planned to each arrival (2.5 s window, Clarabel QP on the regulator's model); not no_std",
+        compared: true,
+        build: |d, p| boxed(zvd_mpc::build(d, p)),
+        source: zvd_feedforward,
+    },
+    MethodSpec {
+        name: "lqr",
+        summary: "per-axis discrete LQR on trolley and swing with integral action, gain-scheduled on the rope length",
+        compared: true,
+        build: |d, p| boxed(build::lqr(d, p)),
+        source: planner,
+    },
+    #[cfg(feature = "solver")]
+    MethodSpec {
+        name: "mpc",
+        summary: "linear MPC per trolley axis (1 s horizon) with the command, travel and a swing bound as constraints, Clarabel QP, LQR fallback",
+        compared: true,
+        build: |d, p| boxed(mpc::build(d, p)),
+        source: planner,
+    },
+    MethodSpec {
+        name: "zero",
+        summary: "no control: a zero command on every drive (a baseline, and the template of a new method)",
+        compared: false,
+        build: |_, p| boxed(Ok(zero::Zero::at(p.start()))),
+        source: planner,
+    },
+];
+
+/// The method an experiment runs when it names none: the paper's Scenario III.
+pub const DEFAULT: &str = "III";
+
+/// The method the README recommends and bare `crane` runs beside the paper's three:
+/// `zvd-damped` (ZVD-shaped references and a swing regulator about them; `no_std`).
+pub const RECOMMENDED: &str = "zvd-damped";
+
+/// The method called `name`.
+pub fn find(name: &str) -> Option<&'static MethodSpec> {
+    METHODS.iter().find(|m| m.name == name)
+}
+
+/// The registered names, in order.
+pub fn names() -> impl Iterator<Item = &'static str> {
+    METHODS.iter().map(|m| m.name)
+}
+
+/// The names for messages: `"I", "II", "III", …, "zero"`.
+pub fn quoted_names() -> String {
+    names().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ")
+}
+
+/// The supervised stack of `method` following `plan`: its source, the method, fault handling
+/// with `supervisor`'s thresholds ([`Description::supervisor`] gives the defaults).
+pub fn supervised(
+    method: &MethodSpec,
+    desc: &Description,
+    plan: &Plan,
+    supervisor: SupervisorConfig,
+) -> Result<BoxedControl, ControllerError> {
+    let m = (method.build)(desc, plan)?;
+    let sup = Supervisor::new(supervisor, desc.ts, (method.source)(desc, plan), m)?;
+    Ok(Box::new(sup))
+}

@@ -1,0 +1,32 @@
+//! The sampled loop of a crane controller, without a simulator: the I/O and clock seams, the one
+//! loop, its records and observers, the metrics, and the files a run writes. A rig's driver, a
+//! replay of a recorded log and the simulator all run a control stack through this crate; it
+//! links no simulator, no TOML parser and no solver.
+//!
+//! - [`io`]: [`io::CraneIo`] (measurements in, commands out) and [`io::Clock`] (each sample's
+//!   lateness): [`io::VirtualClock`] for a simulation or a replay, [`io::WallClock`] for real time.
+//! - [`stepper`]: the one loop, one [`record::Record`] per sample.
+//! - [`session`]: a whole run, its observers and its [`session::RunResult`].
+//! - [`observe`]: observers of the records (the log, the moves, the events); [`metrics`] is one
+//!   too.
+//! - [`output`]: every file from the one signal schema (a [`output::Table`] as CSV and its
+//!   schema), events, atomic writes.
+//! - [`replay`]: an I/O that replays a recorded log's measurements.
+//! - [`events`], [`files`]: typed events; input files and their errors.
+#![deny(missing_docs)]
+
+pub mod events;
+pub mod files;
+pub mod io;
+pub mod metrics;
+pub mod observe;
+pub mod output;
+pub mod record;
+pub mod replay;
+pub mod session;
+pub mod stepper;
+
+pub use files::FileError;
+pub use io::{Clock, CraneIo, RunError, Tick, VirtualClock, WallClock};
+pub use metrics::Metrics;
+pub use session::{RunResult, Session};

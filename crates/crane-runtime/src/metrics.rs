@@ -1,0 +1,437 @@
+//! Figures of merit of a run, in the units people read: degrees, millimetres, seconds, and the
+//! drives' own units (volts on the paper's rig) for the commands.
+
+use crane_control::Zone;
+use serde::Serialize;
+
+use crate::events::{Event, EventKind};
+use crate::observe::{FaultRecord, MoveRecord, Observer};
+use crate::record::Record;
+
+/// A value per trolley axis.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Xy {
+    /// Travelling (x).
+    pub x: f64,
+    /// Traversing (y).
+    pub y: f64,
+}
+
+/// A value per actuated axis.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Xyl {
+    /// Travelling (x).
+    pub x: f64,
+    /// Traversing (y).
+    pub y: f64,
+    /// Hoisting (l).
+    pub l: f64,
+}
+
+impl Xyl {
+    fn from(a: [f64; 3]) -> Self {
+        Xyl { x: a[0], y: a[1], l: a[2] }
+    }
+}
+
+/// Planned and actual duration of a move.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct MoveTime {
+    /// `t_f` as planned \[s\].
+    pub planned: f64,
+    /// As re-planned (`null` if the run ended first) \[s\].
+    pub actual: Option<f64>,
+}
+
+/// Re-planning summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Replans {
+    /// Re-plans made (one per move that reached its decelerating zone).
+    pub count: usize,
+    /// Of those, how many lengthened the zone.
+    pub extended: usize,
+    /// Largest lengthening \[s\].
+    pub largest_extension_s: f64,
+    /// Most flowchart cycles one re-plan took.
+    pub max_cycles: u32,
+}
+
+/// What the fault handling did, in the metrics.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct FaultMetrics {
+    /// Kind of the latched fault (`non_finite`, `jump`, `frozen`, ...).
+    pub kind: String,
+    /// Channel (`x`, `y`, `l`, `theta_x`, `theta_y`).
+    pub channel: String,
+    /// When the first injected fault started \[s\] (`null` if none was injected).
+    pub injected_at_s: Option<f64>,
+    /// When it was detected \[s\].
+    pub detected_at_s: f64,
+    /// Detection delay after the injection \[s\].
+    pub detection_delay_s: Option<f64>,
+    /// When the references were at rest \[s\].
+    pub stopped_at_s: Option<f64>,
+    /// Largest swing after the detection \[deg\].
+    pub max_swing_after_deg: f64,
+}
+
+/// Wall-clock solve times per control step \[µs\], measured on the machine that ran.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SolveTimes {
+    /// Median.
+    pub median: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Worst.
+    pub max: f64,
+    /// Steps over the 10 ms sample of the paper's rig.
+    pub over_10ms: usize,
+    /// Steps in which the solver did not converge and a fallback law ran.
+    pub fallback_steps: usize,
+}
+
+/// The metrics of one run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Experiment name.
+    pub experiment: String,
+    /// The method (`I`, `II`, `III`, ..., or `open_loop`).
+    pub method: String,
+    /// The same as `method` (the name files written before methods had).
+    pub scenario: String,
+    /// Simulated time \[s\].
+    pub duration_s: f64,
+    /// Largest `|θ|` over the run \[deg\].
+    pub max_swing_deg: Xy,
+    /// Largest `|θ|` while dwelling after the moves \[deg\].
+    pub residual_swing_deg: Xy,
+    /// Arrival swing: the largest swing amplitude `√(θx² + θy²)` from a move's arrival to the end
+    /// of its dwell, worst move \[deg\] (`null` without a dwell).
+    pub arrival_swing_deg: Option<f64>,
+    /// Time from a move's arrival until its swing amplitude stays under 0.3°, worst move \[s\];
+    /// `null` when some dwell ends above 0.3°.
+    pub settle_time_s: Option<f64>,
+    /// Largest `|true − target|` when the reference reached each target, over all moves \[mm\].
+    pub final_error_mm: Xyl,
+    /// Largest `|true − target|` at the end of each dwell \[mm\].
+    pub settled_error_mm: Xyl,
+    /// Largest `|load − target|` horizontally when the reference reached each target \[mm\].
+    pub final_load_error_mm: Xy,
+    /// Largest `|load − target|` horizontally at the end of each dwell \[mm\].
+    pub settled_load_error_mm: Xy,
+    /// Control effort `∫u² dt` of the trolley drives \[V²·s\].
+    pub effort_v2s: Xy,
+    /// Per-step solve times of a method that solves an optimisation online (`mpc`), `null` for
+    /// the others.
+    pub solve_time_us: Option<SolveTimes>,
+    /// Largest `|x_ref − x|` \[mm\] (`null` in an open-loop run).
+    pub max_tracking_error_mm: Xyl,
+    /// RMS of `x_ref − x` \[mm\].
+    pub rms_tracking_error_mm: Xyl,
+    /// Largest `|u|` \[V\].
+    pub max_voltage_v: Xyl,
+    /// Share of samples at the voltage limit [-].
+    pub saturated_fraction: Xyl,
+    /// Per move.
+    pub move_time_s: Vec<MoveTime>,
+    /// Re-planning.
+    pub replans: Replans,
+    /// How the run ended: `completed` (every move arrived, no fault, no end stop), `fault_stop`
+    /// (the supervisor stopped the crane), `end_stop` (an axis hit an end stop) or `incomplete`
+    /// (the run ended before every move arrived).
+    pub outcome: String,
+    /// Moves whose reference reached the target.
+    pub moves_completed: usize,
+    /// Moves whose final error is within 1 mm on x and y.
+    pub moves_within_1mm: usize,
+    /// Moves.
+    pub moves: usize,
+    /// End-stop hits.
+    pub end_stops: usize,
+    /// Fault handling (`null` when no fault was detected).
+    pub fault: Option<FaultMetrics>,
+    /// Load position at the end \[m\], rails' frame (z up, 0 at the trolley).
+    pub load_final_m: [f64; 3],
+}
+
+/// Per-sample figures of a run, accumulated as the records stream by.
+#[derive(Clone, Debug)]
+pub struct SampleStats {
+    command_limit: [f64; 3],
+    samples: usize,
+    last_t: f64,
+    sq: [f64; 3],
+    max_err: [f64; 3],
+    tracked: bool,
+    max_u: [f64; 3],
+    sat: [usize; 3],
+    swing: [f64; 2],
+    residual: [f64; 2],
+    moved: bool,
+    /// Largest swing over both angles after a fault was detected \[deg\].
+    swing_after_fault: f64,
+    /// The dwell under way: its start \[s\] and the last time its swing was above 0.3° \[s\].
+    dwell: Option<(f64, Option<f64>)>,
+    /// Arrival swing so far \[deg\].
+    arrival: Option<f64>,
+    /// Worst settling time so far \[s\], `None` inside once a dwell ended above the bound.
+    settle: Option<Option<f64>>,
+    /// The last sample's swing amplitude \[deg\].
+    amplitude: f64,
+    /// `Σ u²` of x and y.
+    effort: [f64; 2],
+    /// Per-step solve times and fallbacks, once the method is seen to log them.
+    solve: Option<(Vec<f64>, usize)>,
+    /// Whether the first sample was looked at for solve times.
+    looked: bool,
+}
+
+/// The swing amplitude a move must settle under after its arrival \[deg\].
+pub const SETTLED_SWING_DEG: f64 = 0.3;
+
+impl SampleStats {
+    /// Statistics that count `|u| ≥ command_limit` as saturated.
+    pub fn new(command_limit: [f64; 3]) -> Self {
+        SampleStats {
+            command_limit,
+            samples: 0,
+            last_t: 0.0,
+            sq: [0.0; 3],
+            max_err: [0.0; 3],
+            tracked: false,
+            max_u: [0.0; 3],
+            sat: [0; 3],
+            swing: [0.0; 2],
+            residual: [0.0; 2],
+            moved: false,
+            swing_after_fault: 0.0,
+            dwell: None,
+            arrival: None,
+            settle: None,
+            amplitude: 0.0,
+            effort: [0.0; 2],
+            solve: None,
+            looked: false,
+        }
+    }
+
+    /// A dwell ended at the last sample: its settling time joins the worst.
+    fn end_dwell(&mut self) {
+        if let Some((start, above)) = self.dwell.take() {
+            let this = if self.amplitude >= SETTLED_SWING_DEG {
+                None
+            } else {
+                Some(above.map_or(0.0, |t| t - start))
+            };
+            self.settle = Some(match (self.settle, this) {
+                (None, t) => t,
+                (Some(Some(a)), Some(b)) => Some(a.max(b)),
+                _ => None,
+            });
+        }
+    }
+}
+
+impl Observer for SampleStats {
+    fn record(&mut self, r: &Record) {
+        self.samples += 1;
+        self.last_t = r.t;
+        let q = r.truth.map_or([f64::NAN; 5], |s| s.q);
+        for i in 0..3 {
+            if let Some(reference) = r.out.reference {
+                let e = reference[i][0] - q[i];
+                self.tracked = true;
+                self.sq[i] += e * e;
+                self.max_err[i] = self.max_err[i].max(e.abs());
+            }
+            let u = r.out.command[i].abs();
+            self.max_u[i] = self.max_u[i].max(u);
+            if u >= self.command_limit[i] * (1.0 - 1e-9) {
+                self.sat[i] += 1;
+            }
+        }
+        for i in 0..2 {
+            let u = r.out.command[i];
+            if u.is_finite() {
+                self.effort[i] += u * u;
+            }
+        }
+        if !self.looked || self.solve.is_some() {
+            let (mut time, mut fallback) = (None, None);
+            r.control.visit(&mut |s, v| match (s.name, v) {
+                ("mpc_solve_us", crane_control::Value::Real(t)) => time = Some(t),
+                ("mpc_fallback", crane_control::Value::Int(n)) => fallback = Some(n),
+                _ => {}
+            });
+            if let Some(t) = time {
+                let (times, fallbacks) = self.solve.get_or_insert_with(|| (Vec::new(), 0));
+                times.push(t);
+                *fallbacks += usize::from(fallback.is_some_and(|n| n > 0));
+            }
+            self.looked = true;
+        }
+        if r.out.zone != Zone::Idle {
+            self.moved = true;
+        }
+        let after_move = r.out.zone == Zone::Dwell || (self.moved && r.out.zone == Zone::Idle);
+        for j in 0..2 {
+            let a = q[3 + j].abs().to_degrees();
+            self.swing[j] = self.swing[j].max(a);
+            if after_move {
+                self.residual[j] = self.residual[j].max(a);
+            }
+        }
+        if r.out.fault.is_some() {
+            self.swing_after_fault = self.swing_after_fault.max(q[3].abs().max(q[4].abs()).to_degrees());
+        }
+        let amplitude = q[3].hypot(q[4]).to_degrees();
+        if r.out.zone == Zone::Dwell {
+            let (_, above) = self.dwell.get_or_insert((r.t, None));
+            if amplitude >= SETTLED_SWING_DEG {
+                *above = Some(r.t);
+            }
+            self.arrival = Some(self.arrival.unwrap_or(0.0).max(amplitude));
+        } else {
+            self.end_dwell();
+        }
+        self.amplitude = amplitude;
+    }
+
+    fn finish(&mut self, _end: &crate::observe::End) {
+        self.end_dwell();
+    }
+}
+
+/// What the metrics of a run are made from.
+pub struct Parts<'a> {
+    /// Experiment name.
+    pub experiment: &'a str,
+    /// Method name.
+    pub method: &'a str,
+    /// Sampling time \[s\].
+    pub ts: f64,
+    /// The per-sample statistics.
+    pub stats: &'a SampleStats,
+    /// The moves.
+    pub moves: &'a [MoveRecord],
+    /// The events.
+    pub events: &'a [Event],
+    /// The fault handling.
+    pub fault: Option<&'a FaultRecord>,
+    /// Load position at the end \[m\].
+    pub load_final: [f64; 3],
+}
+
+impl Metrics {
+    /// The metrics of a run from its observers.
+    pub fn from_parts(p: &Parts) -> Metrics {
+        let s = p.stats;
+        let mut m = Metrics {
+            experiment: p.experiment.into(),
+            method: p.method.into(),
+            scenario: p.method.into(),
+            ..Default::default()
+        };
+        let n = s.samples.max(1) as f64;
+        m.duration_s = s.last_t;
+        m.max_swing_deg = Xy { x: s.swing[0], y: s.swing[1] };
+        m.residual_swing_deg = Xy { x: s.residual[0], y: s.residual[1] };
+        m.arrival_swing_deg = s.arrival;
+        m.settle_time_s = s.settle.flatten();
+        if s.tracked {
+            m.max_tracking_error_mm = Xyl::from(s.max_err.map(|v| v * 1e3));
+            m.rms_tracking_error_mm = Xyl::from(s.sq.map(|v| (v / n).sqrt() * 1e3));
+        } else {
+            // No reference to track (`null` in JSON).
+            m.max_tracking_error_mm = Xyl::from([f64::NAN; 3]);
+            m.rms_tracking_error_mm = Xyl::from([f64::NAN; 3]);
+        }
+        m.max_voltage_v = Xyl::from(s.max_u);
+        m.saturated_fraction = Xyl::from(s.sat.map(|c| c as f64 / n));
+        m.effort_v2s = Xy { x: s.effort[0] * p.ts, y: s.effort[1] * p.ts };
+        m.solve_time_us = s.solve.as_ref().filter(|(t, _)| !t.is_empty()).map(|(t, fallbacks)| {
+            let mut sorted = t.clone();
+            sorted.sort_by(f64::total_cmp);
+            let q = |f: f64| sorted[((sorted.len() - 1) as f64 * f).round() as usize];
+            SolveTimes {
+                median: q(0.5),
+                p99: q(0.99),
+                max: sorted[sorted.len() - 1],
+                over_10ms: sorted.iter().filter(|&&v| v > 10_000.0).count(),
+                fallback_steps: *fallbacks,
+            }
+        });
+        let mut fin_load = [0.0f64; 2];
+        let mut set_load = [0.0f64; 2];
+        let mut fin = [0.0f64; 3];
+        let mut set = [0.0f64; 3];
+        for mv in p.moves {
+            m.move_time_s.push(MoveTime { planned: mv.planned, actual: mv.actual });
+            if let Some(e) = mv.final_error {
+                for i in 0..3 {
+                    fin[i] = fin[i].max(e[i].abs() * 1e3);
+                }
+                if e[0].abs() < 1e-3 && e[1].abs() < 1e-3 {
+                    m.moves_within_1mm += 1;
+                }
+            }
+            if let Some(e) = mv.settled_error {
+                for i in 0..3 {
+                    set[i] = set[i].max(e[i].abs() * 1e3);
+                }
+            }
+            if let Some(e) = mv.final_load_error {
+                for i in 0..2 {
+                    fin_load[i] = fin_load[i].max(e[i].abs() * 1e3);
+                }
+            }
+            if let Some(e) = mv.settled_load_error {
+                for i in 0..2 {
+                    set_load[i] = set_load[i].max(e[i].abs() * 1e3);
+                }
+            }
+            if let Some(rp) = mv.replan {
+                m.replans.count += 1;
+                m.replans.max_cycles = m.replans.max_cycles.max(rp.cycles);
+                if rp.extended() {
+                    m.replans.extended += 1;
+                    let ext = (rp.samples - rp.nominal_samples) as f64 * p.ts;
+                    m.replans.largest_extension_s = m.replans.largest_extension_s.max(ext);
+                }
+            }
+        }
+        m.moves = p.moves.len();
+        m.moves_completed = p.moves.iter().filter(|mv| mv.final_error.is_some()).count();
+        // A move that did not arrive has no final error: `null`, never a perfect 0.
+        let all_arrived = m.moves > 0 && m.moves_completed == m.moves;
+        m.final_error_mm = Xyl::from(if all_arrived { fin } else { [f64::NAN; 3] });
+        let all_settled = all_arrived && p.moves.iter().all(|mv| mv.settled_error.is_some());
+        m.settled_error_mm = Xyl::from(if all_settled { set } else { [f64::NAN; 3] });
+        let [fx, fy] = if all_arrived { fin_load } else { [f64::NAN; 2] };
+        m.final_load_error_mm = Xy { x: fx, y: fy };
+        let [sx, sy] = if all_settled { set_load } else { [f64::NAN; 2] };
+        m.settled_load_error_mm = Xy { x: sx, y: sy };
+        m.end_stops = p.events.iter().filter(|e| matches!(e.kind, EventKind::EndStop { .. })).count();
+        m.outcome = if p.fault.is_some() {
+            "fault_stop"
+        } else if m.end_stops > 0 {
+            "end_stop"
+        } else if !all_arrived && m.method != "open_loop" {
+            "incomplete"
+        } else {
+            "completed"
+        }
+        .into();
+        m.load_final_m = p.load_final;
+        m.fault = p.fault.map(|f| FaultMetrics {
+            kind: f.fault.kind.name().into(),
+            channel: crane_control::supervisor::CHANNELS[f.fault.channel].into(),
+            injected_at_s: f.injected_at,
+            detected_at_s: f.detected_at,
+            detection_delay_s: f.injected_at.map(|i| f.detected_at - i),
+            stopped_at_s: f.stopped_at,
+            max_swing_after_deg: s.swing_after_fault,
+        });
+        m
+    }
+}

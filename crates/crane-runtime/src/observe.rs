@@ -1,0 +1,303 @@
+//! Observers of the record stream: the log, the moves, the events and the fault handling. Each
+//! sees every [`Record`] and the end of the run; none of them steps anything.
+
+use crane_control::planner::Replan;
+use crane_control::signals::{Signal, Value};
+use crane_control::supervisor::Fault;
+use crane_model::State;
+
+use crate::events::{Event, EventKind};
+use crate::record::Record;
+
+/// The end of a run.
+#[derive(Clone, Copy, Debug)]
+pub struct End {
+    /// Time after the last sample's hold \[s\].
+    pub t: f64,
+    /// True state then, where known.
+    pub truth: Option<State>,
+}
+
+/// Sees the stream.
+pub trait Observer {
+    /// One sample.
+    fn record(&mut self, r: &Record);
+    /// After the last sample.
+    fn finish(&mut self, _end: &End) {}
+}
+
+/// The log in memory: the schema (common columns, then the control stack's signals) and one row
+/// of values per sample.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Log {
+    columns: Vec<Signal>,
+    values: Vec<Value>,
+}
+
+impl Log {
+    /// The columns, in order.
+    pub fn columns(&self) -> &[Signal] {
+        &self.columns
+    }
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.values.len().checked_div(self.columns.len()).unwrap_or(0)
+    }
+    /// Row `i`.
+    pub fn row(&self, i: usize) -> &[Value] {
+        let w = self.columns.len();
+        &self.values[i * w..(i + 1) * w]
+    }
+    /// Index of the column `name`.
+    pub fn index(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c.name == name)
+    }
+    /// The numbers of column `name` (counts as numbers; `None` for a text column or no such column).
+    pub fn real(&self, name: &str) -> Option<Vec<f64>> {
+        let j = self.index(name)?;
+        (0..self.rows())
+            .map(|i| match self.row(i)[j] {
+                Value::Real(v) => Some(v),
+                Value::Int(v) => Some(v as f64),
+                Value::Text(_) => None,
+            })
+            .collect()
+    }
+    /// The value at row `i` of column `name`.
+    pub fn get(&self, i: usize, name: &str) -> Option<Value> {
+        Some(self.row(i)[self.index(name)?])
+    }
+    /// The number at row `i` of column `name` (NaN if absent or text).
+    pub fn at(&self, i: usize, name: &str) -> f64 {
+        match self.get(i, name) {
+            Some(Value::Real(v)) => v,
+            Some(Value::Int(v)) => v as f64,
+            _ => f64::NAN,
+        }
+    }
+    /// The text at row `i` of column `name`.
+    pub fn text(&self, i: usize, name: &str) -> Option<&'static str> {
+        match self.get(i, name) {
+            Some(Value::Text(s)) => Some(s),
+            _ => None,
+        }
+    }
+}
+
+/// Records every signal of every sample.
+#[derive(Debug, Default)]
+pub struct LogRecorder {
+    log: Log,
+}
+
+impl LogRecorder {
+    /// The log so far.
+    pub fn into_log(self) -> Log {
+        self.log
+    }
+}
+
+impl Observer for LogRecorder {
+    fn record(&mut self, r: &Record) {
+        let log = &mut self.log;
+        if log.columns.is_empty() {
+            r.visit(&mut |s, _| log.columns.push(*s));
+        }
+        let before = log.values.len();
+        log.values.reserve(log.columns.len());
+        let mut j = 0;
+        r.visit(&mut |s, v| {
+            // A block visits the same signals every sample; a schema change is a bug.
+            debug_assert_eq!(Some(s.name), log.columns.get(j).map(|c| c.name), "signal {j} changed name");
+            log.values.push(v);
+            j += 1;
+        });
+        assert_eq!(log.values.len() - before, log.columns.len(), "a sample changed its number of signals");
+    }
+}
+
+/// What happened to one move.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MoveRecord {
+    /// Target `[x, y, l]` \[m\].
+    pub target: [f64; 3],
+    /// Start time \[s\].
+    pub start: f64,
+    /// Planned duration `t_f` \[s\].
+    pub planned: f64,
+    /// Duration as re-planned \[s\] (`None` if the run ended first).
+    pub actual: Option<f64>,
+    /// The decelerating-zone re-plan.
+    pub replan: Option<Replan>,
+    /// `true − target` when the reference reached the target \[m\].
+    pub final_error: Option<[f64; 3]>,
+    /// `true − target` at the end of the dwell after the move \[m\].
+    pub settled_error: Option<[f64; 3]>,
+    /// The load's horizontal position less the target `[x, y]` on the arrival \[m\].
+    pub final_load_error: Option<[f64; 2]>,
+    /// The same at the end of the dwell \[m\].
+    pub settled_load_error: Option<[f64; 2]>,
+}
+
+/// A planned move as the tracker needs it: target and planned duration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannedMove {
+    /// Target `[x, y, l]` \[m\].
+    pub target: [f64; 3],
+    /// Planned duration \[s\].
+    pub planned: f64,
+}
+
+/// Follows the moves: start, arrival, final error one sample after the arrival, settled error at
+/// the end of the dwell.
+#[derive(Debug)]
+pub struct MoveTracker {
+    plan: Vec<PlannedMove>,
+    ts: f64,
+    moves: Vec<MoveRecord>,
+    current: Option<usize>,
+    pending_final: Option<usize>,
+}
+
+fn error_to(target: [f64; 3], s: &State) -> [f64; 3] {
+    [s.q[0] - target[0], s.q[1] - target[1], s.q[2] - target[2]]
+}
+
+fn load_error_to(target: [f64; 3], s: &State) -> [f64; 2] {
+    let p = s.load_position();
+    [p[0] - target[0], p[1] - target[1]]
+}
+
+impl MoveTracker {
+    /// A tracker for the moves of a plan, sampled every `ts` \[s\].
+    pub fn new(plan: Vec<PlannedMove>, ts: f64) -> Self {
+        MoveTracker { plan, ts, moves: Vec::new(), current: None, pending_final: None }
+    }
+    /// The moves.
+    pub fn moves(&self) -> &[MoveRecord] {
+        &self.moves
+    }
+    /// The moves, consumed.
+    pub fn into_moves(self) -> Vec<MoveRecord> {
+        self.moves
+    }
+    fn take_final(&mut self, truth: Option<State>) {
+        if let (Some(i), Some(s)) = (self.pending_final.take(), truth) {
+            self.moves[i].final_error = Some(error_to(self.moves[i].target, &s));
+            self.moves[i].final_load_error = Some(load_error_to(self.moves[i].target, &s));
+        }
+    }
+}
+
+impl Observer for MoveTracker {
+    fn record(&mut self, r: &Record) {
+        self.take_final(r.truth);
+        let Some(index) = r.out.move_index else { return };
+        if Some(index) != self.current && r.out.zone != crane_control::Zone::Idle {
+            if let (Some(c), Some(s)) = (self.current, r.truth) {
+                self.moves[c].settled_error = Some(error_to(self.moves[c].target, &s));
+                self.moves[c].settled_load_error = Some(load_error_to(self.moves[c].target, &s));
+            }
+            self.current = Some(index);
+            let p = self
+                .plan
+                .get(index)
+                .copied()
+                .unwrap_or(PlannedMove { target: [f64::NAN; 3], planned: f64::NAN });
+            self.moves.push(MoveRecord {
+                target: p.target,
+                start: r.t,
+                planned: p.planned,
+                actual: None,
+                replan: None,
+                final_error: None,
+                settled_error: None,
+                final_load_error: None,
+                settled_load_error: None,
+            });
+        }
+        // A move record exists once the first move has started.
+        let Some(last) = self.moves.len().checked_sub(1) else { return };
+        if let Some(rp) = r.out.replan {
+            self.moves[last].replan = Some(rp);
+        }
+        if r.out.arrived {
+            let start_k = (self.moves[last].start / self.ts).round() as u64;
+            self.moves[last].actual = Some((r.k + 1 - start_k) as f64 * self.ts);
+            self.pending_final = Some(last);
+        }
+    }
+
+    fn finish(&mut self, end: &End) {
+        self.take_final(end.truth);
+        if let (Some(m), Some(s)) = (self.moves.last_mut(), end.truth) {
+            if m.settled_error.is_none() && m.actual.is_some() {
+                m.settled_error = Some(error_to(m.target, &s));
+                m.settled_load_error = Some(load_error_to(m.target, &s));
+            }
+        }
+    }
+}
+
+/// What the fault handling did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaultRecord {
+    /// The fault as latched.
+    pub fault: Fault,
+    /// When it was detected \[s\].
+    pub detected_at: f64,
+    /// When the first injected fault started, if any \[s\].
+    pub injected_at: Option<f64>,
+    /// When the stop was complete \[s\].
+    pub stopped_at: Option<f64>,
+}
+
+/// Collects the events, and from them the fault handling; adds the `end` event.
+#[derive(Debug, Default)]
+pub struct EventLog {
+    events: Vec<Event>,
+    fault: Option<FaultRecord>,
+    injected_at: Option<f64>,
+}
+
+impl EventLog {
+    /// A log that knows when the first injected fault starts.
+    pub fn new(injected_at: Option<f64>) -> Self {
+        EventLog { injected_at, ..Default::default() }
+    }
+    /// The events and the fault handling.
+    pub fn into_parts(self) -> (Vec<Event>, Option<FaultRecord>) {
+        (self.events, self.fault)
+    }
+}
+
+impl Observer for EventLog {
+    fn record(&mut self, r: &Record) {
+        for e in r.events {
+            match e.kind {
+                EventKind::FaultDetected(f) => {
+                    self.fault = Some(FaultRecord {
+                        fault: f,
+                        detected_at: e.t,
+                        injected_at: self.injected_at,
+                        stopped_at: None,
+                    })
+                }
+                EventKind::StopComplete { .. } => {
+                    if let Some(f) = &mut self.fault {
+                        f.stopped_at = Some(e.t);
+                    }
+                }
+                _ => {}
+            }
+            self.events.push(e.clone());
+        }
+    }
+
+    fn finish(&mut self, end: &End) {
+        if let Some(s) = end.truth {
+            let load = s.load_position();
+            self.events.push(Event { t: end.t, kind: EventKind::End { load, trolley: [s.q[0], s.q[1]] } });
+        }
+    }
+}

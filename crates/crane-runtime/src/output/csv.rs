@@ -1,0 +1,35 @@
+//! A [`Table`] as CSV: the header is the schema's names, each row the values of one sample (or
+//! run). Numbers are written in the shortest form that reads back to the same `f64` (`ryu`),
+//! NaN as `NaN`, infinities as `inf` and `-inf`.
+
+use super::{Field, Table};
+
+/// The CSV bytes of `table`.
+pub fn render(table: &dyn Table) -> Result<Vec<u8>, String> {
+    let columns = table.columns();
+    let mut w = csv::Writer::from_writer(Vec::with_capacity(table.rows() * columns.len() * 12));
+    w.write_record(columns.iter().map(|c| c.name)).map_err(|x| x.to_string())?;
+    let mut b = ryu::Buffer::new();
+    let mut ints = itoa::Buffer::new();
+    let mut failed: Option<csv::Error> = None;
+    for i in 0..table.rows() {
+        table.row(i, &mut |v| {
+            if failed.is_some() {
+                return;
+            }
+            let r = match v {
+                Field::Real(x) if x.is_finite() => w.write_field(b.format_finite(x)),
+                Field::Real(x) if x.is_nan() => w.write_field("NaN"),
+                Field::Real(x) => w.write_field(if x > 0.0 { "inf" } else { "-inf" }),
+                Field::Int(n) => w.write_field(ints.format(n)),
+                Field::Text(s) => w.write_field(s),
+            };
+            failed = r.err();
+        });
+        if let Some(e) = failed.take() {
+            return Err(e.to_string());
+        }
+        w.write_record(None::<&[u8]>).map_err(|x| x.to_string())?;
+    }
+    w.into_inner().map_err(|x| x.to_string())
+}

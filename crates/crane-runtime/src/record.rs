@@ -1,0 +1,91 @@
+//! One sample of a run as the stepper hands it to the observers, and the columns every method
+//! logs: `t`, the true state, the measurements, `u_x, u_y, u_l` (in each drive's unit), `zone`,
+//! `move`, `fault`. The method's own signals follow them (see [`crane_control::signals`]).
+
+use crane_control::method::{Control, StepOutput};
+use crane_control::signals::{Signal, Value};
+use crane_control::Measurement;
+use crane_model::State;
+
+use crate::events::Event;
+use crate::io::Tick;
+
+/// One sample: the true state at `k·Ts` before `u(k)` acts, what the controller saw and did, and
+/// the events of the sample.
+pub struct Record<'a> {
+    /// Sample index.
+    pub k: u64,
+    /// `k·Ts` \[s\].
+    pub t: f64,
+    /// When the sample came, as the clock saw it.
+    pub tick: Tick,
+    /// True state, where the I/O knows it.
+    pub truth: Option<State>,
+    /// What the controller read.
+    pub measurement: Measurement,
+    /// What the control stack produced.
+    pub out: StepOutput,
+    /// The unit of each drive's command (`V`, `N` or `m/s`).
+    pub units: [&'static str; 3],
+    /// Events of this sample (injected faults, detection, stop, re-plans, end stops).
+    pub events: &'a [Event],
+    /// The control stack, for its signals of this sample.
+    pub control: &'a dyn Control,
+}
+
+const TRUTH: [Signal; 10] = [
+    Signal::new("x", "m", "true trolley position"),
+    Signal::new("y", "m", "true trolley position"),
+    Signal::new("l", "m", "true rope length"),
+    Signal::new("theta_x", "rad", "true swing angle"),
+    Signal::new("theta_y", "rad", "true swing angle"),
+    Signal::new("vx", "m/s", "true trolley velocity"),
+    Signal::new("vy", "m/s", "true trolley velocity"),
+    Signal::new("vl", "m/s", "true hoisting velocity"),
+    Signal::new("omega_x", "rad/s", "true swing rate"),
+    Signal::new("omega_y", "rad/s", "true swing rate"),
+];
+const MEASURED: [Signal; 5] = [
+    Signal::new("x_meas", "m", "encoder reading the controller saw"),
+    Signal::new("y_meas", "m", "encoder reading the controller saw"),
+    Signal::new("l_meas", "m", "encoder reading the controller saw"),
+    Signal::new("theta_x_meas", "rad", "encoder reading the controller saw"),
+    Signal::new("theta_y_meas", "rad", "encoder reading the controller saw"),
+];
+const COMMAND: [Signal; 3] = [
+    Signal::new("u_x", "", "drive command held over the sample (the motor voltage on the paper's rig)"),
+    Signal::new("u_y", "", "drive command held over the sample (the motor voltage on the paper's rig)"),
+    Signal::new("u_l", "", "drive command held over the sample (the motor voltage on the paper's rig)"),
+];
+const T: Signal = Signal::new("t", "s", "time k*Ts of the sample");
+const ZONE: Signal = Signal::new(
+    "zone",
+    "",
+    "idle, accelerating, constant_velocity, decelerating, settling (path ended, waiting to arrive in position), dwell (arrival to next start, and after the last), stopping",
+);
+const MOVE: Signal = Signal::new("move", "-", "current move, from 1 (0 before the first)");
+const FAULT: Signal = Signal::new("fault", "", "latched fault kind, or none");
+
+impl Record<'_> {
+    /// The common columns, then the control stack's signals.
+    pub fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
+        f(&T, Value::Real(self.t));
+        let (q, v) = match self.truth {
+            Some(s) => (s.q, s.v),
+            None => ([f64::NAN; 5], [f64::NAN; 5]),
+        };
+        for (s, x) in TRUTH.iter().zip(q.iter().chain(v.iter())) {
+            f(s, Value::Real(*x));
+        }
+        for (s, x) in MEASURED.iter().zip(self.measurement.to_array()) {
+            f(s, Value::Real(x));
+        }
+        for ((s, x), unit) in COMMAND.iter().zip(self.out.command).zip(self.units) {
+            f(&Signal { unit, ..*s }, Value::Real(x));
+        }
+        f(&ZONE, Value::Text(self.out.zone.name()));
+        f(&MOVE, Value::Int(self.out.move_index.map_or(0, |i| i as i64 + 1)));
+        f(&FAULT, Value::Text(self.out.fault.map_or("none", |x| x.kind.name())));
+        self.control.visit(f);
+    }
+}

@@ -1,0 +1,102 @@
+//! One loop over the I/O seam, for every method, every I/O and every clock:
+//!
+//! ```text
+//! wait for k·Ts (the clock says how late) → read y[k] → u[k] = control(y[k]) → hold u[k] over [k·Ts, (k+1)·Ts)
+//! ```
+//!
+//! [`Stepper::step`] returns one [`Record`] per sample; logging, metrics, move tracking and events
+//! are observers of that stream ([`crate::observe`]).
+
+use crane_control::method::Control;
+
+use crate::events::{Event, EventKind};
+use crate::io::{Clock, CraneIo, RunError};
+use crate::record::Record;
+
+/// The sampled loop.
+pub struct Stepper<'a> {
+    control: &'a mut dyn Control,
+    io: &'a mut dyn CraneIo,
+    clock: &'a mut dyn Clock,
+    ts: f64,
+    k: u64,
+    events: Vec<Event>,
+    units: [&'static str; 3],
+}
+
+impl<'a> Stepper<'a> {
+    /// A loop sampled every `ts` \[s\] whose drives take commands in `units` (`V`, `N` or
+    /// `m/s` per axis, [`crane_model::CraneParams::command_units`]).
+    pub fn new(
+        control: &'a mut dyn Control,
+        io: &'a mut dyn CraneIo,
+        clock: &'a mut dyn Clock,
+        ts: f64,
+        units: [&'static str; 3],
+    ) -> Self {
+        Stepper { control, io, clock, ts, k: 0, events: Vec::new(), units }
+    }
+
+    /// The control stack.
+    pub fn control(&self) -> &dyn Control {
+        self.control
+    }
+
+    /// The I/O.
+    pub fn io(&self) -> &dyn CraneIo {
+        self.io
+    }
+
+    /// Time of the next sample \[s\].
+    pub fn t(&self) -> f64 {
+        self.k as f64 * self.ts
+    }
+
+    /// One sample.
+    pub fn step(&mut self) -> Result<Record<'_>, RunError> {
+        let t = self.t();
+        self.events.clear();
+        let tick = self.clock.wait_until(t)?;
+        let truth = self.io.truth();
+        let measurement = self.io.read(t)?;
+        self.io.drain_events(&mut self.events);
+        let out = self.control.step(&measurement);
+        let mut newly = out.stop.newly_distrusted;
+        if out.fault_detected_now {
+            if let Some(f) = out.fault {
+                self.events.push(Event { t, kind: EventKind::FaultDetected(f) });
+                newly &= !(1 << f.channel);
+            }
+        }
+        for channel in (0..5).filter(|c| newly & (1 << c) != 0) {
+            let open_loop = channel < 3 && out.stop.open_loop & (1 << channel) != 0;
+            self.events.push(Event { t, kind: EventKind::ChannelDistrusted { channel, open_loop } });
+        }
+        if out.stop_complete_now {
+            self.events.push(Event { t, kind: EventKind::StopComplete { open_loop: out.stop.open_loop } });
+        }
+        if let (Some(r), Some(move_index)) = (out.replan, out.move_index) {
+            if r.extended() {
+                self.events.push(Event {
+                    t,
+                    kind: EventKind::ReplanExtended { move_index, replan: r, ts: self.ts },
+                });
+            }
+        }
+        self.io.write(t, out.command, self.ts)?;
+        self.io.drain_events(&mut self.events);
+        let k = self.k;
+        self.k += 1;
+        Ok(Record {
+            k,
+            t,
+            tick,
+            truth,
+            measurement,
+            out,
+            units: self.units,
+            events: &self.events,
+            control: &*self.control,
+        })
+    }
+}
