@@ -221,3 +221,37 @@ fn sweeps_write_what_they_wrote() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The columns of a CSV file, by name, as read back (numbers to the last bit).
+fn csv_columns(path: &Path, names: &[&str]) -> Vec<Vec<u64>> {
+    let mut rd = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let header = rd.headers().unwrap().clone();
+    let cols: Vec<usize> = names
+        .iter()
+        .map(|n| header.iter().position(|h| h == *n).unwrap_or_else(|| panic!("{}: no column {n}", path.display())))
+        .collect();
+    let mut out = vec![Vec::new(); names.len()];
+    for rec in rd.records() {
+        let rec = rec.unwrap();
+        for (o, &j) in out.iter_mut().zip(&cols) {
+            o.push(rec[j].parse::<f64>().unwrap().to_bits());
+        }
+    }
+    out
+}
+
+/// The recorded run that `crane-runtime`'s replay test and `crane-methods`' description test feed
+/// their loops is what `crane run experiments/fast.toml --method zvd-damped` writes now.
+#[test]
+fn the_replay_fixture_is_the_run_it_says() {
+    let dir = scratch("golden", "fixture");
+    let fast = experiments().join("fast.toml");
+    ok(&["run", fast.to_str().unwrap(), "--method", "zvd-damped", "--out", "r"], &dir);
+    let names = ["t", "x_meas", "y_meas", "l_meas", "theta_x_meas", "theta_y_meas", "u_x", "u_y", "u_l"];
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("../crane-runtime/tests/data/fast-zvd-damped.csv");
+    let (then, now) = (csv_columns(&fixture, &names), csv_columns(&dir.join("r/log.csv"), &names));
+    for (name, (a, b)) in names.iter().zip(then.iter().zip(&now)) {
+        assert_eq!(a, b, "column {name} of the fixture is not the run's");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
