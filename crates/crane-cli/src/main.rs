@@ -14,7 +14,7 @@ mod sweep;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use crane_methods::MethodSpec;
 use crane_runtime::output::{events_csv, write_atomic, LOG_FORMATS};
 use crane_runtime::{Metrics, RunResult};
@@ -55,11 +55,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Run an experiment under several methods side by side (default: every method but zero).
+    /// Run an experiment under several methods side by side.
     Compare {
         /// Experiment file (TOML).
         file: PathBuf,
-        /// Methods to compare, comma separated [default: every registered method but zero].
+        /// Methods to compare, comma separated [default: the registered methods marked compared].
         #[arg(long, value_delimiter = ',', value_parser = method_arg())]
         methods: Vec<&'static MethodSpec>,
         /// Output directory [default: out/EXPERIMENT].
@@ -126,6 +126,15 @@ enum Command {
     },
 }
 
+/// The command line, its help naming what the registry holds: the methods `compare` runs by
+/// default are the registered ones marked compared, listed by name.
+fn parse_args() -> Cli {
+    let compared: Vec<&str> = crane_methods::METHODS.iter().filter(|m| m.compared).map(|m| m.name).collect();
+    let help = format!("Methods to compare, comma separated [default: {}]", compared.join(","));
+    let cmd = Cli::command().mut_subcommand("compare", |c| c.mut_arg("methods", |a| a.help(help)));
+    Cli::from_arg_matches(&cmd.get_matches()).unwrap_or_else(|e| e.exit())
+}
+
 fn scenario_arg(s: &str) -> Result<&'static MethodSpec, String> {
     parse_scenario(s).ok_or_else(|| format!("`{s}`: must be I, II or III"))
 }
@@ -188,7 +197,7 @@ fn main() -> ExitCode {
             std::process::exit(130);
         }
     });
-    let cli = Cli::parse();
+    let cli = parse_args();
     let result = match cli.command {
         None => default_job(),
         Some(Command::Run { file, method, scenario, out, json }) => {

@@ -228,7 +228,9 @@ fn csv_columns(path: &Path, names: &[&str]) -> Vec<Vec<u64>> {
     let header = rd.headers().unwrap().clone();
     let cols: Vec<usize> = names
         .iter()
-        .map(|n| header.iter().position(|h| h == *n).unwrap_or_else(|| panic!("{}: no column {n}", path.display())))
+        .map(|n| {
+            header.iter().position(|h| h == *n).unwrap_or_else(|| panic!("{}: no column {n}", path.display()))
+        })
         .collect();
     let mut out = vec![Vec::new(); names.len()];
     for rec in rd.records() {
@@ -248,7 +250,8 @@ fn the_replay_fixture_is_the_run_it_says() {
     let fast = experiments().join("fast.toml");
     ok(&["run", fast.to_str().unwrap(), "--method", "zvd-damped", "--out", "r"], &dir);
     let names = ["t", "x_meas", "y_meas", "l_meas", "theta_x_meas", "theta_y_meas", "u_x", "u_y", "u_l"];
-    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("../crane-runtime/tests/data/fast-zvd-damped.csv");
+    let fixture =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../crane-runtime/tests/data/fast-zvd-damped.csv");
     let (then, now) = (csv_columns(&fixture, &names), csv_columns(&dir.join("r/log.csv"), &names));
     for (name, (a, b)) in names.iter().zip(then.iter().zip(&now)) {
         assert_eq!(a, b, "column {name} of the fixture is not the run's");

@@ -45,7 +45,7 @@ pub fn bounds(desc: &Description, plan: &Plan) -> [[f64; 2]; 2] {
 /// `a_max`, and a pull back to the target at most 0.3 times the pendulum's frequency on the
 /// plan's longest rope (on a long rope the default pull would bring the trolley back before the
 /// swing drains).
-pub fn rest_damping(desc: &Description, plan: &Plan) -> RestDamping {
+pub(crate) fn rest_damping(desc: &Description, plan: &Plan) -> RestDamping {
     let longest =
         plan.moves().iter().flat_map(|m| [m.rope_start, m.rope_lift, m.rope_end]).fold(0.0, f64::max);
     let pendulum = libm::sqrt(desc.crane.gravity / longest.max(1e-3));
@@ -140,7 +140,7 @@ pub fn planner(plan: &Plan) -> Planner {
 
 /// The rope lengths `lqr` and `mpc` schedule their gains over: the plan's, 20 mm wider each way,
 /// inside the plan's workspace. Outside the schedule the nearest gains hold.
-pub fn rope_range(plan: &Plan) -> [f64; 2] {
+pub(crate) fn rope_range(plan: &Plan) -> [f64; 2] {
     let ropes = plan.moves().iter().flat_map(|m| [m.rope_start, m.rope_lift, m.rope_end]);
     let (lo, hi) = ropes.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), l| (a.min(l), b.max(l)));
     let ws = plan.workspace().l;
@@ -152,7 +152,8 @@ pub fn lqr_weights(desc: &Description) -> LqrWeights {
     LqrWeights::for_crane(desc.command_limit, desc.position_resolution())
 }
 
-/// `lqr`: the per-axis LQR gain-scheduled over [`rope_range`], following the paper's planner.
+/// `lqr`: the per-axis LQR gain-scheduled over the plan's ropes 20 mm wider each way, following
+/// the paper's planner.
 pub fn lqr(desc: &Description, plan: &Plan) -> Result<Lqr, ControllerError> {
     Lqr::new(desc.controller().with_switches(true, false), lqr_weights(desc), rope_range(plan), plan.start())
 }

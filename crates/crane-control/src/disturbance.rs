@@ -65,7 +65,7 @@ pub fn disturbance(c: &Coefficients, d: &DisturbanceInput) -> [f64; 3] {
 
 /// `f̂_d` of (12)–(15) from its load terms `load` (12)–(14) \[N\] and the velocities that sign
 /// the friction (15) [m/s], for a caller that needs the load terms too.
-pub fn with_friction(c: &Coefficients, load: [f64; 3], velocity: [f64; 3]) -> [f64; 3] {
+pub(crate) fn with_friction(c: &Coefficients, load: [f64; 3], velocity: [f64; 3]) -> [f64; 3] {
     let mut f = load;
     for (i, fi) in f.iter_mut().enumerate() {
         *fi += coulomb(c, i, velocity[i]);

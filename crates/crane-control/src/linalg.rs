@@ -11,11 +11,6 @@ pub fn mul(a: &M2, b: &M2) -> M2 {
     ]
 }
 
-/// `aᵀ`.
-pub fn transpose(a: &M2) -> M2 {
-    [[a[0][0], a[1][0]], [a[0][1], a[1][1]]]
-}
-
 /// Eigenvalues of a real 2×2 matrix as `(re, im)` pairs.
 pub fn eigenvalues(a: &M2) -> [(f64, f64); 2] {
     let tr = a[0][0] + a[1][1];
@@ -40,7 +35,7 @@ pub fn spectral_radius(a: &M2) -> f64 {
 pub type Mat<const N: usize> = [[f64; N]; N];
 
 /// `a·b` for `N×N` matrices.
-pub fn mat_mul<const N: usize>(a: &Mat<N>, b: &Mat<N>) -> Mat<N> {
+pub(crate) fn mat_mul<const N: usize>(a: &Mat<N>, b: &Mat<N>) -> Mat<N> {
     let mut c = [[0.0; N]; N];
     for i in 0..N {
         for k in 0..N {
@@ -54,7 +49,7 @@ pub fn mat_mul<const N: usize>(a: &Mat<N>, b: &Mat<N>) -> Mat<N> {
 }
 
 /// `aᵀ`.
-pub fn mat_transpose<const N: usize>(a: &Mat<N>) -> Mat<N> {
+pub(crate) fn mat_transpose<const N: usize>(a: &Mat<N>) -> Mat<N> {
     let mut t = [[0.0; N]; N];
     for (i, row) in a.iter().enumerate() {
         for (j, v) in row.iter().enumerate() {
@@ -65,18 +60,18 @@ pub fn mat_transpose<const N: usize>(a: &Mat<N>) -> Mat<N> {
 }
 
 /// `a + b`.
-pub fn mat_add<const N: usize>(a: &Mat<N>, b: &Mat<N>) -> Mat<N> {
+pub(crate) fn mat_add<const N: usize>(a: &Mat<N>, b: &Mat<N>) -> Mat<N> {
     core::array::from_fn(|i| core::array::from_fn(|j| a[i][j] + b[i][j]))
 }
 
 /// The identity.
-pub fn identity<const N: usize>() -> Mat<N> {
+pub(crate) fn identity<const N: usize>() -> Mat<N> {
     core::array::from_fn(|i| core::array::from_fn(|j| if i == j { 1.0 } else { 0.0 }))
 }
 
 /// `a⁻¹` by Gauss–Jordan elimination with partial pivoting; `None` when `a` is singular to
 /// working precision.
-pub fn mat_inverse<const N: usize>(a: &Mat<N>) -> Option<Mat<N>> {
+pub(crate) fn mat_inverse<const N: usize>(a: &Mat<N>) -> Option<Mat<N>> {
     let mut m = *a;
     let mut inv = identity::<N>();
     let scale = a.iter().flatten().fold(0.0f64, |s, v| s.max(libm::fabs(*v)));

@@ -130,7 +130,7 @@ pub fn trolley_model_with_reference(
 }
 
 /// The linear hoist model of `coef` discretised at `ts`: `(A, B)` on `[e, ė, ∫e]`.
-pub fn hoist_model(coef: &Coefficients, ts: f64) -> (Mat<3>, [f64; 3]) {
+pub(crate) fn hoist_model(coef: &Coefficients, ts: f64) -> (Mat<3>, [f64; 3]) {
     let m_h = coef.mass[2] + coef.load_mass;
     let (b, k) = (coef.damping[2], coef.force_per_volt[2]);
     let mut c = [[0.0; 3]; 3];

@@ -139,7 +139,7 @@ impl ReferenceModel {
     }
 
     /// `reference` after a command's reset: the reset where it is finite, else `reference`.
-    pub fn with_reset(reference: &Reference, reset: Option<Reference>) -> Reference {
+    pub(crate) fn with_reset(reference: &Reference, reset: Option<Reference>) -> Reference {
         match reset {
             Some(r) if r.iter().flatten().all(|v| v.is_finite()) => r,
             _ => *reference,
@@ -163,7 +163,7 @@ impl ReferenceModel {
 
     /// The state after one sample of `command` from `reference`, with its reset applied first and
     /// no swing correction (what the reference source alone asks for).
-    pub fn predict(reference: &Reference, command: &ReferenceCommand, ts: f64) -> Reference {
+    pub(crate) fn predict(reference: &Reference, command: &ReferenceCommand, ts: f64) -> Reference {
         let start = Self::with_reset(reference, command.reset);
         core::array::from_fn(|i| Self::law(start[i], command.accel[i], ts))
     }
@@ -171,7 +171,7 @@ impl ReferenceModel {
 
 /// Where an axis at position `p` \[m\] and velocity `v` \[m/s\] comes to rest when it brakes
 /// at `accel` \[m/s²\] after one more sample `ts` \[s\]: `p + v·ts + v·|v|/(2·accel)`.
-pub fn stopping_point(p: f64, v: f64, accel: f64, ts: f64) -> f64 {
+pub(crate) fn stopping_point(p: f64, v: f64, accel: f64, ts: f64) -> f64 {
     p + v * libm::fabs(v) / (2.0 * accel) + v * ts
 }
 

@@ -30,7 +30,7 @@ use crate::reference::{Progress, Reference, ReferenceCommand, ReferenceOutput, R
 use crate::signals::{visit_each, Signal, Signals, Value};
 
 /// Largest number of impulses of a shaper.
-pub const MAX_IMPULSES: usize = 3;
+pub(crate) const MAX_IMPULSES: usize = 3;
 
 /// The shapers of this module.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -86,7 +86,7 @@ impl Shaper {
         }
     }
     /// Duration as a fraction of the period.
-    pub fn duration_fraction(&self) -> f64 {
+    pub(crate) fn duration_fraction(&self) -> f64 {
         self.fractions[self.len - 1]
     }
     /// The residual-vibration ratio of an undamped mode of frequency `ratio·ω_design` (the

@@ -66,7 +66,7 @@ pub(crate) fn visit_each<const N: usize>(
 }
 
 /// The same signals as `block`, every value replaced by NaN: the block did not run this sample.
-pub fn visit_absent(block: &dyn Signals, f: &mut dyn FnMut(&Signal, Value)) {
+pub(crate) fn visit_absent(block: &dyn Signals, f: &mut dyn FnMut(&Signal, Value)) {
     block.visit(&mut |s, v| {
         let absent = match v {
             Value::Real(_) => Value::Real(f64::NAN),

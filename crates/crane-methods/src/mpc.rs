@@ -18,7 +18,7 @@
 //! unconstrained problem is the LQR). The first `δu_0` is applied and the problem solved again at
 //! the next sample. Clarabel (an interior-point solver for convex cone programs, pure Rust, the
 //! maintained successor of ECOS; OSQP's Rust crate builds C code) solves it; a solve that does not
-//! converge within [`MAX_ITERATIONS`] falls back to the LQR's own gain for that sample, and says so
+//! converge within its iteration budget (30) falls back to the LQR's own gain for that sample, and says so
 //! in `mpc_fallback`.
 //!
 //! The method needs `std` and a heap (the solver's): it is for the simulator and a runtime on a
@@ -36,20 +36,20 @@ use crane_control::{ControlMethod, ControllerError, Description, Measurement, Re
 use crate::qp::solve_qp;
 
 /// Steps of the prediction.
-pub const HORIZON: usize = 20;
+pub(crate) const HORIZON: usize = 20;
 /// Samples per prediction step.
-pub const N_BLOCK: usize = 5;
+pub(crate) const N_BLOCK: usize = 5;
 /// Interior-point iterations a solve may take before the LQR's gain is used instead for the
 /// sample. The budget is an iteration count, not a clock, so that a simulated run reproduces
 /// exactly whatever the machine's load; 30 iterations of this program take about 2 ms here
 /// (`mpc_solve_us` logs the measured time of every step).
-pub const MAX_ITERATIONS: u32 = 30;
+pub(crate) const MAX_ITERATIONS: u32 = 30;
 /// Default swing bound \[deg\], or [`HANGING_MARGIN`] times the angle at which the load hangs
 /// while the plan accelerates, whichever is larger (0.6° on the paper's fast experiment; 1.46°
 /// for moves at `a_max = 0.2 m/s²`).
-pub const SWING_LIMIT_DEG: f64 = 0.6;
+pub(crate) const SWING_LIMIT_DEG: f64 = 0.6;
 /// The default bound's margin over the hanging angle `atan(a/g)`.
-pub const HANGING_MARGIN: f64 = 1.25;
+pub(crate) const HANGING_MARGIN: f64 = 1.25;
 /// Weight of the slack squared (the soft constraints give way when they cannot be met: the swing
 /// already beyond the bound, a gust).
 const SLACK_WEIGHT: f64 = 1e8;

@@ -14,8 +14,8 @@
 //! s.t. |a_k| ≤ A                              (the regulator's accel_limit)
 //! ```
 //!
-//! over the blocks up to [`AFTER`] past the arrival, `w_j = 1` from the arrival on and
-//! [`BEFORE_WEIGHT`] before it (the offset's and the swing's), `D = 0.3 mm` and `Θ = 0.3°` (the
+//! over the blocks up to 1 s past the arrival, `w_j = 1` from the arrival on and
+//! `[0.001, 0.3]` before it (the offset's and the swing's), `D = 0.3 mm` and `Θ = 0.3°` (the
 //! issue's targets), `V = 0.375 mm/s`, `R = 1`,
 //! solved by Clarabel every block; the first block's correction replaces the regulator's law
 //! (the layer is the controller's [`crane_control::CorrectionPlanner`]). Elsewhere the regulator acts alone,
@@ -38,14 +38,14 @@ use crate::qp::solve_qp;
 /// How long before an arrival the layer may plan \[s\].
 pub const WINDOW: f64 = 2.5;
 /// How long past the arrival the plan looks \[s\].
-pub const AFTER: f64 = 1.0;
+pub(crate) const AFTER: f64 = 1.0;
 /// Samples per planned block.
 pub const BLOCK: usize = 5;
 /// Weights of the blocks before the arrival, relative to those from it on, of the offset
 /// `(d, ḋ)` and of the swing `(φ, φ̇)`: on the way the trolley may leave the path to drain a
 /// swing, at the arrival it may not (equal weights on the way kept the trolley on its path and
 /// left 60 of 200 sweep runs arriving with more than 0.3°; 0.02 on both, 18).
-pub const BEFORE_WEIGHT: [f64; 2] = [0.001, 0.3];
+pub(crate) const BEFORE_WEIGHT: [f64; 2] = [0.001, 0.3];
 /// `D` of the cost: the issue's 0.3 mm \[m\].
 const OFFSET_SCALE: f64 = 3e-4;
 /// `V` of the cost \[m/s\]: a trolley that arrives creeping does not stay on its target (with

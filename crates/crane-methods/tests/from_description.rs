@@ -29,7 +29,12 @@ fn zvd_damped_from_its_description_gives_the_recorded_commands() {
         assert!(!stack.finished(), "the stack finished at sample {k}, before the log did");
         let out = stack.step(&Measurement::from_array(meas.map(num)));
         let recorded = cmd.map(num);
-        assert_eq!(out.command.map(f64::to_bits), recorded.map(f64::to_bits), "sample {k}: {:?} for {recorded:?}", out.command);
+        assert_eq!(
+            out.command.map(f64::to_bits),
+            recorded.map(f64::to_bits),
+            "sample {k}: {:?} for {recorded:?}",
+            out.command
+        );
         n += 1;
     }
     assert_eq!(n, 5400, "the fast experiment is 54 s");
@@ -69,7 +74,13 @@ fn every_method_builds_from_a_description_and_drives_a_crane_that_follows_it() {
             (m.theta_x, m.theta_y) = (swing[0][0], swing[1][0]);
         }
         if spec.name != "zero" {
-            assert!(m.x > x + 0.1 && m.y > y + 0.1, "{}: the reference did not move ({}, {})", spec.name, m.x, m.y);
+            assert!(
+                m.x > x + 0.1 && m.y > y + 0.1,
+                "{}: the reference did not move ({}, {})",
+                spec.name,
+                m.x,
+                m.y
+            );
         }
     }
 }

@@ -140,7 +140,7 @@ fn velocity_acceleration(l: f64, v: &[f64; 5], t: &Trig) -> [f64; 3] {
 }
 
 /// The mass matrix `diag(Mx, My, Ml, 0, 0) + m·JᵀJ` of eqs. (1)–(5).
-pub fn mass_matrix(c: &Coefficients, q: &[f64; 5]) -> [[f64; 5]; 5] {
+pub(crate) fn mass_matrix(c: &Coefficients, q: &[f64; 5]) -> [[f64; 5]; 5] {
     let t = Trig::of(q);
     mass_matrix_with(c, q[L], &t)
 }
@@ -191,12 +191,6 @@ pub struct Forces {
     pub wind: [f64; 3],
 }
 
-/// Generalised force vector: right-hand side of `M(q)·q̈ = f(q, q̇, u)`.
-pub fn generalized_forces(c: &Coefficients, s: &State, u: &Forces, damping: bool) -> [f64; 5] {
-    let t = Trig::of(&s.q);
-    generalized_forces_with(c, s, u, damping, &t, &jacobian(s.q[L], &t))
-}
-
 fn generalized_forces_with(
     c: &Coefficients,
     s: &State,
@@ -216,7 +210,11 @@ fn generalized_forces_with(
 /// Solves `M·a = f` for a symmetric positive definite 5×5 `M` with the coordinates in `locked`
 /// held still (`a_j = 0`); returns `a` and, for each locked coordinate, the extra force the lock
 /// supplies (`M_j·a − f_j`) \[N\]. Cholesky factorisation; `None` when `M` is not positive definite.
-pub fn solve_locked(m: &[[f64; 5]; 5], f: &[f64; 5], locked: [bool; 5]) -> Option<([f64; 5], [f64; 5])> {
+pub(crate) fn solve_locked(
+    m: &[[f64; 5]; 5],
+    f: &[f64; 5],
+    locked: [bool; 5],
+) -> Option<([f64; 5], [f64; 5])> {
     let mut a = *m;
     let mut b = *f;
     for j in 0..5 {

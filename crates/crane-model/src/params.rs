@@ -65,17 +65,8 @@ impl fmt::Display for Num {
     }
 }
 
-/// Checks `value > 0` and finite.
-pub fn require_positive(key: &'static str, value: f64) -> Result<(), ParamError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError { key, value, allowed: "finite and > 0" })
-    }
-}
-
 /// Checks `value >= 0` and finite.
-pub fn require_non_negative(key: &'static str, value: f64) -> Result<(), ParamError> {
+pub(crate) fn require_non_negative(key: &'static str, value: f64) -> Result<(), ParamError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {

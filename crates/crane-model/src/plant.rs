@@ -174,13 +174,6 @@ pub struct StepReport {
     pub end_stop: [Option<(bool, f64)>; 3],
 }
 
-impl StepReport {
-    /// True when any axis hit an end stop.
-    pub fn any_end_stop(&self) -> bool {
-        self.end_stop.iter().any(Option::is_some)
-    }
-}
-
 /// The simulated nonlinear crane. Immutable once built; its state is a [`PlantState`].
 #[derive(Clone, Copy, Debug)]
 pub struct Plant {

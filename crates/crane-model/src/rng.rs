@@ -13,12 +13,12 @@ pub const fn splitmix64(x: u64) -> u64 {
 }
 
 /// Maps 64 random bits to a uniform number in `(0, 1]`.
-pub fn unit_open(bits: u64) -> f64 {
+pub(crate) fn unit_open(bits: u64) -> f64 {
     ((bits >> 11) as f64 + 1.0) * (1.0 / (1u64 << 53) as f64)
 }
 
 /// A standard normal sample from two 64-bit words (Box–Muller).
-pub fn normal_from(b1: u64, b2: u64) -> f64 {
+pub(crate) fn normal_from(b1: u64, b2: u64) -> f64 {
     let u1 = unit_open(b1);
     let u2 = unit_open(b2);
     libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(core::f64::consts::TAU * u2)

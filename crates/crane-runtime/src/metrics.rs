@@ -156,7 +156,7 @@ pub struct Metrics {
 
 /// Per-sample figures of a run, accumulated as the records stream by.
 #[derive(Clone, Debug)]
-pub struct SampleStats {
+pub(crate) struct SampleStats {
     command_limit: [f64; 3],
     samples: usize,
     last_t: f64,
@@ -187,7 +187,7 @@ pub struct SampleStats {
 }
 
 /// The swing amplitude a move must settle under after its arrival \[deg\].
-pub const SETTLED_SWING_DEG: f64 = 0.3;
+pub(crate) const SETTLED_SWING_DEG: f64 = 0.3;
 
 impl SampleStats {
     /// Statistics that count `|u| ≥ command_limit` as saturated.
@@ -303,7 +303,7 @@ impl Observer for SampleStats {
 }
 
 /// What the metrics of a run are made from.
-pub struct Parts<'a> {
+pub(crate) struct Parts<'a> {
     /// Experiment name.
     pub experiment: &'a str,
     /// Method name.
@@ -324,7 +324,7 @@ pub struct Parts<'a> {
 
 impl Metrics {
     /// The metrics of a run from its observers.
-    pub fn from_parts(p: &Parts) -> Metrics {
+    pub(crate) fn from_parts(p: &Parts) -> Metrics {
         let s = p.stats;
         let mut m = Metrics {
             experiment: p.experiment.into(),

@@ -14,7 +14,7 @@ use crate::observe::{
 use crate::stepper::Stepper;
 
 /// How long a run goes on after a controlled stop, to show the load held \[s\].
-pub const HOLD_AFTER_STOP: f64 = 3.0;
+pub(crate) const HOLD_AFTER_STOP: f64 = 3.0;
 
 /// What a run is and how long it lasts.
 #[derive(Clone, Debug, PartialEq)]
@@ -36,7 +36,7 @@ pub struct Session {
     /// Samples at most.
     pub samples: usize,
     /// Whether the run ends once the control stack is finished (its plan done, or a stop
-    /// complete and held for [`HOLD_AFTER_STOP`]) rather than after all its samples.
+    /// complete and held for 3 s, to show the load held) rather than after all its samples.
     pub until_finished: bool,
     /// Whether the log is kept (a sweep needs only the metrics).
     pub keep_log: bool,

@@ -63,7 +63,8 @@ impl Observer for Seen {
 fn the_loop_replays_a_recorded_run_through_another_io_and_clock() {
     // The paper's lab rig and its fast experiment, described in code (experiments/fast.toml).
     let desc = Description::default();
-    let plan = Plan::round_trip(Preset::Fast, 3, 4.0, desc.limits, &desc.usable_workspace(), desc.ts).unwrap();
+    let plan =
+        Plan::round_trip(Preset::Fast, 3, 4.0, desc.limits, &desc.usable_workspace(), desc.ts).unwrap();
     let spec = crane_methods::find("zvd-damped").unwrap();
     let mut stack = crane_methods::supervised(spec, &desc, &plan, desc.supervisor()).unwrap();
     let mut io = Replay::read(&fixture()).unwrap();
@@ -84,11 +85,20 @@ fn the_loop_replays_a_recorded_run_through_another_io_and_clock() {
     let end = session.drive(stack.as_mut(), &mut io, &mut Late { ts: desc.ts }, &mut [&mut seen]).unwrap();
 
     // The plan ended on the log's last sample, and every command is the recorded one, to the bit.
-    assert_eq!(io.written().len(), samples, "the stack finished after {} of {samples} samples", io.written().len());
+    assert_eq!(
+        io.written().len(),
+        samples,
+        "the stack finished after {} of {samples} samples",
+        io.written().len()
+    );
     assert!((end.t - samples as f64 * desc.ts).abs() < 1e-9, "{}", end.t);
     assert!(end.truth.is_none(), "a replay does not know the true state");
     for (k, (now, then)) in io.written().iter().zip(recorded_commands()).enumerate() {
-        assert_eq!(now.map(f64::to_bits), then.map(f64::to_bits), "sample {k}: {now:?} now, {then:?} recorded");
+        assert_eq!(
+            now.map(f64::to_bits),
+            then.map(f64::to_bits),
+            "sample {k}: {now:?} now, {then:?} recorded"
+        );
     }
     // Each record carries what the clock said of its sample, and the drives' units.
     let want: Vec<f64> = (0..samples as u64).map(|k| (k % 7) as f64 * 1e-4).collect();
@@ -98,8 +108,9 @@ fn the_loop_replays_a_recorded_run_through_another_io_and_clock() {
 
 #[test]
 fn a_replay_that_runs_out_or_skips_a_sample_says_so() {
-    let mut io = Replay::parse(b"t,x,y,l,theta_x,theta_y\n0,0.05,0.05,0.2,0,0\n0.01,0.05,0.05,0.2,0,0\n", "two.csv")
-        .unwrap();
+    let mut io =
+        Replay::parse(b"t,x,y,l,theta_x,theta_y\n0,0.05,0.05,0.2,0,0\n0.01,0.05,0.05,0.2,0,0\n", "two.csv")
+            .unwrap();
     use crane_runtime::CraneIo;
     assert!(io.read(0.0).is_ok());
     let e = io.read(0.02).unwrap_err();

@@ -173,7 +173,7 @@ fn loop_radius(m: &AxisModel, g: AxisGains, gamma: f64) -> f64 {
 
 /// `[γ_lo, γ_hi]`: the factors on the drive gain at which the loop loses stability (bisection on
 /// the loop's spectral radius between 1e-3 and 1e3; the ends when it holds there).
-pub fn gain_margin(m: &AxisModel, g: AxisGains) -> [f64; 2] {
+pub(crate) fn gain_margin(m: &AxisModel, g: AxisGains) -> [f64; 2] {
     let stable = |gamma: f64| loop_radius(m, g, gamma) < 1.0;
     let edge = |mut inside: f64, mut outside: f64| {
         if stable(outside) {

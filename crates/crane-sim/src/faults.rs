@@ -88,7 +88,7 @@ pub struct Faults {
 
 impl Faults {
     /// Validates a `[faults]` section; errors are `(key, message)`.
-    pub fn from_section(s: &FaultsSection, ts: f64) -> Result<Self, (String, String)> {
+    pub(crate) fn from_section(s: &FaultsSection, ts: f64) -> Result<Self, (String, String)> {
         let mut out = Faults::default();
         for (i, f) in s.sensor.iter().enumerate() {
             let key = |k: &str| format!("faults.sensor[{i}].{k}");

@@ -30,7 +30,7 @@ pub struct Finding {
 
 /// The largest command `[u_x, u_y, u_l]` the plan needs on `params` along its path, and the time
 /// it needs it [unit of command, s].
-pub fn peak_command(params: &CraneParams, plan: &Plan) -> [(f64, f64); 3] {
+pub(crate) fn peak_command(params: &CraneParams, plan: &Plan) -> [(f64, f64); 3] {
     let ts = plan.ts();
     let n = (plan.nominal_duration() / ts).ceil() as usize;
     let mut peak = [(0.0f64, 0.0f64); 3];

@@ -14,7 +14,7 @@ use crate::sim_crane::SimulatedCrane;
 const OVERRUN: f64 = 600.0;
 
 /// The control stack of an experiment and the number of samples at most.
-pub fn control_of(exp: &Experiment) -> Result<(BoxedControl, usize), RunError> {
+pub(crate) fn control_of(exp: &Experiment) -> Result<(BoxedControl, usize), RunError> {
     let ts = exp.ts();
     let (control, n): (BoxedControl, usize) = match &exp.drive {
         Drive::OpenLoop(schedule) => {
@@ -36,7 +36,7 @@ pub fn control_of(exp: &Experiment) -> Result<(BoxedControl, usize), RunError> {
 }
 
 /// The session of an experiment: its names, timing, drives, moves and length.
-pub fn session_of(exp: &Experiment, samples: usize, keep_log: bool) -> Session {
+pub(crate) fn session_of(exp: &Experiment, samples: usize, keep_log: bool) -> Session {
     let moves = match &exp.drive {
         Drive::ClosedLoop(plan) => plan
             .moves()

@@ -67,7 +67,7 @@ use crate::swing;
 pub use integral::IntegralAction;
 pub use mass::{MassEstimate, MassState};
 pub use regulator::{CorrectionPlanner, OwnLaw, RegulatorState, SwingRegulator};
-pub use rest_damping::{RestDamping, DECEL_DEVIATION};
+pub use rest_damping::RestDamping;
 pub use telemetry::Telemetry;
 pub(crate) use tracking::sanitize;
 
@@ -443,15 +443,6 @@ impl<P: CorrectionPlanner> Controller<P> {
     /// The planner of the regulator's correction.
     pub fn planner(&self) -> &P {
         &self.planner
-    }
-
-    /// What [`SwingRegulator`] feeds back on each trolley axis before its deadband,
-    /// `[d, ḋ, φ, φ̇]` [m, m/s, rad, rad/s], for the next step; zero without a regulator.
-    pub fn regulator_state(&self) -> [[f64; 4]; 2] {
-        if self.config.regulator.is_none() {
-            return [[0.0; 4]; 2];
-        }
-        self.state.regulator.offsets(&self.state.reference.state(), &self.state.path.state())
     }
 
     /// The reference model's state `x_rm[k]`, `[[x, v_x], [y, v_y], [l, v_l]]`.

@@ -27,7 +27,7 @@ pub struct RestDamping {
     /// Largest correction acceleration \[m/s²\] (the planner's `a_max`).
     pub accel_limit: f64,
     /// Damp in the decelerating zone too, the reference pulled back to the source's path at
-    /// `restore` and never more than [`DECEL_DEVIATION`] off it (section 5's re-plan still brings
+    /// `restore` and never more than 5 mm off it (section 5's re-plan still brings
     /// that path exactly to the target); default off.
     pub decelerating: bool,
     /// Swing amplitude `√(θ̂² + (θ̇̂/ω)²)` below which an angle is left alone \[rad\]; default
@@ -42,7 +42,7 @@ pub struct RestDamping {
 }
 
 /// How far damping in the decelerating zone may take the reference off the source's path \[m\].
-pub const DECEL_DEVIATION: f64 = 0.005;
+pub(crate) const DECEL_DEVIATION: f64 = 0.005;
 
 impl Default for RestDamping {
     fn default() -> Self {

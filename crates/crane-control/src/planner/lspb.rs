@@ -63,7 +63,7 @@ impl Lspb {
         }
     }
     /// Mean acceleration over the sample `[t, t + ts]` [m/s²].
-    pub fn sample_accel(&self, t: f64, ts: f64) -> f64 {
+    pub(crate) fn sample_accel(&self, t: f64, ts: f64) -> f64 {
         (self.velocity(t + ts) - self.velocity(t)) / ts
     }
 }

@@ -85,7 +85,7 @@ pub struct Planner {
 }
 
 /// Distance from the ends of the plan's workspace at which the edge guard acts \[m\].
-pub const EDGE_GUARD: f64 = 0.005;
+pub(crate) const EDGE_GUARD: f64 = 0.005;
 /// Natural frequency of the edge guard's pull back to the plan \[rad/s\].
 const GUARD_OMEGA: f64 = 2.0;
 

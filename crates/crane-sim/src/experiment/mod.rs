@@ -59,11 +59,11 @@ pub(crate) use keys::toml_error;
 /// The default sampling time, `Ts` \[s\] (section 6.1).
 pub const TS: f64 = 0.01;
 /// Longest simulated duration \[s\].
-pub const MAX_DURATION: f64 = 36_000.0;
+pub(crate) const MAX_DURATION: f64 = 36_000.0;
 /// Largest experiment file read \[bytes\] (1 MiB).
 pub const MAX_FILE_BYTES: u64 = 1 << 20;
 /// Most samples a run may ask for: its log is kept in memory (about 1.7 kB a sample).
-pub const MAX_SAMPLES: f64 = 1e6;
+pub(crate) const MAX_SAMPLES: f64 = 1e6;
 
 /// An experiment file, section by section.
 #[derive(Debug, Default, Deserialize)]
