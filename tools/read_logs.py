@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Reads every log.csv, events.csv and runs.csv under a directory with pandas, as a user would,
 and checks that each reads as its header says: no column shifted into the index, no unnamed
-column, the columns of log.csv those of its log.json schema, units given, time k*Ts from 0, the
-true position at t = 0 read within one count by the encoder.
+column, the columns of log.csv (runs.csv) those of its log.json (runs.json) schema with the types
+it gives, units given, time k*Ts from 0, the true position at t = 0 read within one count by the
+encoder, and a sweep's summary.json giving the statistics of runs.csv's figures by their names.
 
     python3 tools/read_logs.py out
 
@@ -19,23 +20,33 @@ def fail(path, msg):
     sys.exit(f"{path}: {msg}")
 
 
-def check_log(path):
+def check_table(path, sidecar):
+    """A CSV table and its schema beside it: the same columns, rows and types."""
     df = pd.read_csv(path)
     if not isinstance(df.index, pd.RangeIndex):
         fail(path, "pandas made columns the index: rows have more fields than the header")
     if any(str(c).startswith("Unnamed") for c in df.columns):
         fail(path, f"unnamed columns {list(df.columns)}")
-    schema = json.loads(path.with_name("log.json").read_text())
+    schema = json.loads(path.with_name(sidecar).read_text())
+    if schema["path"] != path.name:
+        fail(path, f"{sidecar} describes {schema['path']}")
     names = [f["name"] for f in schema["schema"]["fields"]]
     if list(df.columns) != names:
-        fail(path, "columns differ from log.json")
+        fail(path, f"columns differ from {sidecar}")
     if schema["rows"] != len(df):
-        fail(path, f"log.json says {schema['rows']} rows, pandas read {len(df)}")
+        fail(path, f"{sidecar} says {schema['rows']} rows, pandas read {len(df)}")
     for f in schema["schema"]["fields"]:
         if "unit" not in f or not f.get("description"):
             fail(path, f"field {f['name']} has no unit or description")
-        if f["type"] == "number" and not pd.api.types.is_float_dtype(df[f["name"]]):
+        if f["type"] == "number" and len(df) and not pd.api.types.is_float_dtype(df[f["name"]]):
             fail(path, f"column {f['name']} is {df[f['name']].dtype}, the schema says number")
+        if f["type"] == "integer" and len(df) and not pd.api.types.is_integer_dtype(df[f["name"]]):
+            fail(path, f"column {f['name']} is {df[f['name']].dtype}, the schema says integer")
+    return df, schema
+
+
+def check_log(path):
+    df, schema = check_table(path, "log.json")
     dt = df.t.diff().dropna()
     if df.t.iloc[0] != 0 or (dt - dt.iloc[0]).abs().max() > 1e-9:
         fail(path, "t is not k*Ts from 0")
@@ -86,10 +97,23 @@ def main(root):
             fail(p, f"not an identified [crane] section: {c}")
         print(f"ok {p}: load_mass {c['load_mass']:.3f} kg, x inertia {c['x']['inertia']:.3e}")
     for p in sorted(root.rglob("runs.csv")):
-        runs = pd.read_csv(p)
-        if not isinstance(runs.index, pd.RangeIndex) or any(str(c).startswith("Unnamed") for c in runs.columns):
-            fail(p, "rows and header disagree")
-        print(f"ok {p}: {len(runs)} runs")
+        runs, schema = check_table(p, "runs.json")
+        summary = json.loads(p.with_name("summary.json").read_text())
+        if summary["runs_done"] != len(runs):
+            fail(p, f"summary.json says {summary['runs_done']} runs, runs.csv has {len(runs)}")
+        figures = [f["name"] for f in schema["schema"]["fields"] if f["type"] == "number" and f["name"] in summary]
+        for name in figures:
+            stats = summary[name]
+            values = runs[name].dropna()
+            if stats is None:
+                if len(values):
+                    fail(p, f"summary.json has no statistics of {name}, runs.csv has {len(values)} values")
+                continue
+            if abs(stats["worst"] - values.max()) > 1e-12 * max(1.0, abs(values.max())):
+                fail(p, f"summary.json's worst {name} is {stats['worst']}, runs.csv's largest {values.max()}")
+        if len(figures) < 7:
+            fail(p, f"summary.json gives the statistics of {figures} only")
+        print(f"ok {p}: {len(runs)} runs, summary of {len(figures)} figures")
 
 
 if __name__ == "__main__":

@@ -19,9 +19,9 @@ fuzz_target!(|data: &[u8]| {
         let f = |i: usize| f64::from_le_bytes(chunk[i * 8..i * 8 + 8].try_into().unwrap());
         let m = Measurement { x: f(0), y: f(1), l: f(2), theta_x: f(3), theta_y: f(4), stale: chunk[40] & 31 };
         let out = sup.step(&m);
-        assert!(out.volts.iter().all(|v| v.is_finite() && v.abs() <= 24.0));
+        assert!(out.command.iter().all(|v| v.is_finite() && v.abs() <= 24.0));
         let cmd = crane_control::ReferenceCommand { accel: [f(1), f(2), f(0)], swing_control: [true; 2], ..Default::default() };
         let out = raw.step(&m, &cmd);
-        assert!(out.volts.iter().all(|v| v.is_finite() && v.abs() <= 24.0));
+        assert!(out.command.iter().all(|v| v.is_finite() && v.abs() <= 24.0));
     }
 });

@@ -9,7 +9,7 @@ fuzz_target!(|data: &[u8]| {
         if let Ok(exp) = crane_sim::parse(text, "fuzz.toml", "fuzz") {
             // Validation passed: the controller must build from it.
             if let crane_sim::Drive::ClosedLoop(plan) = &exp.drive {
-                crane_control::Controller::new(exp.controller, plan.start()).expect("validated");
+                crane_control::Controller::new(exp.controller(), plan.start()).expect("validated");
             }
         }
     }

@@ -271,12 +271,38 @@ pub fn run_figures(
     )?;
     out.push(p);
     let p = dir.join("fig09_voltages.png");
+    commands_figure(&p, name, &s, limits, units)?;
+    out.push(p);
+    let p = dir.join("fig10_swing_observer.png");
+    observer_figure(&p, name, r)?;
+    out.push(p);
+    let p = dir.join("fig11_swing.png");
+    figure(&p, &format!("{name}: load swing (Fig. 11)"), 1, 1, &[swing_panel("swing angles", &s)])?;
+    out.push(p);
+    let p = dir.join("fig12_reference.png");
+    reference_figure(&p, name, r)?;
+    out.push(p);
+    let p = dir.join("fig13_tracking_error.png");
+    figure(
+        &p,
+        &format!("{name}: trajectory tracking error (Fig. 13)"),
+        1,
+        1,
+        &[error_panel("x_ref − x", &s)],
+    )?;
+    out.push(p);
+    Ok(out)
+}
+
+/// Fig. 9: the drives' commands, in their unit where they share one and a limit, else as a share
+/// of each one's limit.
+fn commands_figure(p: &Path, name: &str, s: &View, limits: [f64; 3], units: [&str; 3]) -> Result<(), String> {
     let [ux, uy, ul] = limits;
     if units.iter().all(|u| *u == units[0]) && ux == uy && uy == ul {
         let (limit, unit) = (ux, units[0]);
         let label = format!("u [{unit}]");
         figure(
-            &p,
+            p,
             &format!("{name}: control inputs (Fig. 9)"),
             1,
             1,
@@ -285,7 +311,7 @@ pub fn run_figures(
                 ..panel(
                     format!("drive commands, limits ±{limit} {unit}"),
                     &label,
-                    vec![col("u_x", &s, "u_x"), col("u_y", &s, "u_y"), col("u_l", &s, "u_l")],
+                    vec![col("u_x", s, "u_x"), col("u_y", s, "u_y"), col("u_l", s, "u_l")],
                 )
             }],
         )?;
@@ -293,7 +319,7 @@ pub fn run_figures(
         // Drives of different kinds or limits share one panel as a share of each one's limit.
         let share = |lim: f64| move |x: &[f64]| 100.0 * x[0] / lim;
         figure(
-            &p,
+            p,
             &format!("{name}: control inputs (Fig. 9)"),
             1,
             1,
@@ -306,22 +332,25 @@ pub fn run_figures(
                     ),
                     "u [% of limit]",
                     vec![
-                        curve("u_x", &s, &["u_x"], share(ux)),
-                        curve("u_y", &s, &["u_y"], share(uy)),
-                        curve("u_l", &s, &["u_l"], share(ul)),
+                        curve("u_x", s, &["u_x"], share(ux)),
+                        curve("u_y", s, &["u_y"], share(uy)),
+                        curve("u_l", s, &["u_l"], share(ul)),
                     ],
                 )
             }],
         )?;
     }
-    out.push(p);
+    Ok(())
+}
+
+/// Fig. 10: the swing observer's error and rates over the first move.
+fn observer_figure(p: &Path, name: &str, r: &RunResult) -> Result<(), String> {
     let (t0, t1) = move_window(r, 0);
     let w = View::window(&r.log, t0, t1);
-    let p = dir.join("fig10_swing_observer.png");
     let deg = |x: &[f64]| x[0].to_degrees();
     let err_deg = |x: &[f64]| (x[0] - x[1]).to_degrees();
     figure(
-        &p,
+        p,
         &format!("{name}: swing observer, first move (Fig. 10)"),
         2,
         1,
@@ -345,14 +374,15 @@ pub fn run_figures(
             ),
         ],
     )?;
-    out.push(p);
-    let p = dir.join("fig11_swing.png");
-    figure(&p, &format!("{name}: load swing (Fig. 11)"), 1, 1, &[swing_panel("swing angles", &s)])?;
-    out.push(p);
+    Ok(())
+}
+
+/// Fig. 12: the original and the modified reference of x and y over the fifth move (the first
+/// of a shorter plan).
+fn reference_figure(p: &Path, name: &str, r: &RunResult) -> Result<(), String> {
     let idx = if r.moves.len() >= 5 { 4 } else { 0 };
     let (t0, t1) = move_window(r, idx);
     let w = View::window(&r.log, t0, t1);
-    let p = dir.join("fig12_reference.png");
     let mut panels = Vec::new();
     for axis in ["x", "y"] {
         let (nom, rf) = (format!("{axis}_nom"), format!("{axis}_ref"));
@@ -375,23 +405,13 @@ pub fn run_figures(
         ));
     }
     figure(
-        &p,
+        p,
         &format!("{name}: original and modified reference, move {} (Fig. 12)", idx + 1),
         2,
         3,
         &panels,
     )?;
-    out.push(p);
-    let p = dir.join("fig13_tracking_error.png");
-    figure(
-        &p,
-        &format!("{name}: trajectory tracking error (Fig. 13)"),
-        1,
-        1,
-        &[error_panel("x_ref − x", &s)],
-    )?;
-    out.push(p);
-    Ok(out)
+    Ok(())
 }
 
 fn swing_panel<'a>(title: &str, s: &View) -> Panel<'a> {

@@ -21,8 +21,11 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
     let lab = crane_model::CraneParams::default();
     let crane =
         if exp.plant.params == lab { "simulated crane Table 1" } else { "the file's simulated crane" };
-    let gains =
-        if exp.description.gains == crane_control::controller::TABLE_3 { "Table 3" } else { "the file's" };
+    let gains = if exp.description.gains.axes == crane_control::controller::TABLE_3 {
+        "Table 3"
+    } else {
+        "the file's"
+    };
     let _ = writeln!(s, "{}: {} moves, {crane}, controller gains {gains}", exp.name, m[0].moves);
     let head: Vec<String> = m.iter().map(|m| m.method.clone()).collect();
     row(&mut s, "", &head, "paper, experiment (notes §8)");
@@ -65,64 +68,7 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
             .collect::<Vec<_>>(),
         "",
     );
-    for (label, get) in [
-        ("final error x [mm]", (|m: &Metrics| m.final_error_mm.x) as fn(&Metrics) -> f64),
-        ("final error y [mm]", |m| m.final_error_mm.y),
-        ("final error l [mm]", |m| m.final_error_mm.l),
-        ("settled error x [mm]", |m| m.settled_error_mm.x),
-        ("settled error y [mm]", |m| m.settled_error_mm.y),
-        ("load error at arrival x [mm]", |m| m.final_load_error_mm.x),
-        ("load error at arrival y [mm]", |m| m.final_load_error_mm.y),
-        ("load error settled x [mm]", |m| m.settled_load_error_mm.x),
-        ("load error settled y [mm]", |m| m.settled_load_error_mm.y),
-        ("max tracking error x [mm]", |m| m.max_tracking_error_mm.x),
-        ("max tracking error y [mm]", |m| m.max_tracking_error_mm.y),
-        ("max tracking error l [mm]", |m| m.max_tracking_error_mm.l),
-        ("rms tracking error x [mm]", |m| m.rms_tracking_error_mm.x),
-        ("max |u_x| [V]", |m| m.max_voltage_v.x),
-        ("max |u_y| [V]", |m| m.max_voltage_v.y),
-        ("max |u_l| [V]", |m| m.max_voltage_v.l),
-        ("effort x, int u^2 dt [V^2 s]", |m| m.effort_v2s.x),
-        ("effort y, int u^2 dt [V^2 s]", |m| m.effort_v2s.y),
-    ] {
-        let paper = match label {
-            "final error x [mm]" | "final error y [mm]" => "< 1 with feedforward (II, III)",
-            "max |u_x| [V]" => "within ±24",
-            _ => "",
-        };
-        row(&mut s, label, &m.iter().map(|m| f(get(m), 3)).collect::<Vec<_>>(), paper);
-    }
-    if m.iter().any(|m| m.solve_time_us.is_some()) {
-        row(
-            &mut s,
-            "solve time median / max [ms]",
-            &m.iter()
-                .map(|m| {
-                    m.solve_time_us
-                        .map_or("-".into(), |t| format!("{}/{}", f(t.median / 1e3, 1), f(t.max / 1e3, 1)))
-                })
-                .collect::<Vec<_>>(),
-            "wall clock, this machine",
-        );
-    }
-    row(
-        &mut s,
-        "moves ending within 1 mm (x, y)",
-        &m.iter().map(|m| format!("{}/{}", m.moves_within_1mm, m.moves)).collect::<Vec<_>>(),
-        "",
-    );
-    row(
-        &mut s,
-        "re-plans (extended)",
-        &m.iter().map(|m| format!("{} ({})", m.replans.count, m.replans.extended)).collect::<Vec<_>>(),
-        "",
-    );
-    row(
-        &mut s,
-        "re-plan cycles, most",
-        &m.iter().map(|m| m.replans.max_cycles.to_string()).collect::<Vec<_>>(),
-        "at most 15",
-    );
+    figure_rows(&mut s, m);
     let _ = writeln!(
         s,
         "(Simulation of the identified model: the ordering should match the paper, not the absolute numbers.)"
@@ -198,6 +144,69 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     s
 }
 
+/// The comparison's rows of errors, commands, solve times and re-plans, one column per method.
+fn figure_rows(s: &mut String, m: &[&Metrics]) {
+    let f = |v: f64, d: usize| if v.is_finite() { format!("{v:.d$}") } else { "-".to_string() };
+    for (label, get) in [
+        ("final error x [mm]", (|m: &Metrics| m.final_error_mm.x) as fn(&Metrics) -> f64),
+        ("final error y [mm]", |m| m.final_error_mm.y),
+        ("final error l [mm]", |m| m.final_error_mm.l),
+        ("settled error x [mm]", |m| m.settled_error_mm.x),
+        ("settled error y [mm]", |m| m.settled_error_mm.y),
+        ("load error at arrival x [mm]", |m| m.final_load_error_mm.x),
+        ("load error at arrival y [mm]", |m| m.final_load_error_mm.y),
+        ("load error settled x [mm]", |m| m.settled_load_error_mm.x),
+        ("load error settled y [mm]", |m| m.settled_load_error_mm.y),
+        ("max tracking error x [mm]", |m| m.max_tracking_error_mm.x),
+        ("max tracking error y [mm]", |m| m.max_tracking_error_mm.y),
+        ("max tracking error l [mm]", |m| m.max_tracking_error_mm.l),
+        ("rms tracking error x [mm]", |m| m.rms_tracking_error_mm.x),
+        ("max |u_x| [V]", |m| m.max_voltage_v.x),
+        ("max |u_y| [V]", |m| m.max_voltage_v.y),
+        ("max |u_l| [V]", |m| m.max_voltage_v.l),
+        ("effort x, int u^2 dt [V^2 s]", |m| m.effort_v2s.x),
+        ("effort y, int u^2 dt [V^2 s]", |m| m.effort_v2s.y),
+    ] {
+        let paper = match label {
+            "final error x [mm]" | "final error y [mm]" => "< 1 with feedforward (II, III)",
+            "max |u_x| [V]" => "within ±24",
+            _ => "",
+        };
+        row(s, label, &m.iter().map(|m| f(get(m), 3)).collect::<Vec<_>>(), paper);
+    }
+    if m.iter().any(|m| m.solve_time_us.is_some()) {
+        row(
+            s,
+            "solve time median / max [ms]",
+            &m.iter()
+                .map(|m| {
+                    m.solve_time_us
+                        .map_or("-".into(), |t| format!("{}/{}", f(t.median / 1e3, 1), f(t.max / 1e3, 1)))
+                })
+                .collect::<Vec<_>>(),
+            "wall clock, this machine",
+        );
+    }
+    row(
+        s,
+        "moves ending within 1 mm (x, y)",
+        &m.iter().map(|m| format!("{}/{}", m.moves_within_1mm, m.moves)).collect::<Vec<_>>(),
+        "",
+    );
+    row(
+        s,
+        "re-plans (extended)",
+        &m.iter().map(|m| format!("{} ({})", m.replans.count, m.replans.extended)).collect::<Vec<_>>(),
+        "",
+    );
+    row(
+        s,
+        "re-plan cycles, most",
+        &m.iter().map(|m| m.replans.max_cycles.to_string()).collect::<Vec<_>>(),
+        "at most 15",
+    );
+}
+
 /// The design checks and the planned moves.
 pub fn check(exp: &Experiment) -> Result<String, String> {
     let mut s = String::new();
@@ -225,8 +234,8 @@ pub fn check(exp: &Experiment) -> Result<String, String> {
             let _ = writeln!(
                 s,
                 "swing-gain condition (43): k_theta = [{}, {}] >= 1.5*|l'|max = {:.4} m/s: {verdict}",
-                exp.description.swing_gain[0],
-                exp.description.swing_gain[1],
+                exp.description.gains.swing_gain[0],
+                exp.description.gains.swing_gain[1],
                 1.5 * v
             );
             let lim = plan.limits();

@@ -1,11 +1,11 @@
 //! `crane sweep`: many runs in parallel on all cores, a progress bar on stderr, Ctrl-C keeps what
 //! is done.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use crane_runtime::output::{csv, schema, write_atomic, Cell, Table as _};
+use crane_runtime::output::{csv, schema, write_atomic, Cell, Rows, Table as _};
 use crane_sim::experiment::{Experiment, SweepConfig};
-use crane_sim::sweep::{run_one, runs_table, summarize, SweepRow};
+use crane_sim::sweep::{run_one, runs_table, summarize, Summary, SweepRow};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
@@ -26,65 +26,19 @@ pub fn sweep(
         return Err(Failure::BadInput(format!("--runs {runs}: must be in [1, {MAX_RUNS}]")));
     }
     cfg.validate(&exp.drive).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
-    let bar = ProgressBar::new(runs);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} runs  {per_sec}  elapsed {elapsed_precise}  left {eta_precise}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
     let started = std::time::Instant::now();
-    let rows: Vec<SweepRow> = (0..runs)
-        .into_par_iter()
-        .filter_map(|i| {
-            if crate::interrupted() {
-                return None;
-            }
-            let r = run_one(exp, cfg, seed, i);
-            bar.inc(1);
-            Some(r)
-        })
-        .collect();
-    bar.finish_and_clear();
+    let rows = run_all(exp, cfg, runs, seed);
     let elapsed = started.elapsed().as_secs_f64();
     let interrupted = crate::interrupted() && (rows.len() as u64) < runs;
     let scenario = exp.method.name;
     let target = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep-{}", exp.name, scenario)));
     let set = crate::outdir::OutputSet::begin(&target)?;
-    let dir = set.path().to_path_buf();
     let summary = summarize(&rows, runs, seed, scenario);
-
-    let table = runs_table(exp, &rows);
-    let io = |p: &std::path::Path, e: std::io::Error| Failure::Other(format!("{}: {e}", p.display()));
-    for (name, bytes) in
-        [("runs.csv", csv::render(&table)), ("runs.json", schema::render(&table, "runs.csv"))]
-    {
-        let p = dir.join(name);
-        write_atomic(&p, &bytes.map_err(Failure::Other)?).map_err(|e| io(&p, e))?;
-    }
     let mut value = serde_json::to_value(&summary).map_err(|e| Failure::Other(e.to_string()))?;
     value["elapsed_s"] = serde_json::json!(elapsed);
     value["interrupted"] = serde_json::json!(interrupted);
     let text = serde_json::to_string_pretty(&value).map_err(|e| Failure::Other(e.to_string()))?;
-    let p = dir.join("summary.json");
-    write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))?;
-    for (file, name, title) in [
-        ("hist_max_swing.png", "max_swing_deg", "largest swing per run"),
-        ("hist_residual_swing.png", "residual_swing_deg", "residual swing per run (dwells)"),
-        ("hist_final_error.png", "final_error_mm", "final positioning error per run (x, y)"),
-    ] {
-        let unit = table.columns().iter().find(|c| c.name == name).map_or("", |c| c.unit);
-        let v: Vec<f64> = (0..rows.len())
-            .filter(|&i| rows[i].result.is_ok())
-            .filter_map(|i| match table.get(i, name) {
-                Some(Cell::Real(v)) => Some(*v),
-                _ => None,
-            })
-            .collect();
-        let label = format!("{} [{unit}]", name.rsplit_once('_').map_or(name, |(n, _)| n).replace('_', " "));
-        let t = format!("{}: {title}, {} runs, method {scenario}", exp.name, v.len());
-        plots::histogram(&dir.join(file), &t, &label, &v, 40).map_err(Failure::Other)?;
-    }
+    write_outputs(set.path(), exp, &rows, &text)?;
     set.commit()?;
     let dir = target;
     if json {
@@ -98,29 +52,7 @@ pub fn sweep(
             elapsed,
             summary.runs_done as f64 / elapsed.max(1e-9)
         );
-        outln!("{:<28}{:>10}{:>10}{:>10}{:>10}", "", "median", "p95", "p99", "worst");
-        let unit = crane_sim::sweep::command_unit(exp);
-        for (label, name) in [
-            ("max swing [deg]".to_string(), "max_swing_deg"),
-            ("residual swing [deg]".to_string(), "residual_swing_deg"),
-            ("final error x/y [mm]".to_string(), "final_error_mm"),
-            (format!("max command [{unit}]"), "max_voltage_v"),
-            ("arrival swing [deg]".to_string(), "arrival_swing_deg"),
-            ("settled error x/y [mm]".to_string(), "settled_error_mm"),
-            ("longest move [s]".to_string(), "longest_move_s"),
-        ] {
-            let s = summary.figure(name);
-            match s {
-                Some(s) => {
-                    outln!("{label:<28}{:>10.3}{:>10.3}{:>10.3}{:>10.3}", s.median, s.p95, s.p99, s.worst)
-                }
-                None => outln!("{label:<28}{:>10}{:>10}{:>10}{:>10}", "-", "-", "-", "-"),
-            }
-        }
-        outln!(
-            "limits violated: final error > 1 mm in {}, voltage saturation in {}, a fault in {}, incomplete {}, failed runs {}",
-            summary.violations_final_error, summary.violations_saturation, summary.violations_fault, summary.runs_incomplete, summary.runs_failed
-        );
+        print_summary(exp, &summary)?;
         outln!("outputs in {}: runs.csv, runs.json, summary.json, hist_max_swing.png, hist_residual_swing.png, hist_final_error.png", dir.display());
     }
     if summary.runs_done > 0 && summary.runs_failed == summary.runs_done {
@@ -137,5 +69,94 @@ pub fn sweep(
             dir.display()
         )));
     }
+    Ok(())
+}
+
+/// Runs `0..runs` on all cores with a progress bar, until done or interrupted.
+fn run_all(exp: &Experiment, cfg: &SweepConfig, runs: u64, seed: u64) -> Vec<SweepRow> {
+    let bar = ProgressBar::new(runs);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs  {per_sec}  elapsed {elapsed_precise}  left {eta_precise}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let rows: Vec<SweepRow> = (0..runs)
+        .into_par_iter()
+        .filter_map(|i| {
+            if crate::interrupted() {
+                return None;
+            }
+            let r = run_one(exp, cfg, seed, i);
+            bar.inc(1);
+            Some(r)
+        })
+        .collect();
+    bar.finish_and_clear();
+    rows
+}
+
+/// `runs.csv`, its schema `runs.json`, `summary.json` (the text `summary`) and the histograms,
+/// into `dir`.
+fn write_outputs(dir: &Path, exp: &Experiment, rows: &[SweepRow], summary: &str) -> Result<(), Failure> {
+    let table = runs_table(exp, rows);
+    let io = |p: &Path, e: std::io::Error| Failure::Other(format!("{}: {e}", p.display()));
+    for (name, bytes) in [
+        ("runs.csv", csv::render(&table)),
+        ("runs.json", schema::render(&table, "runs.csv")),
+        ("summary.json", Ok(summary.as_bytes().to_vec())),
+    ] {
+        let p = dir.join(name);
+        write_atomic(&p, &bytes.map_err(Failure::Other)?).map_err(|e| io(&p, e))?;
+    }
+    for (file, name, title) in [
+        ("hist_max_swing.png", "max_swing_deg", "largest swing per run"),
+        ("hist_residual_swing.png", "residual_swing_deg", "residual swing per run (dwells)"),
+        ("hist_final_error.png", "final_error_mm", "final positioning error per run (x, y)"),
+    ] {
+        let (label, v) = histogram_values(&table, rows, name);
+        let t = format!("{}: {title}, {} runs, method {}", exp.name, v.len(), exp.method.name);
+        plots::histogram(&dir.join(file), &t, &label, &v, 40).map_err(Failure::Other)?;
+    }
+    Ok(())
+}
+
+/// The axis label (the figure's words and unit) and the values of the runs that ran, of the
+/// runs table's column `name`.
+fn histogram_values(table: &Rows, rows: &[SweepRow], name: &str) -> (String, Vec<f64>) {
+    let unit = table.columns().iter().find(|c| c.name == name).map_or("", |c| c.unit);
+    let v: Vec<f64> = (0..rows.len())
+        .filter(|&i| rows[i].result.is_ok())
+        .filter_map(|i| match table.get(i, name) {
+            Some(Cell::Real(v)) => Some(*v),
+            _ => None,
+        })
+        .collect();
+    let label = format!("{} [{unit}]", name.rsplit_once('_').map_or(name, |(n, _)| n).replace('_', " "));
+    (label, v)
+}
+
+/// The summary's table on standard output.
+fn print_summary(exp: &Experiment, summary: &Summary) -> Result<(), Failure> {
+    outln!("{:<28}{:>10}{:>10}{:>10}{:>10}", "", "median", "p95", "p99", "worst");
+    let unit = crane_sim::sweep::command_unit(exp);
+    for (label, name) in [
+        ("max swing [deg]".to_string(), "max_swing_deg"),
+        ("residual swing [deg]".to_string(), "residual_swing_deg"),
+        ("final error x/y [mm]".to_string(), "final_error_mm"),
+        (format!("max command [{unit}]"), "max_voltage_v"),
+        ("arrival swing [deg]".to_string(), "arrival_swing_deg"),
+        ("settled error x/y [mm]".to_string(), "settled_error_mm"),
+        ("longest move [s]".to_string(), "longest_move_s"),
+    ] {
+        match summary.figure(name) {
+            Some(s) => outln!("{label:<28}{:>10.3}{:>10.3}{:>10.3}{:>10.3}", s.median, s.p95, s.p99, s.worst),
+            None => outln!("{label:<28}{:>10}{:>10}{:>10}{:>10}", "-", "-", "-", "-"),
+        }
+    }
+    outln!(
+        "limits violated: final error > 1 mm in {}, voltage saturation in {}, a fault in {}, incomplete {}, failed runs {}",
+        summary.violations_final_error, summary.violations_saturation, summary.violations_fault, summary.runs_incomplete, summary.runs_failed
+    );
     Ok(())
 }

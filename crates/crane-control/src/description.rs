@@ -51,6 +51,17 @@ impl Default for MethodOptions {
     }
 }
 
+/// The paper's gains (Table 3 by default).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    /// State feedback (22) and observer (23) gains per axis `[x, y, l]`.
+    pub axes: [AxisGains; 3],
+    /// `L_Oθ` of the swing observer (30), the same for both angles.
+    pub swing_observer: [f64; 2],
+    /// `K_θ` of the swing control (39) [m/s per rad/s].
+    pub swing_gain: [f64; 2],
+}
+
 /// Everything a method needs of the crane and the controller; see the module doc.
 ///
 /// The defaults are the paper's lab rig: Table 1 with a 0.8 kg load, Table 3's gains, `Ts =
@@ -63,12 +74,8 @@ pub struct Description {
     pub crane: CraneParams,
     /// `Ts`, the sampling time \[s\].
     pub ts: f64,
-    /// State feedback and observer gains per axis `[x, y, l]`, (22) and (23).
-    pub gains: [AxisGains; 3],
-    /// `L_Oθ` of the swing observer (30).
-    pub swing_observer: [f64; 2],
-    /// `K_θ` of the swing control (39) [m/s per rad/s].
-    pub swing_gain: [f64; 2],
+    /// The paper's gains: feedback, observers, swing control.
+    pub gains: Gains,
     /// Command limit per drive, in the drive's unit (V, N or m/s).
     pub command_limit: [f64; 3],
     /// The planner's velocity and acceleration limits.
@@ -91,9 +98,7 @@ impl Default for Description {
         Description {
             crane,
             ts: c.ts,
-            gains: TABLE_3,
-            swing_observer: c.swing_observer,
-            swing_gain: c.swing_gain,
+            gains: Gains { axes: TABLE_3, swing_observer: c.swing_observer, swing_gain: c.swing_gain },
             command_limit: c.command_limit,
             limits: Limits::default(),
             workspace: Workspace::default(),
@@ -111,9 +116,9 @@ impl Description {
         ControllerConfig {
             ts: self.ts,
             params: self.crane,
-            gains: self.gains,
-            swing_observer: self.swing_observer,
-            swing_gain: self.swing_gain,
+            gains: self.gains.axes,
+            swing_observer: self.gains.swing_observer,
+            swing_gain: self.gains.swing_gain,
             command_limit: self.command_limit,
             ..ControllerConfig::default()
         }

@@ -4,10 +4,7 @@
 //! larger is then pushed by the feedback alone across the difference: it lags its reference, and
 //! at rest, where the reference turns over by fractions of a millimetre to drain a swing, static
 //! friction holds it until the error has grown enough, so it follows in stick-slip and the swing
-//! stays undamped (`crane sweep experiments/sweep.toml --method zvd-mpc`, whose cranes have
-//! 0.5–1.5 times the believed friction: handed each crane's true friction, in a trial not kept,
-//! the controller let 2 runs of 1000 arrive swinging more than 0.3° instead of 10, and 2 end more
-//! than 0.3 mm off instead of 14).
+//! stays undamped (what the sweeps measured of it: `docs/design-notes.md`).
 //!
 //! While an axis slides, the discrete model (19)–(20) with the rectangular position (16a) gives
 //! the friction of every sample from three positions, the applied voltage and the load terms
@@ -23,7 +20,7 @@
 //! friction and must be told apart from it; the speed-up and slow-down of the moves tell them
 //! apart. The regressor is the reference's speed `v_rm`, not the measured `v[k]`: the quantised
 //! `v[k]` is in `F[k]` too, and with it as regressor its noise correlates with the sample's and
-//! biases the fit (on the rig, 0.85 for 1 with the measured speed, 0.995 with the reference's).
+//! biases the fit.
 //! The samples are those in which the axis slid the reference's way faster than
 //! [`FrictionEstimate::min_speed`] throughout; the encoders' quantisation enters them as second
 //! differences, so within a slide it telescopes instead of accumulating. [`AxisFriction::fit`]
@@ -138,9 +135,9 @@ impl AxisFriction {
     ///
     /// With `σ²` the samples' variance about the fit, `(Σφφᵀ/σ² + Λ)·θ = Σφ·F/σ² + Λ·[1, 0]`,
     /// `φ = [F_c, v]`, `Λ = diag(1/scale_sd², 1/(damping_sd·B)²)`: the variance is first taken
-    /// about the prior, then about the fit that gives. On the rig a second's sliding outweighs
-    /// the prior; on a coarse encoder (1 mm on `experiments/gantry.toml`: `σ` of 75 kN against
-    /// 1.2 kN of friction) the estimate stays near Table 1 unless many samples insist.
+    /// about the prior, then about the fit that gives. A fine encoder's samples soon outweigh the
+    /// prior; on a coarse one, whose scatter dwarfs the friction, the estimate stays near the
+    /// believed friction unless many samples insist.
     pub fn fit(&self, cfg: &FrictionEstimate, damping: f64) -> [f64; 2] {
         if self.weight < 3.0 {
             return [1.0, 0.0];

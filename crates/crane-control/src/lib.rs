@@ -51,7 +51,7 @@ pub use controller::{
     CorrectionPlanner, DesignReport, IntegralAction, MassEstimate, Output, RestDamping, SwingRegulator,
     Telemetry,
 };
-pub use description::{Description, MethodOptions};
+pub use description::{Description, Gains, MethodOptions};
 pub use measurement::Measurement;
 pub use method::{Control, ControlMethod, StepOutput};
 pub use reference::{Reference, ReferenceCommand, ReferenceModel, ReferenceSource, Zone};

@@ -191,9 +191,8 @@ pub struct InPosition {
 impl Default for InPosition {
     /// `[0.15 mm, 1 mm/s]` on the reference, 0.25 mm on the measured trolley (four counts of the
     /// rig's 0.058 mm encoder; the final-error target is 0.3 mm), for 0.05 s, at most
-    /// 2 s (the sweep's 4 s dwell keeps at least 1.6 s in which the arrival swing is measured).
-    /// A longer settle delays arrivals that need no wait: 0.2 s, with the speed window over it
-    /// too, held every move of the fast experiment 0.13 s past its path's end.
+    /// 2 s (a 4 s dwell keeps at least 1.6 s in which the arrival swing is measured). A longer
+    /// settle delays arrivals that need no wait.
     fn default() -> Self {
         InPosition { reference: [1.5e-4, 1e-3], measured: 2.5e-4, settle: 0.05, max: 2.0 }
     }
@@ -492,6 +491,85 @@ impl ShapedPlanner {
     }
 }
 
+impl ShapedPlanner {
+    /// The command `a_ref` \[m/s²\] of move `j` at `t` for the reference `r`, whose shaped path
+    /// is at `p0` now: onto the path two samples on, or pulled onto it from off it; the hoist
+    /// unshaped.
+    fn path_accel(&self, j: usize, t: f64, r: &Reference, p0: &Reference) -> [f64; 3] {
+        let ts = self.plan.ts();
+        let mut accel = [0.0; 3];
+        let (p1, _) = self.shaped_from(j, t + ts);
+        let (p2, _) = self.shaped_from(j, t + 2.0 * ts);
+        let limits = self.plan.limits();
+        let bound = [limits.a_max, limits.a_max, limits.a_hoist_max];
+        let w = JOIN_OMEGA;
+        for i in 0..3 {
+            let off = r[i][0] - p0[i][0];
+            let a = if i == 2 {
+                // The hoist is not shaped: the planner's sample-averaged LSPB acceleration.
+                (p1[2][1] - p0[2][1]) / ts
+            } else if libm::fabs(off) <= JOIN_DEADBAND {
+                // On the path: the acceleration that puts x_rm[k+2] on p_s(t_{k+2}) under (24)–(25),
+                // x_rm[k+2] = x_rm[k] + 2·Ts·v_rm[k] + Ts²·a[k] (exact after the first sample).
+                (p2[i][0] - r[i][0] - 2.0 * ts * r[i][1]) / (ts * ts)
+            } else {
+                // Off it (the damping at rest left the reference there): pulled onto it.
+                (p1[i][1] - p0[i][1]) / ts - w * w * off - 2.0 * w * (r[i][1] - p0[i][1])
+            };
+            accel[i] = a.clamp(-bound[i], bound[i]);
+        }
+        accel
+    }
+
+    /// Whether move `j` arrives at `t`: when its path has ended, at once, or where it waits to
+    /// arrive in position ([`InPosition`]), once the crane is; a move the next one overtakes
+    /// (`forced`) arrives there. Sets `out`'s zone while it waits.
+    fn arrival(
+        &mut self,
+        out: &mut ReferenceOutput,
+        j: usize,
+        t: f64,
+        forced: bool,
+        reference: &Reference,
+        measurement: &crate::Measurement,
+    ) {
+        let ts = self.plan.ts();
+        let m = self.plan.moves()[j];
+        let wait = self.hold;
+        let mut slow = false;
+        if let Some(h) = &wait {
+            let [on, still] = Self::in_position(h, &m.to, reference, measurement);
+            self.inside = if on { self.inside.saturating_add(1) } else { 0 };
+            slow = still;
+        }
+        let path_done = self.waited.is_some() || self.arrived_at(j, t + ts);
+        if path_done && self.waited.is_none() && !forced {
+            self.snap = Some([[m.to[0], 0.0], [m.to[1], 0.0], [m.rope_end, 0.0]]);
+        }
+        let ready = match (&wait, self.waited) {
+            _ if forced => true,
+            _ if !path_done => false,
+            (None, _) => true,
+            (Some(h), waited) => {
+                let waited = waited.unwrap_or(0) as f64 * ts;
+                slow && self.inside > 0 && self.inside as f64 * ts >= h.settle - 1e-9
+                    || waited >= h.max - 1e-9
+            }
+        };
+        if ready {
+            out.progress.arrived = true;
+            self.arrived = true;
+            self.inside = 0;
+            self.waited = None;
+        } else if path_done {
+            if self.waited.is_some() {
+                out.command.zone = Zone::Settling;
+            }
+            self.waited = Some(self.waited.map_or(1, |w| w + 1));
+        }
+    }
+}
+
 impl ReferenceSource for ShapedPlanner {
     fn next(&mut self, reference: &Reference, measurement: &crate::Measurement) -> ReferenceOutput {
         let ts = self.plan.ts();
@@ -536,26 +614,7 @@ impl ReferenceSource for ShapedPlanner {
             self.finished = j + 1 == moves.len() && t + ts >= self.plan.nominal_duration() - 1e-9;
             return out;
         }
-        let (p1, _) = self.shaped_from(j, t + ts);
-        let (p2, _) = self.shaped_from(j, t + 2.0 * ts);
-        let limits = self.plan.limits();
-        let bound = [limits.a_max, limits.a_max, limits.a_hoist_max];
-        let w = JOIN_OMEGA;
-        for i in 0..3 {
-            let off = r[i][0] - p0[i][0];
-            let a = if i == 2 {
-                // The hoist is not shaped: the planner's sample-averaged LSPB acceleration.
-                (p1[2][1] - p0[2][1]) / ts
-            } else if libm::fabs(off) <= JOIN_DEADBAND {
-                // On the path: the acceleration that puts x_rm[k+2] on p_s(t_{k+2}) under (24)–(25),
-                // x_rm[k+2] = x_rm[k] + 2·Ts·v_rm[k] + Ts²·a[k] (exact after the first sample).
-                (p2[i][0] - r[i][0] - 2.0 * ts * r[i][1]) / (ts * ts)
-            } else {
-                // Off it (the damping at rest left the reference there): pulled onto it.
-                (p1[i][1] - p0[i][1]) / ts - w * w * off - 2.0 * w * (r[i][1] - p0[i][1])
-            };
-            out.command.accel[i] = a.clamp(-bound[i], bound[i]);
-        }
+        out.command.accel = self.path_accel(j, t, &r, &p0);
         if let Some(own) = self.own.as_mut() {
             *own = crate::reference::ReferenceModel::predict(own, &out.command, ts);
         }
@@ -571,38 +630,7 @@ impl ReferenceSource for ShapedPlanner {
         } else {
             Zone::Decelerating
         };
-        let wait = self.hold;
-        let mut slow = false;
-        if let Some(h) = &wait {
-            let [on, still] = Self::in_position(h, &m.to, reference, measurement);
-            self.inside = if on { self.inside.saturating_add(1) } else { 0 };
-            slow = still;
-        }
-        let path_done = self.waited.is_some() || self.arrived_at(j, t + ts);
-        if path_done && self.waited.is_none() && !forced {
-            self.snap = Some([[m.to[0], 0.0], [m.to[1], 0.0], [m.rope_end, 0.0]]);
-        }
-        let ready = match (&wait, self.waited) {
-            _ if forced => true,
-            _ if !path_done => false,
-            (None, _) => true,
-            (Some(h), waited) => {
-                let waited = waited.unwrap_or(0) as f64 * ts;
-                slow && self.inside > 0 && self.inside as f64 * ts >= h.settle - 1e-9
-                    || waited >= h.max - 1e-9
-            }
-        };
-        if ready {
-            out.progress.arrived = true;
-            self.arrived = true;
-            self.inside = 0;
-            self.waited = None;
-        } else if path_done {
-            if self.waited.is_some() {
-                out.command.zone = Zone::Settling;
-            }
-            self.waited = Some(self.waited.map_or(1, |w| w + 1));
-        }
+        self.arrival(&mut out, j, t, forced, reference, measurement);
         out
     }
 

@@ -137,11 +137,9 @@ pub struct AxisDrive {
 
 /// How much more Coulomb friction than believed a trolley may have before the frozen check could
 /// mistake it, held by that friction, for a frozen encoder \[-\]: the drive model's break-away
-/// force is the believed friction times this. 1.5: a wider allowance hides a frozen encoder
-/// behind which the controller creeps the trolley on at 14 mm/s (the reliability test's frozen
-/// `y` after a dead hoist motor, found at 2.5), and friction twice the believed on every axis
-/// does raise a false frozen fault (the per-axis ×0.5–2 of `experiments/robust.toml` raised none
-/// in 1000 runs).
+/// force is the believed friction times this. A wider allowance hides a frozen encoder behind
+/// which the controller creeps a trolley on; a narrower one takes a trolley of more friction for
+/// a frozen encoder (what the reliability tests found: `docs/design-notes.md`).
 pub const FRICTION_SPREAD: f64 = 1.5;
 
 impl AxisDrive {

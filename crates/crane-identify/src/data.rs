@@ -118,50 +118,7 @@ pub fn parse_log(bytes: &[u8], file: &str) -> Result<LogData, FileError> {
     if header.is_empty() || header.iter().all(str::is_empty) {
         return Err(err(Some(1), None, "empty: needs a header row with t, u_x, u_y, u_l, x, y, l".into()));
     }
-    let find = |name: &str| header.iter().position(|h| h == name);
-    for (i, h) in header.iter().enumerate() {
-        if !h.is_empty() && header.iter().skip(i + 1).any(|o| o == h) {
-            return Err(err(Some(1), Some(h), "appears twice in the header".into()));
-        }
-    }
-    let need =
-        |name: &str| find(name).ok_or_else(|| err(Some(1), Some(name), "is missing from the header".into()));
-    // A position: the encoder reading when the log has one, else the plain column.
-    let position = |name: &str| -> Result<(usize, String), FileError> {
-        let meas = format!("{name}_meas");
-        match (find(&meas), find(name)) {
-            (Some(j), _) => Ok((j, meas)),
-            (None, Some(j)) => Ok((j, name.to_string())),
-            (None, None) => {
-                Err(err(Some(1), Some(name), format!("is missing from the header (nor is `{meas}` there)")))
-            }
-        }
-    };
-    let angle = |name: &str| -> Option<(usize, String)> {
-        let meas = format!("{name}_meas");
-        find(&meas).map(|j| (j, meas)).or_else(|| find(name).map(|j| (j, name.to_string())))
-    };
-    let t_col = need("t")?;
-    let u_cols = [need("u_x")?, need("u_y")?, need("u_l")?];
-    let q_cols = [position("x")?, position("y")?, position("l")?];
-    let th_cols = match (angle("theta_x"), angle("theta_y")) {
-        (Some(a), Some(b)) => Some([a, b]),
-        (None, None) => None,
-        (Some(_), None) => {
-            return Err(err(
-                Some(1),
-                Some("theta_y"),
-                "is missing: the swing needs both angles, or neither".into(),
-            ))
-        }
-        (None, Some(_)) => {
-            return Err(err(
-                Some(1),
-                Some("theta_x"),
-                "is missing: the swing needs both angles, or neither".into(),
-            ))
-        }
-    };
+    let (t_col, u_cols, q_cols, th_cols) = columns(&header, &err)?;
     let mut columns: Vec<(usize, String)> = vec![(t_col, "t".into())];
     for (j, n) in u_cols.iter().zip(["u_x", "u_y", "u_l"]) {
         columns.push((*j, n.to_string()));
@@ -221,6 +178,60 @@ pub fn parse_log(bytes: &[u8], file: &str) -> Result<LogData, FileError> {
         sources.extend(th.iter().map(|(_, n)| n.clone()));
     }
     Ok(LogData { file: file.to_string(), t, u, q, theta, sources })
+}
+
+/// The columns of a log's header: `t`, the commands, the positions (`*_meas` where there) and,
+/// where the log has both, the angles; an error (from `err`) names what is missing or doubled.
+#[allow(clippy::type_complexity)]
+fn columns(
+    header: &csv::StringRecord,
+    err: &dyn Fn(Option<u64>, Option<&str>, String) -> FileError,
+) -> Result<(usize, [usize; 3], [(usize, String); 3], Option<[(usize, String); 2]>), FileError> {
+    let find = |name: &str| header.iter().position(|h| h == name);
+    for (i, h) in header.iter().enumerate() {
+        if !h.is_empty() && header.iter().skip(i + 1).any(|o| o == h) {
+            return Err(err(Some(1), Some(h), "appears twice in the header".into()));
+        }
+    }
+    let need =
+        |name: &str| find(name).ok_or_else(|| err(Some(1), Some(name), "is missing from the header".into()));
+    // A position: the encoder reading when the log has one, else the plain column.
+    let position = |name: &str| -> Result<(usize, String), FileError> {
+        let meas = format!("{name}_meas");
+        match (find(&meas), find(name)) {
+            (Some(j), _) => Ok((j, meas)),
+            (None, Some(j)) => Ok((j, name.to_string())),
+            (None, None) => {
+                Err(err(Some(1), Some(name), format!("is missing from the header (nor is `{meas}` there)")))
+            }
+        }
+    };
+    let angle = |name: &str| -> Option<(usize, String)> {
+        let meas = format!("{name}_meas");
+        find(&meas).map(|j| (j, meas)).or_else(|| find(name).map(|j| (j, name.to_string())))
+    };
+    let t_col = need("t")?;
+    let u_cols = [need("u_x")?, need("u_y")?, need("u_l")?];
+    let q_cols = [position("x")?, position("y")?, position("l")?];
+    let th_cols = match (angle("theta_x"), angle("theta_y")) {
+        (Some(a), Some(b)) => Some([a, b]),
+        (None, None) => None,
+        (Some(_), None) => {
+            return Err(err(
+                Some(1),
+                Some("theta_y"),
+                "is missing: the swing needs both angles, or neither".into(),
+            ))
+        }
+        (None, Some(_)) => {
+            return Err(err(
+                Some(1),
+                Some("theta_x"),
+                "is missing: the swing needs both angles, or neither".into(),
+            ))
+        }
+    };
+    Ok((t_col, u_cols, q_cols, th_cols))
 }
 
 fn csv_message(e: &csv::Error) -> String {

@@ -448,34 +448,38 @@ fn fit_pass(
     }
     // The hoist, with m known: its right-hand side carries m·∫φ·h.
     if errors[2].is_none() {
-        match solve_axis(&rows[2], fv[2], Some(&rows[2].load), mass.value) {
+        match fit_hoist(&rows[2], fv[2], mass.value, mass_var, lags) {
             Err(e) => errors[2] = Some(e),
-            Ok(sol) => {
-                let cov = hac(&rows[2], &sol, lags);
-                // Sensitivity of θ to m: (AᵀA)⁻¹·Aᵀ·load.
-                let a = design(&rows[2]);
-                let mut atl = [0.0; 4];
-                for (row, l) in a.iter().zip(&rows[2].load) {
-                    for j in 0..4 {
-                        atl[j] += row[j] * l;
-                    }
-                }
-                let sens: Vec<f64> = (0..4).map(|i| (0..4).map(|j| sol.inv[i][j] * atl[j]).sum()).collect();
-                // Covariance of [θ, m], m independent of the hoist's rows.
-                let mut c = vec![vec![0.0; 5]; 5];
-                for i in 0..4 {
-                    for j in 0..4 {
-                        c[i][j] = cov[i][j] + sens[i] * sens[j] * mass_var;
-                    }
-                    c[i][4] = sens[i] * mass_var;
-                    c[4][i] = c[i][4];
-                }
-                c[4][4] = mass_var;
-                fits[2] = Some((sol.theta.clone(), c, sol.condition));
-            }
+            Ok(fit) => fits[2] = Some(fit),
         }
     }
     Pass { errors, rows, fits, mass, warnings }
+}
+
+/// The hoist's fit with the load's mass `m` (variance `mass_var`) known: `[θ, m]` and their
+/// covariance, `m` independent of the hoist's rows.
+fn fit_hoist(rows: &Rows, fv: f64, m: f64, mass_var: f64, lags: usize) -> Result<ForceFit, String> {
+    let sol = solve_axis(rows, fv, Some(&rows.load), m)?;
+    let cov = hac(rows, &sol, lags);
+    // Sensitivity of θ to m: (AᵀA)⁻¹·Aᵀ·load.
+    let a = design(rows);
+    let mut atl = [0.0; 4];
+    for (row, l) in a.iter().zip(&rows.load) {
+        for j in 0..4 {
+            atl[j] += row[j] * l;
+        }
+    }
+    let sens: Vec<f64> = (0..4).map(|i| (0..4).map(|j| sol.inv[i][j] * atl[j]).sum()).collect();
+    let mut c = vec![vec![0.0; 5]; 5];
+    for i in 0..4 {
+        for j in 0..4 {
+            c[i][j] = cov[i][j] + sens[i] * sens[j] * mass_var;
+        }
+        c[i][4] = sens[i] * mass_var;
+        c[4][i] = c[i][4];
+    }
+    c[4][4] = mass_var;
+    Ok((sol.theta.clone(), c, sol.condition))
 }
 
 /// Checks of an axis before any regression: excitation, motion, saturation, end stops.

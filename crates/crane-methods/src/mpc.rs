@@ -41,8 +41,7 @@ pub(crate) const HORIZON: usize = 20;
 pub(crate) const N_BLOCK: usize = 5;
 /// Interior-point iterations a solve may take before the LQR's gain is used instead for the
 /// sample. The budget is an iteration count, not a clock, so that a simulated run reproduces
-/// exactly whatever the machine's load; 30 iterations of this program take about 2 ms here
-/// (`mpc_solve_us` logs the measured time of every step).
+/// exactly whatever the machine's load (`mpc_solve_us` logs the measured time of every step).
 pub(crate) const MAX_ITERATIONS: u32 = 30;
 /// Default swing bound \[deg\], or [`HANGING_MARGIN`] times the angle at which the load hangs
 /// while the plan accelerates, whichever is larger (0.6° on the paper's fast experiment; 1.46°
@@ -243,11 +242,22 @@ impl Mpc {
 
     /// Solves axis `i`'s program: `δu_0` and the slack, or `None` (fall back).
     fn solve(&mut self, i: usize, z0: [f64; 5], horizon: &Horizon) -> Option<(f64, f64)> {
-        let q = self.weights.trolley;
-        let r = self.weights.r[0];
-        let p = self.terminal(i, horizon.rope[HORIZON - 1]);
         let n = HORIZON;
-        // z_j = c_j + Σ_i g[j][i]·δu_i, j = 1..N.
+        let (c, g) = self.predictions(i, z0, horizon);
+        let (h, f) = self.cost(i, horizon, &c, &g);
+        let (rows, rhs) = self.constraints(i, horizon, &c, &g);
+        let (iterations, x) = solve_qp(&h, &f, &rows, &rhs, MAX_ITERATIONS)?;
+        self.iterations = self.iterations.max(iterations);
+        let x = x?;
+        for (j, v) in self.last_plan.iter_mut().enumerate() {
+            *v = horizon.feedforward[j][i] + x[j];
+        }
+        (x[0].is_finite() && x[n].is_finite()).then(|| (x[0], x[n].max(0.0)))
+    }
+
+    /// The predicted states `z_j = c_j + Σ_k g[j][k]·δu_k`, `j = 0..N`, of axis `i` from `z0`.
+    fn predictions(&self, i: usize, z0: [f64; 5], horizon: &Horizon) -> (Vec<[f64; 5]>, Vec<Vec<[f64; 5]>>) {
+        let n = HORIZON;
         let mut c = vec![[0.0; 5]; n + 1];
         let mut g = vec![vec![[0.0; 5]; n]; n + 1];
         c[0] = z0;
@@ -268,7 +278,21 @@ impl Mpc {
                 g[j + 1][k] = next;
             }
         }
-        // Cost ½·wᵀHw + fᵀw (Clarabel's form), w = [δu_0 … δu_{N−1}, ε_θ, ε_x].
+        (c, g)
+    }
+
+    /// The cost `½·wᵀH·w + fᵀw` (Clarabel's form) on `w = [δu_0 … δu_{N−1}, ε_θ, ε_x]`.
+    fn cost(
+        &self,
+        i: usize,
+        horizon: &Horizon,
+        c: &[[f64; 5]],
+        g: &[Vec<[f64; 5]>],
+    ) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let q = self.weights.trolley;
+        let r = self.weights.r[0];
+        let p = self.terminal(i, horizon.rope[HORIZON - 1]);
+        let n = HORIZON;
         let nv = n + 2;
         let mut h = vec![vec![0.0; nv]; nv];
         let mut f = vec![0.0; nv];
@@ -312,7 +336,20 @@ impl Mpc {
         f[0] -= 2.0 * rd * self.last_du[i];
         h[n][n] = 2.0 * SLACK_WEIGHT;
         h[n + 1][n + 1] = 2.0 * POSITION_SLACK_WEIGHT;
-        // Constraints A·w + s = b, s ≥ 0.
+        (h, f)
+    }
+
+    /// The constraints `A·w + s = b`, `s ≥ 0`, by rows: the command limit, the soft swing bound,
+    /// the soft travel and tracking band, slacks non-negative.
+    fn constraints(
+        &self,
+        i: usize,
+        horizon: &Horizon,
+        c: &[[f64; 5]],
+        g: &[Vec<[f64; 5]>],
+    ) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let n = HORIZON;
+        let nv = n + 2;
         let lim = self.lqr.config().command_limit[i];
         let mut rows: Vec<Vec<f64>> = Vec::with_capacity(6 * n + 1);
         let mut rhs: Vec<f64> = Vec::with_capacity(6 * n + 1);
@@ -354,13 +391,7 @@ impl Mpc {
             rows.push(row);
             rhs.push(0.0);
         }
-        let (iterations, x) = solve_qp(&h, &f, &rows, &rhs, MAX_ITERATIONS)?;
-        self.iterations = self.iterations.max(iterations);
-        let x = x?;
-        for (j, v) in self.last_plan.iter_mut().enumerate() {
-            *v = horizon.feedforward[j][i] + x[j];
-        }
-        (x[0].is_finite() && x[n].is_finite()).then(|| (x[0], x[n].max(0.0)))
+        (rows, rhs)
     }
 }
 

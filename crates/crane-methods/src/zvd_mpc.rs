@@ -27,11 +27,10 @@
 use std::time::Instant;
 
 use crane_control::build;
+use crane_control::controller::PlanStep;
 use crane_control::planner::Plan;
 use crane_control::signals::{Signal, Signals, Value};
-use crane_control::{
-    Controller, ControllerError, CorrectionPlanner, Description, Measurement, ReferenceCommand,
-};
+use crane_control::{Controller, ControllerError, CorrectionPlanner, Description};
 
 use crate::qp::solve_qp;
 
@@ -43,14 +42,12 @@ pub(crate) const AFTER: f64 = 1.0;
 pub const BLOCK: usize = 5;
 /// Weights of the blocks before the arrival, relative to those from it on, of the offset
 /// `(d, ḋ)` and of the swing `(φ, φ̇)`: on the way the trolley may leave the path to drain a
-/// swing, at the arrival it may not (equal weights on the way kept the trolley on its path and
-/// left 60 of 200 sweep runs arriving with more than 0.3°; 0.02 on both, 18).
+/// swing, at the arrival it may not (the sweeps that chose them: `docs/design-notes.md`).
 pub(crate) const BEFORE_WEIGHT: [f64; 2] = [0.001, 0.3];
 /// `D` of the cost: the 0.3 mm \[m\].
 const OFFSET_SCALE: f64 = 3e-4;
-/// `V` of the cost \[m/s\]: a trolley that arrives creeping does not stay on its target (with
-/// 3 mm/s, 35 of 400 sweep runs arrived more than 0.3 mm off; with 0.375 mm/s, 14; with
-/// 0.19 mm/s the swing paid, 27 arrived swinging more than 0.3°).
+/// `V` of the cost \[m/s\]: a trolley that arrives creeping does not stay on its target; a
+/// tighter `V` makes the swing pay (`docs/design-notes.md`).
 const RATE_SCALE: f64 = 3.75e-4;
 /// The correction's cost scale `R` (a correction of `R·A` costs as much as one target's miss).
 const EFFORT: f64 = 1.0;
@@ -162,12 +159,8 @@ pub fn plan(z0: [f64; 4], rope: f64, arrival_in: f64, limit: f64, gravity: f64, 
 }
 
 impl CorrectionPlanner for Planner {
-    fn plan(
-        &mut self,
-        offsets: &dyn Fn() -> [[f64; 4]; 2],
-        measurement: &Measurement,
-        command: &ReferenceCommand,
-    ) -> Option<[f64; 2]> {
+    fn plan(&mut self, step: &PlanStep) -> Option<[f64; 2]> {
+        let (command, measurement) = (step.command, step.measurement);
         let start = Instant::now();
         self.solve_us = 0.0;
         let moving = !matches!(
@@ -184,7 +177,7 @@ impl CorrectionPlanner for Planner {
         match window {
             Some(t) => {
                 if self.plan.is_none() || self.in_block >= BLOCK {
-                    let z = offsets();
+                    let z = (step.offsets)();
                     let rope = measurement.l.max(1e-3);
                     let w0 = (self.gravity / rope).sqrt();
                     let engaged = z.iter().any(|z| {

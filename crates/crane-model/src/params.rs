@@ -50,6 +50,8 @@ impl fmt::Display for ParamError {
     }
 }
 
+impl core::error::Error for ParamError {}
+
 /// Displays a number plainly, or in exponent form when very large or very small.
 #[derive(Clone, Copy, Debug)]
 pub struct Num(pub f64);

@@ -27,6 +27,11 @@ pub mod session;
 pub mod stepper;
 
 pub use files::FileError;
+
+/// The README's Rust examples, compiled and run as this crate's doc tests.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeDoctests;
 pub use io::{Clock, CraneIo, RunError, Tick, VirtualClock, WallClock};
 pub use metrics::Metrics;
 pub use session::{RunResult, Session};

@@ -361,45 +361,7 @@ impl Metrics {
                 fallback_steps: *fallbacks,
             }
         });
-        let mut fin_load = [0.0f64; 2];
-        let mut set_load = [0.0f64; 2];
-        let mut fin = [0.0f64; 3];
-        let mut set = [0.0f64; 3];
-        for mv in p.moves {
-            m.move_time_s.push(MoveTime { planned: mv.planned, actual: mv.actual });
-            if let Some(e) = mv.final_error {
-                for i in 0..3 {
-                    fin[i] = fin[i].max(e[i].abs() * 1e3);
-                }
-                if e[0].abs() < 1e-3 && e[1].abs() < 1e-3 {
-                    m.moves_within_1mm += 1;
-                }
-            }
-            if let Some(e) = mv.settled_error {
-                for i in 0..3 {
-                    set[i] = set[i].max(e[i].abs() * 1e3);
-                }
-            }
-            if let Some(e) = mv.final_load_error {
-                for i in 0..2 {
-                    fin_load[i] = fin_load[i].max(e[i].abs() * 1e3);
-                }
-            }
-            if let Some(e) = mv.settled_load_error {
-                for i in 0..2 {
-                    set_load[i] = set_load[i].max(e[i].abs() * 1e3);
-                }
-            }
-            if let Some(rp) = mv.replan {
-                m.replans.count += 1;
-                m.replans.max_cycles = m.replans.max_cycles.max(rp.cycles);
-                if rp.extended() {
-                    m.replans.extended += 1;
-                    let ext = (rp.samples - rp.nominal_samples) as f64 * p.ts;
-                    m.replans.largest_extension_s = m.replans.largest_extension_s.max(ext);
-                }
-            }
-        }
+        let [fin, set, fin_load, set_load] = move_figures(&mut m, p.moves, p.ts);
         m.moves = p.moves.len();
         m.moves_completed = p.moves.iter().filter(|mv| mv.final_error.is_some()).count();
         // A move that did not arrive has no final error: `null`, never a perfect 0.
@@ -407,9 +369,9 @@ impl Metrics {
         m.final_error_mm = Xyl::from(if all_arrived { fin } else { [f64::NAN; 3] });
         let all_settled = all_arrived && p.moves.iter().all(|mv| mv.settled_error.is_some());
         m.settled_error_mm = Xyl::from(if all_settled { set } else { [f64::NAN; 3] });
-        let [fx, fy] = if all_arrived { fin_load } else { [f64::NAN; 2] };
+        let [fx, fy] = if all_arrived { [fin_load[0], fin_load[1]] } else { [f64::NAN; 2] };
         m.final_load_error_mm = Xy { x: fx, y: fy };
-        let [sx, sy] = if all_settled { set_load } else { [f64::NAN; 2] };
+        let [sx, sy] = if all_settled { [set_load[0], set_load[1]] } else { [f64::NAN; 2] };
         m.settled_load_error_mm = Xy { x: sx, y: sy };
         m.end_stops = p.events.iter().filter(|e| matches!(e.kind, EventKind::EndStop { .. })).count();
         m.outcome = if p.fault.is_some() {
@@ -434,4 +396,50 @@ impl Metrics {
         });
         m
     }
+}
+
+/// The per-move figures into `m`: the moves' times, those within 1 mm, the re-plans; and the
+/// worst `[final, settled]` errors of the trolley `[x, y, l]` and of the load `[x, y, 0]` \[mm\]
+/// over the moves that have them.
+fn move_figures(m: &mut Metrics, moves: &[MoveRecord], ts: f64) -> [[f64; 3]; 4] {
+    let mut fin_load = [0.0f64; 2];
+    let mut set_load = [0.0f64; 2];
+    let mut fin = [0.0f64; 3];
+    let mut set = [0.0f64; 3];
+    for mv in moves {
+        m.move_time_s.push(MoveTime { planned: mv.planned, actual: mv.actual });
+        if let Some(e) = mv.final_error {
+            for i in 0..3 {
+                fin[i] = fin[i].max(e[i].abs() * 1e3);
+            }
+            if e[0].abs() < 1e-3 && e[1].abs() < 1e-3 {
+                m.moves_within_1mm += 1;
+            }
+        }
+        if let Some(e) = mv.settled_error {
+            for i in 0..3 {
+                set[i] = set[i].max(e[i].abs() * 1e3);
+            }
+        }
+        if let Some(e) = mv.final_load_error {
+            for i in 0..2 {
+                fin_load[i] = fin_load[i].max(e[i].abs() * 1e3);
+            }
+        }
+        if let Some(e) = mv.settled_load_error {
+            for i in 0..2 {
+                set_load[i] = set_load[i].max(e[i].abs() * 1e3);
+            }
+        }
+        if let Some(rp) = mv.replan {
+            m.replans.count += 1;
+            m.replans.max_cycles = m.replans.max_cycles.max(rp.cycles);
+            if rp.extended() {
+                m.replans.extended += 1;
+                let ext = (rp.samples - rp.nominal_samples) as f64 * ts;
+                m.replans.largest_extension_s = m.replans.largest_extension_s.max(ext);
+            }
+        }
+    }
+    [fin, set, [fin_load[0], fin_load[1], 0.0], [set_load[0], set_load[1], 0.0]]
 }

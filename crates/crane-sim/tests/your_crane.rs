@@ -117,13 +117,13 @@ fn gantry_gains_are_crane_designs() {
     let d = design(&designed, &Spec::default()).unwrap();
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1.0);
     for i in 0..3 {
-        let (g, want) = (exp.description.gains[i], d.controller.gains[i]);
+        let (g, want) = (exp.description.gains.axes[i], d.controller.gains[i]);
         for j in 0..2 {
             assert!(close(g.feedback[j], want.feedback[j]), "axis {i}: {:?} vs {:?}", g, want);
             assert!(close(g.observer[j], want.observer[j]), "axis {i}: {:?} vs {:?}", g, want);
         }
     }
-    assert!(close(exp.description.swing_gain[0], d.controller.swing_gain[0]));
+    assert!(close(exp.description.gains.swing_gain[0], d.controller.swing_gain[0]));
     assert_eq!(exp.description.crane.command_units(), [DriveKind::Force.unit(); 3]);
 }
 

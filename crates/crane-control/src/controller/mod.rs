@@ -66,7 +66,7 @@ use crate::swing;
 
 pub use integral::IntegralAction;
 pub use mass::{MassEstimate, MassState};
-pub use regulator::{CorrectionPlanner, OwnLaw, RegulatorState, SwingRegulator};
+pub use regulator::{CorrectionPlanner, OwnLaw, PlanStep, RegulatorState, SwingRegulator};
 pub use rest_damping::RestDamping;
 pub use telemetry::Telemetry;
 pub(crate) use tracking::sanitize;
@@ -214,6 +214,8 @@ impl fmt::Display for ControllerError {
         }
     }
 }
+
+impl core::error::Error for ControllerError {}
 
 /// The result of [`check`]: per-axis spectral radii and the swing observer's.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -481,7 +483,7 @@ impl<P: CorrectionPlanner> Controller<P> {
         let planned = {
             let (st, r, p) = (&self.state.regulator, &self.state.reference, &self.state.path);
             let offsets = || st.offsets(&r.state(), &p.state());
-            self.planner.plan(&offsets, measurement, command)
+            self.planner.plan(&PlanStep { offsets: &offsets, measurement, command })
         };
         let (y, rejected) = sanitize(measurement, &mut self.state.last_valid);
         if let Some(me) = self.config.mass_estimate {

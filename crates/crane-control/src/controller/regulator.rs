@@ -148,16 +148,21 @@ impl RegulatorState {
 /// for this step, still within the regulator's `accel_limit` and bounds, and ignored in a stop.
 /// The planner's own signals follow the controller's in the log.
 pub trait CorrectionPlanner: Signals {
-    /// The correction of this step, or `None` for the regulator's own law. `offsets` computes the
-    /// state on demand (a planner that does not plan this step need not pay for it).
-    fn plan(
-        &mut self,
-        offsets: &dyn Fn() -> [[f64; 4]; 2],
-        measurement: &Measurement,
-        command: &ReferenceCommand,
-    ) -> Option<[f64; 2]>;
+    /// The correction of this step, or `None` for the regulator's own law.
+    fn plan(&mut self, step: &PlanStep) -> Option<[f64; 2]>;
     /// Forgets what it planned (the controller restarts).
     fn reset(&mut self) {}
+}
+
+/// What a [`CorrectionPlanner`] sees at the start of a step.
+pub struct PlanStep<'a> {
+    /// The regulator's offsets `[d, ḋ, φ, φ̇]` of x and y, computed on demand (a planner that
+    /// does not plan this step need not pay for them).
+    pub offsets: &'a dyn Fn() -> [[f64; 4]; 2],
+    /// The step's measurement.
+    pub measurement: &'a Measurement,
+    /// The source's command of the step.
+    pub command: &'a ReferenceCommand,
 }
 
 /// The regulator's own law alone: no planner.
@@ -166,12 +171,7 @@ pub struct OwnLaw;
 
 impl CorrectionPlanner for OwnLaw {
     #[inline]
-    fn plan(
-        &mut self,
-        _offsets: &dyn Fn() -> [[f64; 4]; 2],
-        _measurement: &Measurement,
-        _command: &ReferenceCommand,
-    ) -> Option<[f64; 2]> {
+    fn plan(&mut self, _step: &PlanStep) -> Option<[f64; 2]> {
         None
     }
 }

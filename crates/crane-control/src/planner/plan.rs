@@ -127,6 +127,8 @@ impl fmt::Display for PlanError {
     }
 }
 
+impl core::error::Error for PlanError {}
+
 fn err(move_index: Option<usize>, key: &'static str, value: f64, allowed: &'static str) -> PlanError {
     PlanError { move_index, key, value, allowed }
 }

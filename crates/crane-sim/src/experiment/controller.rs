@@ -126,10 +126,10 @@ pub(crate) fn gains(ctx: &Ctx, c: &ControllerSection, desc: &mut Description) ->
     for (i, g) in [&c.x, &c.y, &c.l].iter().enumerate() {
         if let Some(g) = g {
             if let Some(k) = g.feedback {
-                desc.gains[i].feedback = k;
+                desc.gains.axes[i].feedback = k;
             }
             if let Some(l) = g.observer {
-                desc.gains[i].observer = l;
+                desc.gains.axes[i].observer = l;
             }
         }
     }
@@ -137,16 +137,16 @@ pub(crate) fn gains(ctx: &Ctx, c: &ControllerSection, desc: &mut Description) ->
         return Err(ctx.error("controller.high_gain", "give swing_observer or high_gain, not both".into()));
     }
     if let Some(l) = c.swing_observer {
-        desc.swing_observer = l;
+        desc.gains.swing_observer = l;
     }
     if let Some([eps, d1, d2]) = c.high_gain {
         if !(eps.is_finite() && eps > 0.0) {
             return Err(ctx.error("controller.high_gain", format!("epsilon = {eps} is invalid: must be > 0")));
         }
-        desc.swing_observer = crane_control::swing::high_gain(eps, d1, d2, desc.ts);
+        desc.gains.swing_observer = crane_control::swing::high_gain(eps, d1, d2, desc.ts);
     }
     if let Some(k) = c.swing_gain {
-        desc.swing_gain = k;
+        desc.gains.swing_gain = k;
     }
     if c.voltage_limit.is_some() && c.command_limit.is_some() {
         return Err(ctx.error(
