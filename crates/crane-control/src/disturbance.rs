@@ -7,6 +7,8 @@
 
 use crane_model::dynamics::Coefficients;
 
+use crate::swing::SwingTrig;
+
 /// Inputs of (12)–(15) at one sample.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DisturbanceInput {
@@ -23,6 +25,7 @@ pub struct DisturbanceInput {
 }
 
 /// Coulomb friction (15) in force units for velocity `v` on axis `i` \[N\].
+#[inline]
 pub fn coulomb(c: &Coefficients, i: usize, v: f64) -> f64 {
     if v > 0.0 {
         c.coulomb_pos[i]
@@ -35,11 +38,16 @@ pub fn coulomb(c: &Coefficients, i: usize, v: f64) -> f64 {
 
 /// The load terms of (12)–(14) without friction \[N\].
 pub fn load_terms(c: &Coefficients, d: &DisturbanceInput) -> [f64; 3] {
+    load_terms_of(c, d, &SwingTrig::of(d.theta))
+}
+
+/// [`load_terms`] with the sines and cosines of `d.theta` given.
+#[inline]
+pub fn load_terms_of(c: &Coefficients, d: &DisturbanceInput, t: &SwingTrig) -> [f64; 3] {
     let m = c.load_mass;
     let g = c.gravity;
     let l = d.rope;
-    let (sx, cx) = libm::sincos(d.theta[0]);
-    let (sy, cy) = libm::sincos(d.theta[1]);
+    let ((sx, cx), (sy, cy)) = (t.x, t.y);
     let [ax, ay, al] = d.accel;
     let (wx2, wy2) = (d.omega[0] * d.omega[0], d.omega[1] * d.omega[1]);
     [
@@ -65,6 +73,7 @@ pub fn disturbance(c: &Coefficients, d: &DisturbanceInput) -> [f64; 3] {
 
 /// `f̂_d` of (12)–(15) from its load terms `load` (12)–(14) \[N\] and the velocities that sign
 /// the friction (15) [m/s], for a caller that needs the load terms too.
+#[inline]
 pub(crate) fn with_friction(c: &Coefficients, load: [f64; 3], velocity: [f64; 3]) -> [f64; 3] {
     let mut f = load;
     for (i, fi) in f.iter_mut().enumerate() {

@@ -33,6 +33,7 @@ pub mod controller;
 pub mod description;
 pub mod design;
 pub mod disturbance;
+pub mod fault;
 pub mod friction;
 pub mod linalg;
 pub mod lqr;

@@ -294,7 +294,7 @@ impl Lqr {
             swing: [[0.0; 2]; 2],
             integral: [0.0; 3],
             last_valid: [start[0], start[1], start[2], 0.0, 0.0],
-            last: Telemetry { units: config.params.command_units(), ..Telemetry::default() },
+            last: Telemetry { drives: config.params.drives(), ..Telemetry::default() },
         })
     }
 
@@ -456,7 +456,7 @@ impl Lqr {
             unsaturated,
             zone: command.zone,
             rejected,
-            units: self.last.units,
+            drives: self.last.drives,
         };
         volts
     }
@@ -489,7 +489,7 @@ impl ControlMethod for Lqr {
         self.swing = [[0.0; 2]; 2];
         self.integral = [0.0; 3];
         self.last_valid = [at[0], at[1], at[2], 0.0, 0.0];
-        self.last = Telemetry { units: self.last.units, ..Telemetry::default() };
+        self.last = Telemetry { drives: self.last.drives, ..Telemetry::default() };
     }
 }
 

@@ -11,11 +11,11 @@
 //! A new method is one type implementing [`ControlMethod`] and [`Signals`]; nothing else in this
 //! crate changes.
 
+use crate::fault::{Fault, StopState};
 use crate::measurement::Measurement;
-use crate::planner::Replan;
+use crate::planner::replan::Replan;
 use crate::reference::{Reference, ReferenceCommand, Zone};
 use crate::signals::{Signal, Signals, Value};
-use crate::supervisor::{Fault, StopState};
 
 /// A control method: the law from measurement and reference command to motor voltages.
 pub trait ControlMethod: Signals {

@@ -10,7 +10,7 @@
 //! The law exists here once: the paper's controller steps it, and the supervisor predicts it to
 //! check whether a reference could still stop inside the workspace.
 
-use crate::planner::Replan;
+use crate::planner::replan::Replan;
 
 /// Positions and velocities of the three axes, `[[x, v_x], [y, v_y], [l, v_l]]` \[m, m/s\].
 pub type Reference = [[f64; 2]; 3];

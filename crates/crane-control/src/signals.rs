@@ -19,6 +19,24 @@
 //! assert_eq!(names, ["v"]);
 //! ```
 
+/// `signals` per axis `[x, y, l]` in the unit of each kind of drive, `[kind][axis]`
+/// ([`crane_model::DriveKind`] as the index): the signals of a command, their unit chosen without
+/// building a signal per sample.
+pub const fn per_drive(signals: [Signal; 3]) -> [[Signal; 3]; 3] {
+    let mut out = [signals; 3];
+    let mut k = 0;
+    while k < 3 {
+        let unit = crane_model::DriveKind::ALL[k].unit();
+        let mut i = 0;
+        while i < 3 {
+            out[k][i] = Signal { unit, ..signals[i] };
+            i += 1;
+        }
+        k += 1;
+    }
+    out
+}
+
 /// One signal's description: what a log column is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Signal {
@@ -62,6 +80,25 @@ pub(crate) fn visit_each<const N: usize>(
 ) {
     for (s, v) in signals.iter().zip(values) {
         f(s, Value::Real(v));
+    }
+}
+
+/// Visits the signals of a command's three axes, `values` in the unit of each axis' drive, from
+/// the `[kind][axis]` table of [`per_drive`].
+#[inline]
+pub fn visit_commands(
+    f: &mut dyn FnMut(&Signal, Value),
+    table: &[[Signal; 3]; 3],
+    drives: [crane_model::DriveKind; 3],
+    values: [f64; 3],
+) {
+    match drives {
+        [a, b, c] if a == b && b == c => visit_each(f, &table[a as usize], values),
+        _ => {
+            for i in 0..3 {
+                f(&table[drives[i] as usize][i], Value::Real(values[i]));
+            }
+        }
     }
 }
 

@@ -30,85 +30,17 @@
 //! [`Supervisor::reset`] clears a fault. A drift slower than the jump bound cannot be told from
 //! motion by these measurements alone and is not detected.
 
-use core::fmt;
-
 use crane_model::params::{require_in, ParamError};
 use crane_model::{CraneParams, Workspace};
 
 use crate::measurement::Measurement;
 
+pub use crate::fault::{Fault, FaultKind, StopState, CHANNELS};
+
 use crate::method::{Control, ControlMethod, StepOutput};
 use crate::planner::Limits;
 use crate::reference::{brake, stopping_point, Reference, ReferenceModel, ReferenceSource, Zone};
 use crate::signals::{visit_absent, Signal, Value};
-
-/// What went wrong.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FaultKind {
-    /// A reading was NaN or infinite.
-    NonFinite,
-    /// A reading jumped further than the axis can move in one sample.
-    Jump,
-    /// A swing angle beyond the swing limit.
-    SwingLimit,
-    /// A position reading outside the workspace.
-    OutsideWorkspace,
-    /// A reading that does not change where it must: its reference moves, its drive's voltage
-    /// must have moved it, or (an angle) its equilibrium moved. A frozen encoder, or an axis that
-    /// does not move at all (a dead motor, a jammed drive): the measurements cannot tell which.
-    Frozen,
-    /// Samples lost for too long.
-    Lost,
-    /// An axis did not follow its reference.
-    NotFollowing,
-    /// The reference would reach an end of the workspace before it could stop.
-    WorkspaceLimit,
-}
-
-impl FaultKind {
-    /// Name for logs.
-    pub fn name(self) -> &'static str {
-        match self {
-            FaultKind::NonFinite => "non_finite",
-            FaultKind::Jump => "jump",
-            FaultKind::SwingLimit => "swing_limit",
-            FaultKind::OutsideWorkspace => "outside_workspace",
-            FaultKind::Frozen => "frozen",
-            FaultKind::Lost => "lost",
-            FaultKind::NotFollowing => "not_following",
-            FaultKind::WorkspaceLimit => "workspace_limit",
-        }
-    }
-}
-
-/// Channel names in measurement order.
-pub const CHANNELS: [&str; 5] = ["x", "y", "l", "theta_x", "theta_y"];
-
-/// A latched fault.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Fault {
-    /// What.
-    pub kind: FaultKind,
-    /// Which channel (0..5: `x, y, l, θx, θy`).
-    pub channel: usize,
-    /// Sample at which it was detected.
-    pub sample: u64,
-    /// The offending value (reading, jump, error) in SI units.
-    pub value: f64,
-}
-
-impl fmt::Display for Fault {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{} on {} (value {:.6}) at sample {}",
-            self.kind.name(),
-            CHANNELS[self.channel],
-            self.value,
-            self.sample
-        )
-    }
-}
 
 /// What the supervisor knows of an axis's drive, in force units (reading notes §2), to tell
 /// whether the voltage it was given must have moved it.
@@ -393,17 +325,6 @@ pub struct Supervisor<M, R> {
     source: R,
     method: M,
     state: State,
-}
-
-/// What the stop is doing, per axis.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub struct StopState {
-    /// Channels (bits `x, y, l, θx, θy`) not trusted.
-    pub distrusted: u8,
-    /// Axes (bits `x, y, l`) in the open-loop fallback.
-    pub open_loop: u8,
-    /// Channels distrusted at this sample.
-    pub newly_distrusted: u8,
 }
 
 const POSITION_FAULTS: [FaultKind; 6] = [

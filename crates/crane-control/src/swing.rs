@@ -13,17 +13,46 @@ pub fn h_theta(theta: [f64; 2]) -> [[f64; 2]; 2] {
     [[cx * cy, 0.0], [-sx * sy, cy]]
 }
 
+/// The sines and cosines of a sample's swing angles, computed once for every law of the sample
+/// that needs them ((12)–(14), (39), (40)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingTrig {
+    /// `sin θx`, `cos θx`.
+    pub x: (f64, f64),
+    /// `sin θy`, `cos θy`.
+    pub y: (f64, f64),
+}
+
+impl SwingTrig {
+    /// Of the angles `[θx, θy]` \[rad\].
+    #[inline]
+    pub fn of(theta: [f64; 2]) -> Self {
+        SwingTrig { x: libm::sincos(theta[0]), y: libm::sincos(theta[1]) }
+    }
+}
+
 /// `H_θ⁻¹` of (40); defined for `|θx|, |θy| < π/2`.
 pub fn h_theta_inv(theta: [f64; 2]) -> [[f64; 2]; 2] {
-    let (sx, cx) = libm::sincos(theta[0]);
-    let (sy, cy) = libm::sincos(theta[1]);
+    h_theta_inv_of(&SwingTrig::of(theta))
+}
+
+/// [`h_theta_inv`] of angles whose sines and cosines are `t`.
+#[inline]
+pub fn h_theta_inv_of(t: &SwingTrig) -> [[f64; 2]; 2] {
+    let ((sx, cx), (sy, cy)) = (t.x, t.y);
     let k = 1.0 / (cx * cy * cy);
     [[k * cy, 0.0], [k * sx * sy, k * cx * cy]]
 }
 
 /// `a_xy_corr = K_θ·H_θ⁻¹·θ̇` (39) [m/s²], with `swing_gain = [k_θx, k_θy]` [m/s per rad/s].
 pub fn correction(swing_gain: [f64; 2], theta: [f64; 2], omega: [f64; 2]) -> [f64; 2] {
-    let h = h_theta_inv(theta);
+    correction_of(swing_gain, &SwingTrig::of(theta), omega)
+}
+
+/// [`correction`] at angles whose sines and cosines are `t`.
+#[inline]
+pub fn correction_of(swing_gain: [f64; 2], t: &SwingTrig, omega: [f64; 2]) -> [f64; 2] {
+    let h = h_theta_inv_of(t);
     [
         swing_gain[0] * (h[0][0] * omega[0] + h[0][1] * omega[1]),
         swing_gain[1] * (h[1][0] * omega[0] + h[1][1] * omega[1]),
@@ -39,6 +68,7 @@ pub fn high_gain(epsilon: f64, delta1: f64, delta2: f64, ts: f64) -> [f64; 2] {
 
 /// One axis of the swing observer (29): `x̂θ[k+1] = A·x̂θ[k] + L·(θ[k] − C·x̂θ[k])` with
 /// `A = [[1, Ts], [0, 1]]`, `C = [1, 0]`. State `[θ̂, θ̇̂]` [rad, rad/s].
+#[inline]
 pub fn observer_step(x: [f64; 2], measured: f64, gain: [f64; 2], ts: f64) -> [f64; 2] {
     let innovation = measured - x[0];
     [x[0] + ts * x[1] + gain[0] * innovation, x[1] + gain[1] * innovation]

@@ -266,7 +266,12 @@ impl Default for CraneParams {
 impl CraneParams {
     /// The unit of each axis' command `[x, y, l]`: `V`, `N` or `m/s` by its drive.
     pub fn command_units(&self) -> [&'static str; 3] {
-        [self.x.drive.unit(), self.y.drive.unit(), self.l.drive.unit()]
+        self.drives().map(DriveKind::unit)
+    }
+
+    /// The drive of each axis `[x, y, l]`.
+    pub fn drives(&self) -> [DriveKind; 3] {
+        [self.x.drive, self.y.drive, self.l.drive]
     }
 
     /// The parameters of one axis.

@@ -88,9 +88,16 @@ impl Log {
 #[derive(Debug, Default)]
 pub struct LogRecorder {
     log: Log,
+    /// Samples to make room for at the first one.
+    expected: usize,
 }
 
 impl LogRecorder {
+    /// A recorder with room for `rows` samples before it grows.
+    pub fn expecting(rows: usize) -> Self {
+        LogRecorder { log: Log { columns: Vec::new(), values: Vec::new() }, expected: rows }
+    }
+
     /// The log so far.
     pub fn into_log(self) -> Log {
         self.log
@@ -102,17 +109,21 @@ impl Observer for LogRecorder {
         let log = &mut self.log;
         if log.columns.is_empty() {
             r.visit(&mut |s, _| log.columns.push(*s));
+            log.values.reserve(self.expected * log.columns.len());
         }
-        let before = log.values.len();
-        log.values.reserve(log.columns.len());
+        // The row is written in place; a block visits the same signals every sample, so a visit
+        // of another length (or, in debug builds, another name) is a bug.
+        let width = log.columns.len();
+        let start = log.values.len();
+        log.values.reserve(width);
+        let (columns, values) = (&log.columns, &mut log.values);
         let mut j = 0;
         r.visit(&mut |s, v| {
-            // A block visits the same signals every sample; a schema change is a bug.
-            debug_assert_eq!(Some(s.name), log.columns.get(j).map(|c| c.name), "signal {j} changed name");
-            log.values.push(v);
+            debug_assert_eq!(Some(s.name), columns.get(j).map(|c| c.name), "signal {j} changed name");
+            values.push(v);
             j += 1;
         });
-        assert_eq!(log.values.len() - before, log.columns.len(), "a sample changed its number of signals");
+        assert_eq!(values.len() - start, width, "a sample changed its number of signals");
     }
 }
 

@@ -3,9 +3,9 @@
 //! `move`, `fault`. The method's own signals follow them (see [`crane_control::signals`]).
 
 use crane_control::method::{Control, StepOutput};
-use crane_control::signals::{Signal, Value};
+use crane_control::signals::{per_drive, visit_commands, Signal, Value};
 use crane_control::Measurement;
-use crane_model::State;
+use crane_model::{DriveKind, State};
 
 use crate::events::Event;
 use crate::io::Tick;
@@ -25,8 +25,8 @@ pub struct Record<'a> {
     pub measurement: Measurement,
     /// What the control stack produced.
     pub out: StepOutput,
-    /// The unit of each drive's command (`V`, `N` or `m/s`).
-    pub units: [&'static str; 3],
+    /// Each axis' drive, the unit of its command (`V`, `N` or `m/s`).
+    pub drives: [DriveKind; 3],
     /// Events of this sample (injected faults, detection, stop, re-plans, end stops).
     pub events: &'a [Event],
     /// The control stack, for its signals of this sample.
@@ -52,11 +52,11 @@ const MEASURED: [Signal; 5] = [
     Signal::new("theta_x_meas", "rad", "encoder reading the controller saw"),
     Signal::new("theta_y_meas", "rad", "encoder reading the controller saw"),
 ];
-const COMMAND: [Signal; 3] = [
+const COMMAND: [[Signal; 3]; 3] = per_drive([
     Signal::new("u_x", "", "drive command held over the sample (the motor voltage on the paper's rig)"),
     Signal::new("u_y", "", "drive command held over the sample (the motor voltage on the paper's rig)"),
     Signal::new("u_l", "", "drive command held over the sample (the motor voltage on the paper's rig)"),
-];
+]);
 const T: Signal = Signal::new("t", "s", "time k*Ts of the sample");
 const ZONE: Signal = Signal::new(
     "zone",
@@ -80,9 +80,7 @@ impl Record<'_> {
         for (s, x) in MEASURED.iter().zip(self.measurement.to_array()) {
             f(s, Value::Real(x));
         }
-        for ((s, x), unit) in COMMAND.iter().zip(self.out.command).zip(self.units) {
-            f(&Signal { unit, ..*s }, Value::Real(x));
-        }
+        visit_commands(f, &COMMAND, self.drives, self.out.command);
         f(&ZONE, Value::Text(self.out.zone.name()));
         f(&MOVE, Value::Int(self.out.move_index.map_or(0, |i| i as i64 + 1)));
         f(&FAULT, Value::Text(self.out.fault.map_or("none", |x| x.kind.name())));

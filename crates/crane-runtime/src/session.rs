@@ -27,14 +27,17 @@ pub struct Session {
     pub ts: f64,
     /// The drives' command limits, to count saturation.
     pub command_limit: [f64; 3],
-    /// The unit of each drive's command (`V`, `N`, `m/s`).
-    pub units: [&'static str; 3],
+    /// Each axis' drive, the unit of its command (`V`, `N`, `m/s`).
+    pub drives: [crane_model::DriveKind; 3],
     /// The planned moves, for the per-move figures.
     pub moves: Vec<PlannedMove>,
     /// When the first injected fault starts, if any \[s\].
     pub injected_at: Option<f64>,
     /// Samples at most.
     pub samples: usize,
+    /// Samples the run is expected to take (its plan's length), to size the log; 0 when not
+    /// known.
+    pub expected_samples: usize,
     /// Whether the run ends once the control stack is finished (its plan done, or a stop
     /// complete and held for 3 s, to show the load held) rather than after all its samples.
     pub until_finished: bool,
@@ -70,7 +73,7 @@ impl Session {
         clock: &mut dyn Clock,
         observers: &mut [&mut dyn Observer],
     ) -> Result<End, RunError> {
-        let mut stepper = Stepper::new(control, io, clock, self.ts, self.units);
+        let mut stepper = Stepper::new(control, io, clock, self.ts, self.drives);
         let mut hold_until: Option<usize> = None;
         for k in 0..self.samples {
             let done = match hold_until {
@@ -103,7 +106,7 @@ impl Session {
         io: &mut dyn CraneIo,
         clock: &mut dyn Clock,
     ) -> Result<RunResult, RunError> {
-        let mut log = LogRecorder::default();
+        let mut log = LogRecorder::expecting(self.expected_samples.min(self.samples));
         let mut moves = MoveTracker::new(self.moves.clone(), self.ts);
         let mut events = EventLog::new(self.injected_at);
         let mut stats = SampleStats::new(self.command_limit);

@@ -8,6 +8,7 @@
 //! are observers of that stream ([`crate::observe`]).
 
 use crane_control::method::Control;
+use crane_model::DriveKind;
 
 use crate::events::{Event, EventKind};
 use crate::io::{Clock, CraneIo, RunError};
@@ -21,20 +22,20 @@ pub struct Stepper<'a> {
     ts: f64,
     k: u64,
     events: Vec<Event>,
-    units: [&'static str; 3],
+    drives: [DriveKind; 3],
 }
 
 impl<'a> Stepper<'a> {
-    /// A loop sampled every `ts` \[s\] whose drives take commands in `units` (`V`, `N` or
-    /// `m/s` per axis, [`crane_model::CraneParams::command_units`]).
+    /// A loop sampled every `ts` \[s\] over `drives`, whose kinds give the commands' units
+    /// ([`crane_model::CraneParams::drives`]).
     pub fn new(
         control: &'a mut dyn Control,
         io: &'a mut dyn CraneIo,
         clock: &'a mut dyn Clock,
         ts: f64,
-        units: [&'static str; 3],
+        drives: [DriveKind; 3],
     ) -> Self {
-        Stepper { control, io, clock, ts, k: 0, events: Vec::new(), units }
+        Stepper { control, io, clock, ts, k: 0, events: Vec::new(), drives }
     }
 
     /// The control stack.
@@ -94,7 +95,7 @@ impl<'a> Stepper<'a> {
             truth,
             measurement,
             out,
-            units: self.units,
+            drives: self.drives,
             events: &self.events,
             control: &*self.control,
         })

@@ -45,17 +45,17 @@ impl Clock for Late {
     }
 }
 
-/// Keeps the lateness and the units each record carries.
+/// Keeps the lateness and the drives each record carries.
 #[derive(Default)]
 struct Seen {
     lateness: Vec<f64>,
-    units: Vec<[&'static str; 3]>,
+    drives: Vec<[crane_model::DriveKind; 3]>,
 }
 
 impl Observer for Seen {
     fn record(&mut self, r: &Record) {
         self.lateness.push(r.tick.lateness);
-        self.units.push(r.units);
+        self.drives.push(r.drives);
     }
 }
 
@@ -74,10 +74,11 @@ fn the_loop_replays_a_recorded_run_through_another_io_and_clock() {
         method: spec.name.into(),
         ts: desc.ts,
         command_limit: desc.command_limit,
-        units: desc.crane.command_units(),
+        drives: desc.crane.drives(),
         moves: Vec::new(),
         injected_at: None,
         samples,
+        expected_samples: samples,
         until_finished: true,
         keep_log: false,
     };
@@ -103,7 +104,7 @@ fn the_loop_replays_a_recorded_run_through_another_io_and_clock() {
     // Each record carries what the clock said of its sample, and the drives' units.
     let want: Vec<f64> = (0..samples as u64).map(|k| (k % 7) as f64 * 1e-4).collect();
     assert_eq!(seen.lateness, want);
-    assert!(seen.units.iter().all(|u| *u == ["V"; 3]));
+    assert!(seen.drives.iter().all(|d| *d == [crane_model::DriveKind::Voltage; 3]));
 }
 
 #[test]

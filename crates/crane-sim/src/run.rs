@@ -50,10 +50,15 @@ pub(crate) fn session_of(exp: &Experiment, samples: usize, keep_log: bool) -> Se
         method: exp.method_name().to_string(),
         ts: exp.ts(),
         command_limit: exp.description.command_limit,
-        units: exp.description.crane.command_units(),
+        drives: exp.description.crane.drives(),
         moves,
         injected_at: exp.faults.first_start(),
         samples,
+        expected_samples: match (&exp.drive, exp.duration) {
+            (_, Some(d)) => (d / exp.ts()).round() as usize,
+            (Drive::ClosedLoop(plan), None) => (plan.nominal_duration() / exp.ts()).ceil() as usize + 1,
+            (Drive::OpenLoop(_), None) => samples,
+        },
         until_finished: exp.duration.is_none(),
         keep_log,
     }

@@ -76,6 +76,7 @@ impl IntegralAction {
     }
 
     /// `u_I[k+1]` of one axis from `u_I[k] = state` with the gain `gain` of [`IntegralAction::gains`].
+    #[inline(always)]
     pub(crate) fn next(&self, state: f64, gain: f64, input: &IntegralInput) -> f64 {
         let lim = self.share * input.limit;
         let running = libm::fabs(input.reference[1]) < self.speed;

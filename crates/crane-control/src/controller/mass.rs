@@ -59,6 +59,7 @@ impl MassEstimate {
     /// The sample of the last step: the hoist's command against its model `c` at the reference's
     /// speed and acceleration, counted when that acceleration has held and the hoist encoder is
     /// trusted (bit 2 of `rejected` clear).
+    #[inline(always)]
     pub(crate) fn observe(&self, c: &Coefficients, st: &mut MassState, rejected: u8) {
         let [u, a, v] = st.last;
         if rejected & (1 << 2) != 0 || libm::fabs(v) < self.min_speed || st.held < self.settle {
@@ -83,6 +84,7 @@ impl MassEstimate {
 impl MassState {
     /// Keeps this step's hoist command `u` and reference acceleration `a` and speed `v` for the
     /// next step's sample, and how long `a` has held.
+    #[inline(always)]
     pub(crate) fn record(&mut self, u: f64, a: f64, v: f64) {
         self.held = if libm::fabs(a - self.last[1]) < 1e-9 { self.held.saturating_add(1) } else { 0 };
         self.last = [u, a, v];

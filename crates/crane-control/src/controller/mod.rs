@@ -55,7 +55,7 @@ use crane_model::dynamics::Coefficients;
 use crane_model::{CraneParams, ParamError};
 
 use crate::design::{swing_observer_radius, AxisCheck};
-use crate::disturbance::{load_terms, with_friction, DisturbanceInput};
+use crate::disturbance::{load_terms_of, with_friction, DisturbanceInput};
 use crate::friction::{FrictionEstimate, FrictionState};
 use crate::measurement::Measurement;
 use crate::method::ControlMethod;
@@ -413,7 +413,7 @@ impl Controller {
             integral_gain: config.integral.map_or([0.0; 3], |ia| ia.gains(&config)),
             models: axis_models(&config),
             state: ControllerState::at_rest(start, config.ts),
-            last: Telemetry { units: config.params.command_units(), ..Telemetry::default() },
+            last: Telemetry { drives: config.params.drives(), ..Telemetry::default() },
             config,
             planner: OwnLaw,
         })
@@ -480,7 +480,9 @@ impl<P: CorrectionPlanner> Controller<P> {
 
     /// One sample, the signals kept in [`Controller::telemetry`] only.
     fn advance(&mut self, measurement: &Measurement, command: &ReferenceCommand) -> [f64; 3] {
-        let planned = {
+        let planned = if !P::PLANS {
+            None
+        } else {
             let (st, r, p) = (&self.state.regulator, &self.state.reference, &self.state.path);
             let offsets = || st.offsets(&r.state(), &p.state());
             self.planner.plan(&PlanStep { offsets: &offsets, measurement, command })
@@ -491,20 +493,21 @@ impl<P: CorrectionPlanner> Controller<P> {
         }
         self.apply_reset(command);
         let accel_ref = command.accel.map(|a| if a.is_finite() { a } else { 0.0 });
-        let accel_corr = self.swing_correction(&y, rejected, command, accel_ref, planned);
+        let trig = swing::SwingTrig::of([y[3], y[4]]);
+        let accel_corr = self.swing_correction(&y, &trig, rejected, command, accel_ref, planned);
         let uc = [accel_ref[0] + accel_corr[0], accel_ref[1] + accel_corr[1], accel_ref[2]];
         let xrm = self.state.reference.state();
-        let (load, fd) = self.disturbance(&y, uc, xrm, command.zone);
+        let (load, fd) = self.disturbance(&y, &trig, uc, xrm, command.zone);
         let u = tracking::command(&LoopInput {
             models: &self.models,
             gains: &self.config.gains,
-            limit: self.config.command_limit,
+            limit: &self.config.command_limit,
             feedforward: self.config.feedforward,
-            reference: xrm,
-            estimate: self.state.estimate,
-            integral: self.state.integral,
-            uc,
-            fd,
+            reference: &xrm,
+            estimate: &self.state.estimate,
+            integral: &self.state.integral,
+            uc: &uc,
+            fd: &fd,
         });
         self.learn(&y, rejected, command.zone, &xrm, uc, &load, &u.command);
         // Observer (23), reference model (24)–(25), swing observer (29).
@@ -524,6 +527,7 @@ impl<P: CorrectionPlanner> Controller<P> {
         }
         let swing_estimate = self.state.swing;
         self.observe_swing(&y, rejected);
+        let drives = self.last.drives;
         self.last = Telemetry {
             reference: xrm,
             accel_ref,
@@ -537,13 +541,14 @@ impl<P: CorrectionPlanner> Controller<P> {
             unsaturated: u.unsaturated,
             zone: command.zone,
             rejected,
-            units: self.last.units,
+            drives,
         };
         u.command
     }
 
     /// Step 3 of section 5 (a source's reset of the reference model); under a
     /// [`SwingRegulator`] the trolleys' offset from the path survives it, but not in a stop.
+    #[inline(always)]
     fn apply_reset(&mut self, command: &ReferenceCommand) {
         let Some(reset) = command.reset else { return };
         if self.config.regulator.is_some() && command.zone != Zone::Stopping {
@@ -560,9 +565,11 @@ impl<P: CorrectionPlanner> Controller<P> {
     /// `a_corr` of x and y \[m/s²\]: the paper's (39) where the source allows it, replaced at rest
     /// (and, where configured, decelerating) by [`RestDamping`], and everywhere by a
     /// [`SwingRegulator`] (its law's, or `planned`).
+    #[inline(always)]
     fn swing_correction(
         &mut self,
         y: &[f64; 5],
+        trig: &swing::SwingTrig,
         rejected: u8,
         command: &ReferenceCommand,
         accel_ref: [f64; 3],
@@ -574,7 +581,7 @@ impl<P: CorrectionPlanner> Controller<P> {
         // A move waiting to arrive in position is at rest on its path's end.
         let resting = matches!(command.zone, Zone::Dwell | Zone::Idle | Zone::Settling);
         let mut accel_corr = if cfg.swing_control && command.swing_control.contains(&true) {
-            let c = swing::correction(cfg.swing_gain, theta, omega);
+            let c = swing::correction_of(cfg.swing_gain, trig, omega);
             [0, 1].map(|i| if command.swing_control[i] { c[i] } else { 0.0 })
         } else {
             [0.0; 2]
@@ -588,6 +595,7 @@ impl<P: CorrectionPlanner> Controller<P> {
                     rope: y[2],
                     theta,
                     omega,
+                    trig: *trig,
                     gravity: self.coef.gravity,
                     ts: cfg.ts,
                 };
@@ -603,7 +611,7 @@ impl<P: CorrectionPlanner> Controller<P> {
                 rope: y[2],
                 theta,
                 rejected,
-                accel_ref,
+                accel_ref: &accel_ref,
                 planned,
                 gravity: self.coef.gravity,
                 ts: cfg.ts,
@@ -617,18 +625,16 @@ impl<P: CorrectionPlanner> Controller<P> {
     /// `f̂_d` (12)–(15) for the command `uc` and the reference `xrm`, with the mass and the
     /// friction as estimated where the blocks run, and the regulator's friction; also the load
     /// terms (12)–(14) alone, which the friction estimate takes.
-    fn disturbance(&self, y: &[f64; 5], uc: [f64; 3], xrm: Reference, zone: Zone) -> ([f64; 3], [f64; 3]) {
-        let cfg = &self.config;
-        let mut coef = match self.state.mass.estimate {
-            Some(m) => Coefficients { load_mass: m, ..self.coef },
-            None => self.coef,
-        };
-        if cfg.friction_estimate.is_some() {
-            for (i, s) in self.state.friction.scales().into_iter().enumerate() {
-                coef.coulomb_pos[i] *= s;
-                coef.coulomb_neg[i] *= s;
-            }
-        }
+    #[inline(always)]
+    fn disturbance(
+        &self,
+        y: &[f64; 5],
+        trig: &swing::SwingTrig,
+        uc: [f64; 3],
+        xrm: Reference,
+        zone: Zone,
+    ) -> ([f64; 3], [f64; 3]) {
+        let coef = &self.estimated_coefficients();
         let input = DisturbanceInput {
             accel: uc,
             velocity: [xrm[0][1], xrm[1][1], xrm[2][1]],
@@ -636,18 +642,36 @@ impl<P: CorrectionPlanner> Controller<P> {
             theta: [y[3], y[4]],
             omega: [self.state.swing[0][1], self.state.swing[1][1]],
         };
-        let load = load_terms(&coef, &input);
-        let mut fd = with_friction(&coef, load, input.velocity);
-        if let Some(reg) = cfg.regulator {
+        let load = load_terms_of(coef, &input, trig);
+        let mut fd = with_friction(coef, load, input.velocity);
+        if let Some(reg) = self.config.regulator {
             let path = self.state.path.state();
-            reg.friction(&coef, &mut fd, &xrm, &path, &self.state.estimate, zone == Zone::Stopping);
+            reg.friction(coef, &mut fd, &xrm, &path, &self.state.estimate, zone == Zone::Stopping);
         }
         (load, fd)
+    }
+
+    /// The believed coefficients with the load's mass and the trolleys' friction as estimated
+    /// (the believed where the blocks do not run).
+    #[inline(always)]
+    fn estimated_coefficients(&self) -> Coefficients {
+        let mut coef = match self.state.mass.estimate {
+            Some(m) => Coefficients { load_mass: m, ..self.coef },
+            None => self.coef,
+        };
+        if self.config.friction_estimate.is_some() {
+            for (i, s) in self.state.friction.scales().into_iter().enumerate() {
+                coef.coulomb_pos[i] *= s;
+                coef.coulomb_neg[i] *= s;
+            }
+        }
+        coef
     }
 
     /// The estimators and the integrator learn from the step: friction from the trolleys' slide,
     /// the hoist's sample for the mass, `u_I` one step on.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn learn(
         &mut self,
         y: &[f64; 5],
@@ -689,6 +713,7 @@ impl<P: CorrectionPlanner> Controller<P> {
 
     /// The high-gain swing observer (29) one sample on; an angle rejected this step holds its
     /// estimate rather than integrate a stale rate.
+    #[inline(always)]
     fn observe_swing(&mut self, y: &[f64; 5], rejected: u8) {
         for j in 0..2 {
             if rejected & (1 << (3 + j)) != 0 {
@@ -708,6 +733,7 @@ impl<P: CorrectionPlanner> Controller<P> {
 
 /// `√(θ² + (θ̇/ω₀)²)`, the amplitude of a swing at angle `angle` and rate `rate` on a pendulum of
 /// angular frequency `w0` \[rad\].
+#[inline(always)]
 pub(crate) fn swing_amplitude(angle: f64, rate: f64, w0: f64) -> f64 {
     libm::sqrt(angle * angle + (rate / w0) * (rate / w0))
 }
@@ -715,6 +741,7 @@ pub(crate) fn swing_amplitude(angle: f64, rate: f64, w0: f64) -> f64 {
 /// A correction `a` of the trolley reference `r = [x, v]` within `±limit` \[m/s²\], braking at the
 /// limit where braking from here would no longer stop the reference inside `bounds = [lo, hi]`
 /// \[m\] ([`crate::reference::stopping_point`]); 0 if not finite.
+#[inline(always)]
 pub(crate) fn bounded_correction(a: f64, r: [f64; 2], limit: f64, bounds: [f64; 2], ts: f64) -> f64 {
     let mut a = a.clamp(-limit, limit);
     let (x, v) = (r[0], r[1]);
@@ -747,7 +774,7 @@ impl<P: CorrectionPlanner> ControlMethod for Controller<P> {
         let learnt = (self.state.mass, self.state.friction, self.state.regulator.angle_bias);
         self.state = ControllerState::at_rest(at, self.config.ts);
         (self.state.mass, self.state.friction, self.state.regulator.angle_bias) = learnt;
-        self.last = Telemetry { units: self.last.units, ..Telemetry::default() };
+        self.last = Telemetry { drives: self.last.drives, ..Telemetry::default() };
         self.planner.reset();
     }
 }

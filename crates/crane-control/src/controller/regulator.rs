@@ -131,6 +131,7 @@ pub struct RegulatorState {
 impl RegulatorState {
     /// What the regulator feeds back on each trolley axis before its deadband, `[d, ḋ, φ, φ̇]`
     /// [m, m/s, rad, rad/s], for a reference `r` and the source's path `p`.
+    #[inline(always)]
     pub fn offsets(&self, r: &Reference, p: &Reference) -> [[f64; 4]; 2] {
         core::array::from_fn(|i| {
             let (o, n) = (self.swing_model[i], self.nominal_swing[i]);
@@ -148,6 +149,8 @@ impl RegulatorState {
 /// for this step, still within the regulator's `accel_limit` and bounds, and ignored in a stop.
 /// The planner's own signals follow the controller's in the log.
 pub trait CorrectionPlanner: Signals {
+    /// Whether it plans at all; `false` (the regulator's own law alone) leaves the call out.
+    const PLANS: bool = true;
     /// The correction of this step, or `None` for the regulator's own law.
     fn plan(&mut self, step: &PlanStep) -> Option<[f64; 2]>;
     /// Forgets what it planned (the controller restarts).
@@ -170,7 +173,8 @@ pub struct PlanStep<'a> {
 pub struct OwnLaw;
 
 impl CorrectionPlanner for OwnLaw {
-    #[inline]
+    const PLANS: bool = false;
+    #[inline(always)]
     fn plan(&mut self, _step: &PlanStep) -> Option<[f64; 2]> {
         None
     }
@@ -181,7 +185,7 @@ impl Signals for OwnLaw {
 }
 
 /// What one step of [`SwingRegulator`] sees.
-pub(crate) struct RegulatorInput {
+pub(crate) struct RegulatorInput<'a> {
     /// The step is part of a stop (zone `stopping`).
     pub stopping: bool,
     /// The path accelerates or coasts (accelerating, constant-velocity zones).
@@ -195,7 +199,7 @@ pub(crate) struct RegulatorInput {
     /// Bits 3 and 4: the angle encoders rejected this step.
     pub rejected: u8,
     /// The source's accelerations `a_ref` \[m/s²\].
-    pub accel_ref: [f64; 3],
+    pub accel_ref: &'a [f64; 3],
     /// A planned correction in place of the law's \[m/s²\].
     pub planned: Option<[f64; 2]>,
     /// `g` [m/s²].
@@ -207,8 +211,14 @@ pub(crate) struct RegulatorInput {
 impl SwingRegulator {
     /// `[k1, k2, k3, k4]` on a rope of `rope` \[m\] under gravity `g` [m/s²]: [m/s² per m, per
     /// m/s, per rad, per rad/s].
+    #[inline(always)]
     pub fn gains(&self, rope: f64, g: f64) -> [f64; 4] {
-        let w0 = libm::sqrt(g / rope);
+        self.gains_at(rope, g, libm::sqrt(g / rope))
+    }
+
+    /// [`SwingRegulator::gains`] with the pendulum's `ω₀ = √(g/l)` given.
+    #[inline(always)]
+    fn gains_at(&self, rope: f64, g: f64, w0: f64) -> [f64; 4] {
         let wt = self.trolley_ratio * w0;
         let ws = self.swing_ratio * w0;
         let (a1, a0) = (2.0 * self.swing_zeta * ws, ws * ws);
@@ -238,22 +248,23 @@ impl SwingRegulator {
     /// is 0 and the path follows the braked reference: a path still moving would carry the
     /// friction feedforward's sign on at rest and, behind an encoder that froze unnoticed, creep
     /// the trolley off.
+    #[inline(always)]
     pub(crate) fn step(
         &self,
         st: &mut RegulatorState,
         reference: &Reference,
         path: &mut ReferenceModel,
-        s: &RegulatorInput,
+        s: &RegulatorInput<'_>,
     ) -> [f64; 2] {
         let rope = s.rope.max(MIN_ROPE);
         let g = s.gravity;
         let hoisting = reference[2][1];
+        let w0 = libm::sqrt(g / rope);
         let mut accel_corr = [0.0; 2];
         if s.stopping {
             path.reset(*reference);
         } else {
-            let k = self.gains(rope, g);
-            let w0 = libm::sqrt(g / rope);
+            let k = self.gains_at(rope, g, w0);
             let db = if s.travelling { self.travel_deadband } else { self.deadband };
             for (i, mut z) in st.offsets(reference, &path.state()).into_iter().enumerate() {
                 let amplitude = swing_amplitude(z[2], z[3], w0);
@@ -273,7 +284,7 @@ impl SwingRegulator {
         }
         let pendulum = Pendulum { rope, hoisting, gravity: g, ts: s.ts };
         // The regulator's swing observer on the command u_c = a_ref + a (semi-implicit Euler).
-        let wo = self.observer_ratio * libm::sqrt(g / rope);
+        let wo = self.observer_ratio * w0;
         let gain = [2.0 * 0.7 * wo, wo * wo - g / rope];
         for i in 0..2 {
             let x = st.swing_model[i];
@@ -306,6 +317,7 @@ impl SwingRegulator {
     /// for the reference `xrm`, the path `path` and the observer's estimate `estimate`; in a stop
     /// the position error does not count (behind an encoder that froze unnoticed, it would push
     /// the trolley off at a creep).
+    #[inline(always)]
     pub(crate) fn friction(
         &self,
         c: &Coefficients,
@@ -336,6 +348,7 @@ struct Pendulum {
 impl Pendulum {
     /// `[θ, θ̇]` one sample on under the trolley acceleration `accel` \[m/s²\], plus the
     /// observer's correction `[Δθ, Δθ̇]` per second (zero for the nominal swing).
+    #[inline(always)]
     fn step(&self, x: [f64; 2], accel: f64, correction: [f64; 2]) -> [f64; 2] {
         let [th, w] = x;
         let acc = (-accel - 2.0 * self.hoisting * w - self.gravity * th) / self.rope;
@@ -359,6 +372,7 @@ struct RestFriction {
 /// friction over as the path slows to its target; once the path stands and `|v| < band`, the sign
 /// of `s = v/band + e/window` in proportion to `|s|` below 1, so that a trolley held off its
 /// reference by static friction is pushed towards it.
+#[inline(always)]
 fn regulated_friction(c: &Coefficients, i: usize, v: f64, v_path: f64, rest: &RestFriction) -> f64 {
     let band = rest.band;
     if v_path != 0.0 && (v * v_path > 0.0 || libm::fabs(v) < band) {

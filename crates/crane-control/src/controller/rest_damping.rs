@@ -71,6 +71,8 @@ pub(crate) struct RestInput {
     pub theta: [f64; 2],
     /// The swing observer's rates \[rad/s\].
     pub omega: [f64; 2],
+    /// The sines and cosines of `theta`.
+    pub trig: swing::SwingTrig,
     /// `g` [m/s²].
     pub gravity: f64,
     /// `Ts` \[s\].
@@ -85,6 +87,7 @@ impl RestDamping {
 
     /// The correction `a_corr` of x and y \[m/s²\]; `anchor` is where the reference stood when the
     /// present dwell began (set here at its first sample, cleared while decelerating).
+    #[inline(always)]
     pub(crate) fn correction(&self, anchor: &mut Option<[f64; 2]>, s: &RestInput) -> [f64; 2] {
         let r = s.reference;
         // At rest: back to where the dwell began. Decelerating: back to the source's path.
@@ -97,7 +100,7 @@ impl RestDamping {
         };
         let rope = s.rope.max(MIN_ROPE);
         let k = 2.0 * self.zeta * libm::sqrt(s.gravity * rope);
-        let mut c = swing::correction([k; 2], s.theta, s.omega);
+        let mut c = swing::correction_of([k; 2], &s.trig, s.omega);
         let w0 = libm::sqrt(s.gravity / rope);
         for j in 0..2 {
             let amplitude = swing_amplitude(s.theta[j], s.omega[j], w0);

@@ -1,7 +1,9 @@
 //! The controller's signals of a step ([`Telemetry`]), described once for every log.
 
+use crane_model::DriveKind;
+
 use crate::reference::Zone;
-use crate::signals::{visit_each, Signal, Signals, Value};
+use crate::signals::{per_drive, visit_commands, visit_each, Signal, Signals, Value};
 
 /// Signals of one step, for logs. The commands' parts are in the unit of each axis' drive
 /// ([`crane_model::DriveKind::unit`]).
@@ -32,8 +34,8 @@ pub struct Telemetry {
     /// Bit `i` set: measurement channel `i` (`x, y, l, θx, θy`) was rejected this step
     /// (non-finite, implausible or stale); the observers did not use it.
     pub rejected: u8,
-    /// The unit of each axis' command (`V`, `N`, `m/s`).
-    pub units: [&'static str; 3],
+    /// Each axis' drive, whose unit the commands' parts are in.
+    pub drives: [DriveKind; 3],
 }
 
 impl Default for Telemetry {
@@ -51,7 +53,7 @@ impl Default for Telemetry {
             unsaturated: [0.0; 3],
             zone: Zone::Idle,
             rejected: 0,
-            units: ["V"; 3],
+            drives: [DriveKind::Voltage; 3],
         }
     }
 }
@@ -109,7 +111,7 @@ const DISTURBANCE: [Signal; 3] = [
     Signal::new("fd_y", "N", "computed load disturbance f_d (12)-(15), Table 1 units"),
     Signal::new("fd_l", "N", "computed load disturbance f_d (12)-(15), Table 1 units"),
 ];
-const FEEDBACK: [Signal; 3] = [
+const FEEDBACK: [[Signal; 3]; 3] = per_drive([
     Signal::new(
         "u_fb_x",
         "",
@@ -125,23 +127,22 @@ const FEEDBACK: [Signal; 3] = [
         "",
         "state feedback K(x_rm - x_hat) (22), plus u_I where the method has integral action",
     ),
-];
-const FEEDFORWARD: [Signal; 3] = [
+]);
+const FEEDFORWARD: [[Signal; 3]; 3] = per_drive([
     Signal::new("u_ff_x", "", "computed-torque feedforward (27)"),
     Signal::new("u_ff_y", "", "computed-torque feedforward (27)"),
     Signal::new("u_ff_l", "", "computed-torque feedforward (27)"),
-];
-const UNSATURATED: [Signal; 3] = [
+]);
+const UNSATURATED: [[Signal; 3]; 3] = per_drive([
     Signal::new("u_unsat_x", "", "command before the limit (22), in the drive's unit"),
     Signal::new("u_unsat_y", "", "command before the limit (22), in the drive's unit"),
     Signal::new("u_unsat_l", "", "command before the limit (22), in the drive's unit"),
-];
+]);
 const REJECTED: Signal =
     Signal::new("rejected", "-", "bit mask of channels x, y, l, theta_x, theta_y the observers did not use");
 
 impl Signals for Telemetry {
     fn visit(&self, f: &mut dyn FnMut(&Signal, Value)) {
-        let u = self.units;
         for (j, s) in REFERENCE.iter().enumerate() {
             visit_each(f, s, self.reference.map(|r| r[j]));
         }
@@ -155,13 +156,9 @@ impl Signals for Telemetry {
             visit_each(f, s, self.estimate.map(|r| r[j]));
         }
         visit_each(f, &DISTURBANCE, self.disturbance);
-        for (s, v) in
-            [(&FEEDBACK, self.feedback), (&FEEDFORWARD, self.feedforward), (&UNSATURATED, self.unsaturated)]
-        {
-            for i in 0..3 {
-                f(&Signal { unit: u[i], ..s[i] }, Value::Real(v[i]));
-            }
-        }
+        visit_commands(f, &FEEDBACK, self.drives, self.feedback);
+        visit_commands(f, &FEEDFORWARD, self.drives, self.feedforward);
+        visit_commands(f, &UNSATURATED, self.drives, self.unsaturated);
         f(&REJECTED, Value::Int(self.rejected as i64));
     }
 }

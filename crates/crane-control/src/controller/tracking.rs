@@ -14,6 +14,7 @@ const MAX_ANGLE: f64 = 1.2;
 
 /// Valid measurement channels update `last_valid`; the others (non-finite, absurd, or flagged
 /// stale) keep the last valid value and are reported in the returned mask.
+#[inline(always)]
 pub(crate) fn sanitize(m: &Measurement, last_valid: &mut [f64; 5]) -> ([f64; 5], u8) {
     let raw = m.to_array();
     let mut rejected = 0u8;
@@ -54,23 +55,24 @@ pub(crate) struct LoopInput<'a> {
     /// Their gains (Table 3).
     pub gains: &'a [AxisGains; 3],
     /// The command limit per drive.
-    pub limit: [f64; 3],
+    pub limit: &'a [f64; 3],
     /// The feedforward (27) is on.
     pub feedforward: bool,
     /// `x_rm[k]`.
-    pub reference: Reference,
+    pub reference: &'a Reference,
     /// `x̂[k]`.
-    pub estimate: [[f64; 2]; 3],
+    pub estimate: &'a [[f64; 2]; 3],
     /// `u_I[k]` per axis (0 without integral action).
-    pub integral: [f64; 3],
+    pub integral: &'a [f64; 3],
     /// `u_c[k]` \[m/s²\].
-    pub uc: [f64; 3],
+    pub uc: &'a [f64; 3],
     /// `f̂_d[k]` \[N\].
-    pub fd: [f64; 3],
+    pub fd: &'a [f64; 3],
 }
 
 /// `u[k] = sat(K·(x_rm[k] − x̂[k]) + u_I[k] + u_ff[k])` (22) with
 /// `u_ff = Φ_ff·x_rm + Γ_ff·u_c + Λ_ff·f̂_d` (27)–(28); a non-finite command is 0.
+#[inline(always)]
 pub(crate) fn command(s: &LoopInput) -> Command {
     let mut out = Command::default();
     for i in 0..3 {
@@ -94,6 +96,7 @@ pub(crate) fn command(s: &LoopInput) -> Command {
 /// The observer (23), `x̂[k+1] = A·x̂[k] + B·u[k] + W_d·f̂_d[k] + L·(y[k] − C·x̂[k])`, driven by
 /// the applied command `u`; a rejected channel (bit `i` of `rejected`) brings no innovation, and
 /// a state that is not finite restarts at the measurement.
+#[inline(always)]
 pub(crate) fn observe(
     models: &[AxisModel; 3],
     gains: &[AxisGains; 3],

@@ -30,7 +30,7 @@
 mod lspb;
 mod plan;
 mod presets;
-mod replan;
+pub(crate) mod replan;
 
 pub use lspb::Lspb;
 pub use plan::{

@@ -5,7 +5,6 @@ use core::fmt;
 use crane_model::Workspace;
 
 use super::lspb::Lspb;
-use super::presets::Preset;
 
 /// Most moves a plan holds.
 pub const MAX_MOVES: usize = 64;
@@ -129,7 +128,12 @@ impl fmt::Display for PlanError {
 
 impl core::error::Error for PlanError {}
 
-fn err(move_index: Option<usize>, key: &'static str, value: f64, allowed: &'static str) -> PlanError {
+pub(super) fn err(
+    move_index: Option<usize>,
+    key: &'static str,
+    value: f64,
+    allowed: &'static str,
+) -> PlanError {
     PlanError { move_index, key, value, allowed }
 }
 
@@ -323,26 +327,6 @@ impl Plan {
             starts[i] = starts[i - 1] + moves[i - 1].t_f + moves[i - 1].dwell;
         }
         Ok(Plan { moves: all, starts, len: moves.len(), ts, limits, workspace: *workspace })
-    }
-
-    /// The paper's round trip (move, dwell, move back, dwell), `repetitions` times.
-    pub fn round_trip(
-        preset: Preset,
-        repetitions: usize,
-        dwell: f64,
-        limits: Limits,
-        workspace: &Workspace,
-        ts: f64,
-    ) -> Result<Self, PlanError> {
-        if repetitions == 0 || 2 * repetitions > MAX_MOVES {
-            return Err(err(None, "repetitions", repetitions as f64, "must be in [1, 32]"));
-        }
-        let mut moves = [preset.forward(dwell); MAX_MOVES];
-        for r in 0..repetitions {
-            moves[2 * r] = preset.forward(dwell);
-            moves[2 * r + 1] = preset.back(dwell);
-        }
-        Plan::new(&moves[..2 * repetitions], limits, workspace, ts)
     }
 
     /// The moves.

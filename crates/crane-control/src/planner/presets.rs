@@ -1,6 +1,8 @@
 //! The trajectories of Table 2 by name (reading notes §5 for the hoisting row).
 
-use super::plan::Move;
+use crane_model::Workspace;
+
+use super::plan::{err, Limits, Move, Plan, PlanError, MAX_MOVES};
 
 /// The rows of Table 2 for one trajectory.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -101,5 +103,27 @@ impl Preset {
     pub fn back(self, dwell: f64) -> Move {
         let f = self.forward(dwell);
         Move { from: f.to, to: f.from, ..f }
+    }
+}
+
+impl Plan {
+    /// The paper's round trip (move, dwell, move back, dwell), `repetitions` times.
+    pub fn round_trip(
+        preset: Preset,
+        repetitions: usize,
+        dwell: f64,
+        limits: Limits,
+        workspace: &Workspace,
+        ts: f64,
+    ) -> Result<Self, PlanError> {
+        if repetitions == 0 || 2 * repetitions > MAX_MOVES {
+            return Err(err(None, "repetitions", repetitions as f64, "must be in [1, 32]"));
+        }
+        let mut moves = [preset.forward(dwell); MAX_MOVES];
+        for r in 0..repetitions {
+            moves[2 * r] = preset.forward(dwell);
+            moves[2 * r + 1] = preset.back(dwell);
+        }
+        Plan::new(&moves[..2 * repetitions], limits, workspace, ts)
     }
 }
