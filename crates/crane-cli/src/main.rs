@@ -42,12 +42,8 @@ enum Command {
     Run {
         /// Experiment file (TOML).
         file: PathBuf,
-        /// Control method [default: the file's, else III].
-        #[arg(long, value_parser = method_arg(), conflicts_with = "scenario")]
-        method: Option<&'static MethodSpec>,
-        /// The paper's scenario, an alias of --method: I, II or III.
-        #[arg(long, value_parser = scenario_arg)]
-        scenario: Option<&'static MethodSpec>,
+        #[command(flatten)]
+        method: MethodChoice,
         /// Output directory [default: out/EXPERIMENT-METHOD].
         #[arg(long)]
         out: Option<PathBuf>,
@@ -79,12 +75,8 @@ enum Command {
         /// Seed; run i is reproducible alone from (seed, i).
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Control method [default: the file's, else III].
-        #[arg(long, value_parser = method_arg(), conflicts_with = "scenario")]
-        method: Option<&'static MethodSpec>,
-        /// The paper's scenario, an alias of --method.
-        #[arg(long, value_parser = scenario_arg)]
-        scenario: Option<&'static MethodSpec>,
+        #[command(flatten)]
+        method: MethodChoice,
         /// Output directory [default: out/EXPERIMENT-sweep-METHOD].
         #[arg(long)]
         out: Option<PathBuf>,
@@ -133,6 +125,24 @@ fn parse_args() -> Cli {
     let help = format!("Methods to compare, comma separated [default: {}]", compared.join(","));
     let cmd = Cli::command().mut_subcommand("compare", |c| c.mut_arg("methods", |a| a.help(help)));
     Cli::from_arg_matches(&cmd.get_matches()).unwrap_or_else(|e| e.exit())
+}
+
+/// The method of `crane run` and `crane sweep`: `--method`, or the paper's `--scenario` alias.
+#[derive(clap::Args)]
+struct MethodChoice {
+    /// Control method [default: the file's, else III].
+    #[arg(long, value_parser = method_arg(), conflicts_with = "scenario")]
+    method: Option<&'static MethodSpec>,
+    /// The paper's scenario, an alias of --method: I, II or III.
+    #[arg(long, value_parser = scenario_arg)]
+    scenario: Option<&'static MethodSpec>,
+}
+
+impl MethodChoice {
+    /// The method asked for, if any.
+    fn chosen(&self) -> Option<&'static MethodSpec> {
+        self.method.or(self.scenario)
+    }
 }
 
 fn scenario_arg(s: &str) -> Result<&'static MethodSpec, String> {
@@ -200,8 +210,8 @@ fn main() -> ExitCode {
     let cli = parse_args();
     let result = match cli.command {
         None => default_job(),
-        Some(Command::Run { file, method, scenario, out, json }) => {
-            load(&file).and_then(|e| with_method(e, method.or(scenario))).and_then(|e| run_one(&e, out, json))
+        Some(Command::Run { file, method, out, json }) => {
+            load(&file).and_then(|e| with_method(e, method.chosen())).and_then(|e| run_one(&e, out, json))
         }
         Some(Command::Compare { file, methods, out, json }) => {
             load(&file).and_then(|e| compare(&e, &methods, out, json))
@@ -211,10 +221,10 @@ fn main() -> ExitCode {
         Some(Command::Design { file, poles, lqr, observer_poles, swing_damping, out }) => {
             design(&file, poles, lqr, observer_poles, swing_damping, out)
         }
-        Some(Command::Sweep { file, runs, seed, method, scenario, out, json, replay }) => {
+        Some(Command::Sweep { file, runs, seed, method, out, json, replay }) => {
             load_file(&file, Purpose::Run).and_then(|loaded| {
                 let cfg = loaded.sweep.unwrap_or_default();
-                let e = with_method(loaded.experiment, method.or(scenario))?;
+                let e = with_method(loaded.experiment, method.chosen())?;
                 match replay {
                     Some(i) => replay_one(&e, &cfg, seed, i, out, json),
                     None => sweep::sweep(&e, &cfg, runs, seed, out, json),

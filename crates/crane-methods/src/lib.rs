@@ -144,6 +144,11 @@ fn shaped_source(desc: &Description, plan: &Plan, kind: ShaperKind) -> BoxedSour
     Box::new(build::shaped_source(desc, plan, kind))
 }
 
+/// A method of shaped references on the paper's tracking loop, compared.
+const fn shaped(name: &'static str, summary: &'static str, source: SourceBuild) -> MethodSpec {
+    MethodSpec { name, summary, compared: true, build: |d, p| boxed(build::shaped(d, p)), source }
+}
+
 fn zvd_feedforward(desc: &Description, plan: &Plan) -> BoxedSource {
     Box::new(build::zvd_feedforward(desc, plan))
 }
@@ -178,27 +183,21 @@ pub const METHODS: &[MethodSpec] = &[
         build: |d, p| boxed(build::damped(d, p)),
         source: planner,
     },
-    MethodSpec {
-        name: "zv",
-        summary: "ZV-shaped references (Singer-Seering; period 2*pi*sqrt(l/g) following the rope) on the paper's tracking loop, damping at rest",
-        compared: true,
-        build: |d, p| boxed(build::shaped(d, p)),
-        source: |d, p| shaped_source(d, p, ShaperKind::Zv),
-    },
-    MethodSpec {
-        name: "zvd",
-        summary: "ZVD-shaped references (robust to the period, a whole period long) on the paper's tracking loop, damping at rest",
-        compared: true,
-        build: |d, p| boxed(build::shaped(d, p)),
-        source: |d, p| shaped_source(d, p, ShaperKind::Zvd),
-    },
-    MethodSpec {
-        name: "ei",
-        summary: "EI-shaped references (Singhose, 5 % tolerance, the widest insensitivity) on the paper's tracking loop, damping at rest",
-        compared: true,
-        build: |d, p| boxed(build::shaped(d, p)),
-        source: |d, p| shaped_source(d, p, ShaperKind::Ei),
-    },
+    shaped(
+        "zv",
+        "ZV-shaped references (Singer-Seering; period 2*pi*sqrt(l/g) following the rope) on the paper's tracking loop, damping at rest",
+        |d, p| shaped_source(d, p, ShaperKind::Zv),
+    ),
+    shaped(
+        "zvd",
+        "ZVD-shaped references (robust to the period, a whole period long) on the paper's tracking loop, damping at rest",
+        |d, p| shaped_source(d, p, ShaperKind::Zvd),
+    ),
+    shaped(
+        "ei",
+        "EI-shaped references (Singhose, 5 % tolerance, the widest insensitivity) on the paper's tracking loop, damping at rest",
+        |d, p| shaped_source(d, p, ShaperKind::Ei),
+    ),
     MethodSpec {
         name: "zvd-damped",
         summary: "ZVD-shaped path as feedforward, swing and offset from it regulated by state feedback in every zone (poles at the pendulum's frequency), integral action in motion, the trolleys' Coulomb friction learnt while they slide; each move arrives in position (at most [controller] arrival_wait, 2 s, past its path's end)",

@@ -76,6 +76,13 @@ struct Horizon {
     rope: [f64; HORIZON],
 }
 
+/// One axis' predicted states over the horizon, `z_j = c_j + Σ_k g[j][k]·δu_k`, `j = 0..N`: what
+/// they are with no correction (`c`) and how each correction `δu_k` moves them (`g`).
+struct Prediction {
+    c: Vec<[f64; 5]>,
+    g: Vec<Vec<[f64; 5]>>,
+}
+
 /// The prediction model `(A, B, E)` at one rope length, and the Riccati solution `P` there.
 type Model = (Mat<5>, [f64; 5], [f64; 5], Mat<5>);
 
@@ -243,9 +250,9 @@ impl Mpc {
     /// Solves axis `i`'s program: `δu_0` and the slack, or `None` (fall back).
     fn solve(&mut self, i: usize, z0: [f64; 5], horizon: &Horizon) -> Option<(f64, f64)> {
         let n = HORIZON;
-        let (c, g) = self.predictions(i, z0, horizon);
-        let (h, f) = self.cost(i, horizon, &c, &g);
-        let (rows, rhs) = self.constraints(i, horizon, &c, &g);
+        let prediction = self.predictions(i, z0, horizon);
+        let (h, f) = self.cost(i, horizon, &prediction);
+        let (rows, rhs) = self.constraints(i, horizon, &prediction);
         let (iterations, x) = solve_qp(&h, &f, &rows, &rhs, MAX_ITERATIONS)?;
         self.iterations = self.iterations.max(iterations);
         let x = x?;
@@ -256,7 +263,7 @@ impl Mpc {
     }
 
     /// The predicted states `z_j = c_j + Σ_k g[j][k]·δu_k`, `j = 0..N`, of axis `i` from `z0`.
-    fn predictions(&self, i: usize, z0: [f64; 5], horizon: &Horizon) -> (Vec<[f64; 5]>, Vec<Vec<[f64; 5]>>) {
+    fn predictions(&self, i: usize, z0: [f64; 5], horizon: &Horizon) -> Prediction {
         let n = HORIZON;
         let mut c = vec![[0.0; 5]; n + 1];
         let mut g = vec![vec![[0.0; 5]; n]; n + 1];
@@ -278,17 +285,12 @@ impl Mpc {
                 g[j + 1][k] = next;
             }
         }
-        (c, g)
+        Prediction { c, g }
     }
 
     /// The cost `½·wᵀH·w + fᵀw` (Clarabel's form) on `w = [δu_0 … δu_{N−1}, ε_θ, ε_x]`.
-    fn cost(
-        &self,
-        i: usize,
-        horizon: &Horizon,
-        c: &[[f64; 5]],
-        g: &[Vec<[f64; 5]>],
-    ) -> (Vec<Vec<f64>>, Vec<f64>) {
+    fn cost(&self, i: usize, horizon: &Horizon, prediction: &Prediction) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let Prediction { c, g } = prediction;
         let q = self.weights.trolley;
         let r = self.weights.r[0];
         let p = self.terminal(i, horizon.rope[HORIZON - 1]);
@@ -341,13 +343,8 @@ impl Mpc {
 
     /// The constraints `A·w + s = b`, `s ≥ 0`, by rows: the command limit, the soft swing bound,
     /// the soft travel and tracking band, slacks non-negative.
-    fn constraints(
-        &self,
-        i: usize,
-        horizon: &Horizon,
-        c: &[[f64; 5]],
-        g: &[Vec<[f64; 5]>],
-    ) -> (Vec<Vec<f64>>, Vec<f64>) {
+    fn constraints(&self, i: usize, horizon: &Horizon, prediction: &Prediction) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let Prediction { c, g } = prediction;
         let n = HORIZON;
         let nv = n + 2;
         let lim = self.lqr.config().command_limit[i];

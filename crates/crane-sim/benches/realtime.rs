@@ -14,30 +14,17 @@ use crane_control::{ControlMethod, Controller, ControllerConfig, ReferenceComman
 use crane_model::{Plant, PlantConfig, State, Workspace};
 use criterion::{criterion_group, criterion_main, Criterion};
 
+mod step_input;
+
 /// One step of a method at rest at the fast experiment's start, as the loop runs it.
 fn bench_step(c: &mut Criterion, name: &str, mut ctl: impl ControlMethod) {
-    let cmd = ReferenceCommand {
-        accel: [0.075, 0.075, -0.1],
-        zone: Zone::Accelerating,
-        swing_control: [true; 2],
-        reset: None,
-        arrival_in: None,
-    };
     let mut k = 0u32;
     c.bench_function(name, |b| {
         b.iter(|| {
             k = k.wrapping_add(1);
-            let t = k as f64 * 1e-3;
-            let m = Measurement {
-                x: 0.05 + 1e-3 * t,
-                y: 0.05,
-                l: 0.2,
-                theta_x: 0.01 * t.sin(),
-                theta_y: -0.01,
-                stale: 0,
-            };
+            let m = step_input::measurement(k);
             // As the loop runs it: the method's step, its signals kept for the log.
-            black_box(ControlMethod::step(&mut ctl, black_box(&m), black_box(&cmd)))
+            black_box(ControlMethod::step(&mut ctl, black_box(&m), black_box(&step_input::COMMAND)))
         })
     });
 }

@@ -5,7 +5,10 @@
 
 use std::hint::black_box;
 
-use crane_control::{ControlMethod, Controller, ControllerConfig, Measurement, ReferenceCommand, Zone};
+use crane_control::{ControlMethod, Controller, ControllerConfig};
+
+#[path = "../benches/step_input/mod.rs"]
+mod step_input;
 
 fn main() {
     let which = std::env::args().nth(1).unwrap_or_else(|| "zvd".into());
@@ -18,23 +21,8 @@ fn main() {
         let spec = crane_methods::find("zvd-damped").expect("registered");
         Box::new((spec.build)(&exp.description, plan).expect("builds"))
     };
-    let cmd = ReferenceCommand {
-        accel: [0.075, 0.075, -0.1],
-        zone: Zone::Accelerating,
-        swing_control: [true; 2],
-        reset: None,
-        arrival_in: None,
-    };
     for k in 1..=n {
-        let t = k as f64 * 1e-3;
-        let m = Measurement {
-            x: 0.05 + 1e-3 * t,
-            y: 0.05,
-            l: 0.2,
-            theta_x: 0.01 * t.sin(),
-            theta_y: -0.01,
-            stale: 0,
-        };
-        black_box(ctl.step(black_box(&m), black_box(&cmd)));
+        let m = step_input::measurement(k);
+        black_box(ctl.step(black_box(&m), black_box(&step_input::COMMAND)));
     }
 }
