@@ -42,55 +42,91 @@ use crate::planner::Limits;
 use crate::reference::{brake, stopping_point, Reference, ReferenceModel, ReferenceSource, Zone};
 use crate::signals::{visit_absent, Signal, Value};
 
-/// What the supervisor knows of an axis's drive, in force units (reading notes §2), to tell
-/// whether the voltage it was given must have moved it.
+/// What the supervisor believes of an axis's drive, in force units (reading notes §2), to tell
+/// whether the command it was given must have moved it. The frozen check allows a crane other than
+/// believed by [`CraneSpread`].
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct AxisDrive {
-    /// `K_e/(r_g·R_p)` \[N/V\]; 0 switches the check off.
+    /// `K_e/(r_g·R_p)` \[N/V\] (or N per the drive's unit); 0 switches the check off.
     pub force_per_volt: f64,
     /// `B_e/(r_g·R_p)` \[N·s/m\].
     pub damping: f64,
-    /// `J_e/(r_g·R_p)` \[kg\].
+    /// `J_e/(r_g·R_p)`, the axis without the load \[kg\].
     pub mass: f64,
-    /// Static force on the axis in its positive direction (the load's weight on the hoist) \[N\].
-    /// Believed exactly, with no allowance for a load heavier or lighter: one hid a frozen hoist
-    /// encoder behind which the controller crept the load on at 6–8 mm/s (the reliability test's
-    /// frozen `l` during a stop). The check's travel of at least `frozen_distance` covers the late
-    /// start of a heavier lift instead, and once the method has weighed the load
-    /// ([`ControlMethod::load_mass_estimate`]) the model carries that.
-    pub load: f64,
-    /// Force the axis can resist at rest: the larger Coulomb force times a safety factor \[N\].
-    pub breakaway: f64,
-    /// The load's weight `m·g` on a trolley axis, whose horizontal part `m·g·tan θ` the rope puts
-    /// on the trolley \[N\] (0 on the hoist). Negligible on the lab rig (0.8 kg on 16 kg of
-    /// trolley), it is what holds a gantry's bridge back when its 5 t load swings.
-    pub swing_weight: f64,
+    /// The larger of the Coulomb forces `α1/(r_g·R_p)`, `α2/(r_g·R_p)` \[N\].
+    pub coulomb: f64,
+    /// The smaller of them \[N\].
+    pub coulomb_min: f64,
+    /// How much of the load's weight `m·g` acts on the axis in its positive direction: 1 on the
+    /// hoist (the weight pulls the rope out), 0 on a trolley \[-\].
+    pub weight_share: f64,
+    /// How much of `m·g·tan θ` the rope puts on the axis: 1 on a trolley (what holds a gantry's
+    /// bridge back when its 5 t load swings), 0 on the hoist \[-\].
+    pub swing_share: f64,
 }
 
-/// How much more Coulomb friction than believed a trolley may have before the frozen check could
-/// mistake it, held by that friction, for a frozen encoder \[-\]: the drive model's break-away
-/// force is the believed friction times this. A wider allowance hides a frozen encoder behind
-/// which the controller creeps a trolley on; a narrower one takes a trolley of more friction for
-/// a frozen encoder (what the reliability tests found: `docs/design-notes.md`).
-pub const FRICTION_SPREAD: f64 = 1.5;
+/// The cranes the frozen check must take for healthy: each axis's Coulomb friction, viscous damping
+/// and the load may be other than believed within these factors, all at once. Friction drifts
+/// with temperature, wear and dirt on the rails; a load is rarely weighed before it is lifted.
+///
+/// The drive model behind the check is the *least* motion any crane within the spread could
+/// make under the commands given (the heaviest friction, damping and mass, the static load that
+/// opposes the motion tested), so that no crane within it is taken for a frozen encoder; the price
+/// is that a command within the spread's dead band can move an axis behind a frozen encoder
+/// unnoticed, which the stop's hold ([`Supervisor`]) and the methods' integrators, which do not wind
+/// on a reading that stays put, keep from moving it far.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CraneSpread {
+    /// Least and largest Coulomb friction, times the believed \[-\]; default `[0.5, 2.5]`.
+    pub friction: [f64; 2],
+    /// Largest viscous damping, times the believed \[-\]; default 1.5.
+    pub damping: f64,
+    /// Lightest and heaviest load, times the believed mass (or, by a quarter either way, the mass
+    /// the method has weighed: [`ControlMethod::load_mass_estimate`]) \[-\]; default `[0.25, 2.5]`.
+    pub load: [f64; 2],
+}
 
-impl AxisDrive {
-    /// The speed after one sample `ts` \[s\] from speed `v` \[m/s\] with `volts` held: the
-    /// axis's first-order dynamics with the break-away force as its friction, also while it
-    /// coasts, so that the model never moves farther than a healthy axis (an axis that stops
-    /// sooner than modelled would look frozen). Stuck while the drive force is below break-away.
-    fn next_speed(&self, v: f64, volts: f64, angle: f64, ts: f64) -> f64 {
+impl Default for CraneSpread {
+    fn default() -> Self {
+        CraneSpread { friction: [0.5, 2.5], damping: 1.5, load: [0.25, 2.5] }
+    }
+}
+
+/// A weighed load is known within this factor either way \[-\] (the hoist's estimate on cranes of
+/// the spread: `docs/design-notes.md`).
+const WEIGHED_SPREAD: f64 = 1.25;
+
+/// The least motion of one axis under its commands, for one value of the static force on it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LeastMotion {
+    /// Force per unit of command \[N/unit\].
+    gain: f64,
+    /// The largest damping \[N·s/m\].
+    damping: f64,
+    /// The heaviest moving mass \[kg\].
+    mass: f64,
+    /// The largest Coulomb friction, opposing the motion also while the axis coasts \[N\].
+    friction: f64,
+}
+
+impl LeastMotion {
+    /// The speed after one sample `ts` \[s\] from speed `v` \[m/s\] with `command` held and the
+    /// static force `load` \[N\] on the axis: first-order dynamics with the largest friction
+    /// against the motion also while it coasts, so that the model never moves farther than a
+    /// healthy axis of the spread (an axis that stops sooner than modelled would look frozen).
+    /// Stuck while the net force is below the friction.
+    fn next_speed(&self, v: f64, command: f64, load: f64, ts: f64) -> f64 {
         if self.damping <= 0.0 || self.mass <= 0.0 {
             return 0.0;
         }
-        let f = self.force_per_volt * volts + self.load + self.swing_weight * libm::tan(angle);
-        if v == 0.0 && libm::fabs(f) <= self.breakaway {
+        let f = self.gain * command + load;
+        if v == 0.0 && libm::fabs(f) <= self.friction {
             return 0.0;
         }
         // Semi-implicit in the viscous term (stable for any ts), friction against the motion.
         let direction = if v != 0.0 { libm::copysign(1.0, v) } else { libm::copysign(1.0, f) };
         let next =
-            (v + ts / self.mass * (f - direction * self.breakaway)) / (1.0 + ts * self.damping / self.mass);
+            (v + ts / self.mass * (f - direction * self.friction)) / (1.0 + ts * self.damping / self.mass);
         // Friction stops the axis; it does not reverse it.
         if next * direction < 0.0 {
             0.0
@@ -121,13 +157,15 @@ pub struct SupervisorConfig {
     /// How long the follow error may exceed its bound \[s\]; default 0.2.
     pub follow_time: f64,
     /// How long a channel may stay frozen where it must change \[s\]; default 0.03 for positions
-    /// (while `|v_ref| > 0.02 m/s`, when a healthy encoder changes every few milliseconds; with
+    /// whose drive the supervisor does not know (`drive`'s `force_per_volt` 0: while
+    /// `|v_ref| > 0.02 m/s`, when a healthy encoder changes every few milliseconds; with
     /// coarser encoders twice the time one count takes at 0.02 m/s, 0.1 s at 1 mm) and 1.0
     /// for angles (after their trolley axis changed its acceleration), or on a long rope the
     /// time three angle counts take there, `2·√(6·Δθ·l_max/frozen_accel)` (3.4 s on 14 m).
     pub frozen_time: [f64; 2],
     /// How far a moving reference must also have run away from a position's frozen reading before
-    /// the reading counts as frozen \[m\]; default 2 mm. A healthy axis held by friction stays
+    /// the reading counts as frozen, on an axis whose drive the supervisor does not know \[m\];
+    /// default 2 mm. A healthy axis held by friction stays
     /// put while its reference creeps away from rest (the paper's loop needs 1.3 mm of error on x
     /// to overcome it), or while its reference comes back toward it; at the speed of a move the
     /// reference is farther than this within the `frozen_time` anyway. At least three counts of
@@ -148,11 +186,15 @@ pub struct SupervisorConfig {
     /// Commands of the open-loop fallback per drive `[x, y, l]`, in the drives' units: 0 for the trolleys, the
     /// command that holds the load's weight for the hoist (see [`SupervisorConfig::with_crane`]).
     pub hold_command: [f64; 3],
-    /// The drives, for the check that a voltage moved its axis (off unless set, see
+    /// The drives, for the check that a command moved its axis (off unless set, see
     /// [`SupervisorConfig::with_crane`]).
     pub drive: [AxisDrive; 3],
-    /// Encoder counts an axis must have moved, by its drive's voltage, for a reading that did not
-    /// change to be frozen; default 10.
+    /// The load's believed mass \[kg\] (set from the crane by [`SupervisorConfig::with_crane`]).
+    pub load_mass: f64,
+    /// The cranes other than believed that the frozen check takes for healthy.
+    pub spread: CraneSpread,
+    /// Encoder counts an axis must have moved, by its drive's command, on the least-moving crane
+    /// of the spread, for a reading that did not change to be frozen; default 10.
     pub frozen_counts: f64,
     /// Largest measured speed at which an axis counts as at rest \[m/s\]; default 5 mm/s.
     pub rest_speed: f64,
@@ -208,6 +250,8 @@ impl SupervisorConfig {
             resolution,
             hold_command: [0.0; 3],
             drive: [AxisDrive::default(); 3],
+            load_mass: 0.0,
+            spread: CraneSpread::default(),
             frozen_counts: 10.0,
             rest_speed: 0.005,
             rest_time: 0.3,
@@ -225,23 +269,24 @@ impl SupervisorConfig {
     }
 
     /// The fallback and the drives of a crane: the hoist holds the load's weight,
-    /// `u_l = −r_g·R_p·m·g / K_e` (from (9) and (14) at rest), the trolleys are off; an axis must
-    /// move when its drive force exceeds [`FRICTION_SPREAD`] times its Coulomb friction (a margin
-    /// for friction the controller does not know exactly).
+    /// `u_l = −r_g·R_p·m·g / K_e` (from (9) and (14) at rest), the trolleys are off; and the
+    /// drives as believed, which the frozen check widens by [`SupervisorConfig::spread`].
     pub fn with_crane(mut self, p: &CraneParams) -> Self {
         let l = &p.l;
         self.hold_command =
             [0.0, 0.0, -l.gear_ratio * l.pulley_radius * p.load_mass * p.gravity / l.voltage_gain];
-        let weight = p.load_mass * p.gravity;
         self.gravity = p.gravity;
+        self.load_mass = p.load_mass;
         for (i, a) in [&p.x, &p.y, &p.l].into_iter().enumerate() {
+            let (pos, neg) = (a.coulomb_pos_force(), a.coulomb_neg_force());
             self.drive[i] = AxisDrive {
                 force_per_volt: a.force_per_volt(),
                 damping: a.effective_damping(),
-                mass: a.effective_mass() + p.load_mass,
-                load: if i == 2 { weight } else { 0.0 },
-                swing_weight: if i < 2 { weight } else { 0.0 },
-                breakaway: FRICTION_SPREAD * a.coulomb_pos_force().max(a.coulomb_neg_force()),
+                mass: a.effective_mass(),
+                coulomb: pos.max(neg),
+                coulomb_min: pos.min(neg),
+                weight_share: if i == 2 { 1.0 } else { 0.0 },
+                swing_share: if i < 2 { 1.0 } else { 0.0 },
             };
         }
         self
@@ -272,6 +317,13 @@ impl SupervisorConfig {
             require_in("supervisor.hold_command", v, -1e9, 1e9, "in [-1e9, 1e9] (the drive's unit)")?;
         }
         require_in("supervisor.frozen_counts", self.frozen_counts, 1.0, 1e6, "in [1, 1e6] counts")?;
+        require_in("crane.load_mass", self.load_mass, 0.0, 1e9, "in [0, 1e9] kg")?;
+        let sp = self.spread;
+        require_in("supervisor.friction_spread[0]", sp.friction[0], 0.0, 1.0, "in [0, 1]")?;
+        require_in("supervisor.friction_spread[1]", sp.friction[1], 1.0, 100.0, "in [1, 100]")?;
+        require_in("supervisor.damping_spread", sp.damping, 1.0, 100.0, "in [1, 100]")?;
+        require_in("supervisor.load_spread[0]", sp.load[0], 0.0, 1.0, "in [0, 1]")?;
+        require_in("supervisor.load_spread[1]", sp.load[1], 1.0, 100.0, "in [1, 100]")?;
         require_in("supervisor.rest_speed", self.rest_speed, 1e-6, 100.0, "in [1e-6, 100] m/s")?;
         require_in("supervisor.rest_time", self.rest_time, 0.0, 100.0, "in [0, 100] s")?;
         for v in self.resolution {
@@ -305,12 +357,14 @@ struct State {
     speed: [f64; 3],
     /// Voltages held over the last sample [V].
     last_command: [f64; 3],
-    /// Per axis: the drive model's speed [m/s] and the travel it predicts since the reading last
-    /// changed [m].
-    model_speed: [f64; 3],
-    expected_travel: [f64; 3],
+    /// Per axis, with the least and the largest static force: the least-motion model's speed
+    /// [m/s] and the travel it predicts since the reading last changed [m].
+    model_speed: [[f64; 2]; 3],
+    expected_travel: [[f64; 2]; 3],
     /// Samples all closed-loop axes and all references have been at rest.
     at_rest: u32,
+    /// Per axis: the command about which the stop holds it once complete ([`Supervisor::hold`]).
+    held: [f64; 3],
     /// The reference source ran this sample (its signals are current).
     source_ran: bool,
 }
@@ -362,9 +416,10 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 accel: [0.0; 2],
                 speed: [0.0; 3],
                 last_command: [0.0; 3],
-                model_speed: [0.0; 3],
-                expected_travel: [0.0; 3],
+                model_speed: [[0.0; 2]; 3],
+                expected_travel: [[0.0; 2]; 3],
                 at_rest: 0,
+                held: [0.0; 3],
                 source_ran: false,
             },
         })
@@ -489,38 +544,68 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         self.state.have_previous = true;
     }
 
+    /// The least motion of axis `i` on the cranes of the spread, and the least and the largest
+    /// static force on it \[N\]: the load's weight on the hoist, its pull `m·g·tan θ` through the
+    /// rope on a trolley at the angle read.
+    fn least_motion(&self, i: usize, weighed: Option<f64>) -> (LeastMotion, [f64; 2]) {
+        let c = &self.config;
+        let d = c.drive[i];
+        let sp = c.spread;
+        let load = match weighed {
+            Some(m) => [m / WEIGHED_SPREAD, m * WEIGHED_SPREAD],
+            None => [sp.load[0] * c.load_mass, sp.load[1] * c.load_mass],
+        };
+        let angle = if i < 2 && self.trusted(3 + i) { self.state.previous[3 + i] } else { 0.0 };
+        let per_kg = c.gravity * (d.weight_share + d.swing_share * libm::tan(angle));
+        let (a, b) = (load[0] * per_kg, load[1] * per_kg);
+        let model = LeastMotion {
+            gain: d.force_per_volt,
+            damping: d.damping * sp.damping,
+            mass: d.mass + load[1],
+            friction: d.coulomb * sp.friction[1],
+        };
+        (model, [a.min(b), a.max(b)])
+    }
+
     fn check_frozen(&mut self, m: &Measurement, reference: &Reference, ts: f64) {
         let c = self.config;
-        // The hoist carries the load the method has weighed, once it has.
+        // The load the method has weighed, once it has.
         let weighed = self.method.load_mass_estimate().filter(|m| m.is_finite() && *m > 0.0);
-        // The voltage held over the last sample must have moved a healthy axis: integrate the
-        // drive's first-order response to it over the samples in which the reading did not
-        // change, and compare with the encoder's resolution.
+        // The command held over the last sample must have moved a healthy axis: integrate the
+        // least motion of the cranes of the spread under it over the samples in which the reading
+        // did not change, once with the least static force (does it certainly move forward?) and
+        // once with the largest (backward?), and compare with the encoder's resolution. The motion
+        // grows with the static force, so a crane of the spread between the two could have held
+        // still only if neither bound has moved on.
         for i in 0..3 {
-            let mut d = c.drive[i];
-            if d.force_per_volt <= 0.0 || !self.trusted(i) || m.stale & (1 << i) != 0 {
+            if c.drive[i].force_per_volt <= 0.0 || !self.trusted(i) || m.stale & (1 << i) != 0 {
                 continue;
             }
-            if let (2, Some(m)) = (i, weighed) {
-                d.load = m * c.gravity;
+            let (model, load) = self.least_motion(i, weighed);
+            let travel = c.frozen_counts * c.resolution[i];
+            for (side, f) in load.into_iter().enumerate() {
+                let v = &mut self.state.model_speed[i][side];
+                *v = model.next_speed(*v, self.state.last_command[i], f, ts);
+                let x = &mut self.state.expected_travel[i][side];
+                if self.state.unchanged[i] == 0 {
+                    *x = 0.0;
+                    continue;
+                }
+                // One excursion in the direction tested: the model with the least static force
+                // testing forward motion, the one with the largest backward. A model moving the
+                // other way shows nothing (it is no bound on a crane moving that way: the frozen
+                // hoist behind which the paper's loop lowered the load for 4 s in a dwell had its
+                // backward model running forward all that time, and the lift that followed was
+                // found only after it had unwound that), and a command that changes sign (a law
+                // acting on a swing or on friction at rest) starts a new excursion, as it moves a
+                // healthy axis back and forth within a count.
+                let sign = if side == 0 { 1.0 } else { -1.0 };
+                *x = if *v * sign > 0.0 { *x + *v * ts } else { 0.0 };
             }
-            let angle = if i < 2 && self.trusted(3 + i) { self.state.previous[3 + i] } else { 0.0 };
-            let v = &mut self.state.model_speed[i];
-            *v = d.next_speed(*v, self.state.last_command[i], angle, ts);
-            if self.state.unchanged[i] == 0 {
-                self.state.expected_travel[i] = 0.0;
-                continue;
-            }
-            // Net travel: a voltage that changes sign from sample to sample (a law acting on a
-            // swing or on friction at rest) moves a healthy axis back and forth within a count.
-            self.state.expected_travel[i] += *v * ts;
-            // At least the frozen distance: more friction than believed holds a trolley at a
-            // move's start longer than modelled, and a load heavier than believed starts a lift
-            // and holds at its end later (a 2 kg load under a controller told 0.8 kg: 0.4 to
-            // 1 mm of modelled travel, 20 to 50 of the hoist's counts).
-            let travel = (c.frozen_counts * c.resolution[i]).max(c.frozen_distance);
-            if libm::fabs(self.state.expected_travel[i]) >= travel {
-                self.latch(FaultKind::Frozen, i, self.state.expected_travel[i]);
+            let [forward, backward] = self.state.expected_travel[i];
+            if forward >= travel || backward <= -travel {
+                let x = if forward >= travel { forward } else { backward };
+                self.latch(FaultKind::Frozen, i, x);
             }
         }
         for i in 0..5 {
@@ -528,7 +613,9 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 continue;
             }
             let must_change = if i < 3 {
-                libm::fabs(reference[i][1]) > 0.02
+                // The drive model above decides where it runs (a reference that runs away from a
+                // reading is no evidence on a crane whose friction holds it longer than believed).
+                c.drive[i].force_per_volt <= 0.0 && libm::fabs(reference[i][1]) > 0.02
             } else {
                 // A still pendulum (θ̇ = θ̈ = 0 in (10)–(11)) needs its trolley to accelerate at
                 // `−g·tan θ`. With the angle read constant at θm (true angle in [θm, θm + count)),
@@ -560,6 +647,34 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 self.latch(FaultKind::Frozen, i, waited);
             }
         }
+    }
+
+    /// The commands about which a complete stop holds the axes, given the commands `u` of the
+    /// sample it completed: 0 on a trolley (nothing but a swing pushes it at rest); on the hoist
+    /// `u` itself, what held it while it read at rest for [`SupervisorConfig::rest_time`]. (Not the
+    /// weight of the load the method has weighed: `zvd` weighed 2.8 kg for 0.8 behind a hoist
+    /// motor limited to 10.6 V, and a hold about that lifted a healthy hoist at 8.5 mm/s.)
+    fn held_commands(&self, u: [f64; 3]) -> [f64; 3] {
+        [0.0, 0.0, u[2]]
+    }
+
+    /// The command of axis `i` once the stop is complete: the method's `u` within the least
+    /// break-away of the cranes of the spread about [`State::held`], `spread.friction[0]` times the
+    /// smaller Coulomb force. No crane of the spread moves from rest on it, and an axis that was
+    /// still moving (behind an encoder that froze unnoticed: it read at rest) comes to rest on
+    /// its friction. This is what holds the crane whatever was or was not noticed: a method's
+    /// feedback, observer and integrators act on readings, and behind a frozen one they can settle
+    /// on a command that creeps the axis on within the frozen check's dead band (the paper's
+    /// observer did, at 5–9 mm/s). Without a known drive the axis is held at `held` itself.
+    fn hold(&self, i: usize, u: f64) -> f64 {
+        let d = self.config.drive[i];
+        let band = if d.force_per_volt > 0.0 {
+            self.config.spread.friction[0] * d.coulomb_min / d.force_per_volt
+        } else {
+            0.0
+        };
+        let center = self.state.held[i];
+        u.clamp(center - band, center + band)
     }
 
     fn stop_limits(&self) -> [f64; 3] {
@@ -629,7 +744,6 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 u[i] = self.config.hold_command[i];
             }
         }
-        self.state.last_command = u;
         let stopping = command.zone == Zone::Stopping;
         let closed_at_rest = (0..3)
             .filter(|i| self.state.open_loop & (1 << i) == 0)
@@ -643,7 +757,16 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
             !self.state.stopped && self.state.at_rest as f64 * ts >= self.config.rest_time.max(ts) - 1e-12;
         if stop_complete_now {
             self.state.stopped = true;
+            self.state.held = self.held_commands(u);
         }
+        if self.state.stopped {
+            for (i, u) in u.iter_mut().enumerate() {
+                if self.state.open_loop & (1 << i) == 0 {
+                    *u = self.hold(i, *u);
+                }
+            }
+        }
+        self.state.last_command = u;
         self.state.accel = [command.accel[0], command.accel[1]];
         self.state.source_ran = source_ran && !stopping;
         self.state.k += 1;

@@ -3,6 +3,20 @@
 
 use crane_sim::{parse, run};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+
+/// `n` cases from a fixed seed, so that a run of the tests reproduces; `PROPTEST_RNG_SEED=<u64>`
+/// draws others and `PROPTEST_CASES` sets their number (`tools/soak_properties.sh`).
+fn cases(n: u32) -> ProptestConfig {
+    let mut c = ProptestConfig::default();
+    if std::env::var_os("PROPTEST_CASES").is_none() {
+        c.cases = n;
+    }
+    if c.rng_seed == RngSeed::Random {
+        c.rng_seed = RngSeed::Fixed(0x6b5a_2019);
+    }
+    c
+}
 
 fn value() -> impl Strategy<Value = String> {
     prop_oneof![
@@ -79,7 +93,7 @@ fn line() -> impl Strategy<Value = String> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 1000, ..ProptestConfig::default() })]
+    #![proptest_config(cases(1000))]
 
     #[test]
     fn any_experiment_text_is_validated_or_refused(lines in prop::collection::vec(line(), 0..14), fast in any::<bool>()) {

@@ -5,6 +5,23 @@ use crane_runtime::events::EventKind;
 use crane_runtime::RunResult;
 use crane_sim::{parse, run};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+
+/// The properties' configuration: `cases` cases drawn from a fixed seed, so that a run of the
+/// tests reproduces (and CI cannot fail at random); `PROPTEST_RNG_SEED=<u64>` draws others and
+/// `PROPTEST_CASES` sets their number, as
+/// `tools/soak_properties.sh` does with fresh seeds. A case it finds goes into
+/// `reliability.proptest-regressions` (replayed first on every run) or becomes a named test.
+fn cases(n: u32) -> ProptestConfig {
+    let mut c = ProptestConfig::default();
+    if std::env::var_os("PROPTEST_CASES").is_none() {
+        c.cases = n;
+    }
+    if c.rng_seed == RngSeed::Random {
+        c.rng_seed = RngSeed::Fixed(0x6b5a_2019);
+    }
+    c
+}
 
 /// A move: target and rope lengths.
 #[derive(Clone, Debug)]
@@ -64,7 +81,7 @@ fn plans() -> impl Strategy<Value = (String, usize)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(cases(256))]
 
     #[test]
     fn ordinary_moves_anywhere_never_fault_and_end_within_a_millimetre((text, n) in plans()) {
@@ -126,7 +143,7 @@ fn check_method(text: &str, n: usize, method: &str) -> Result<(), TestCaseError>
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    #![proptest_config(cases(48))]
 
     #[test]
     fn every_method_beyond_the_paper_runs_ordinary_moves_anywhere((text, n) in plans(), which in 0usize..7) {
@@ -136,7 +153,7 @@ proptest! {
 
 proptest! {
     // The recommended method on its own, as often as the paper's scenario above.
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(cases(64))]
 
     #[test]
     fn zvd_damped_runs_ordinary_moves_anywhere((text, n) in plans()) {
@@ -146,7 +163,7 @@ proptest! {
 
 proptest! {
     // The MPC solves two quadratic programs a sample: fewer cases.
-    #![proptest_config(ProptestConfig { cases: 4, ..ProptestConfig::default() })]
+    #![proptest_config(cases(4))]
 
     #[test]
     fn mpc_runs_ordinary_moves_anywhere((text, n) in plans()) {
@@ -171,14 +188,39 @@ fn single_axis_moves_of_the_issue_do_not_fault() {
 
 const FAST_ONE_TRIP: &str = "[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n";
 
-/// Invariants of a stop on the true plant state.
+/// The motors (bits `x, y, l`) a fault file's `[[faults.motor]]` entries fail.
+fn failed_motors(text: &str) -> u8 {
+    ["x", "y", "l"]
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| text.contains(&format!("motor = \"{m}\"")))
+        .fold(0, |bits, (i, _)| bits | 1 << i)
+}
+
+/// Invariants of a run with faults, on the true plant state, detected or not (`what` is the fault
+/// file, for the message and for the motors it fails):
+/// - without a detected fault: no end stop, and every axis still at the end (a creep behind a
+///   fault nobody noticed shows there);
+/// - with one: the speeds within the plan's limits after the detection, no end stop, the stop
+///   complete; from its completion to the end of the run every axis whose motor works moves less
+///   than 2 mm and ends below 1 mm/s (an axis whose motor is dead or limited is the physics' to
+///   hold: the rig has no brake, and a hoist without its motor lowers on its friction), every
+///   axis below 5 mm/s;
+/// - the method's own command, before any clamp, finite throughout.
 fn assert_stop_holds(r: &RunResult, what: &str) {
+    let log = &r.log;
+    let last = log.rows() - 1;
+    for u in ["u_unsat_x", "u_unsat_y", "u_unsat_l"] {
+        assert!(log.real(u).unwrap().iter().all(|u| u.is_finite()), "{what}: {u} not finite");
+    }
     let Some(f) = r.fault else {
-        // Nothing detected (a drift, a single lost sample): no end stop all the same.
         assert_eq!(r.metrics.end_stops, 0, "{what}: end stop without a detected fault");
+        for axis in ["vx", "vy", "vl"] {
+            let v = log.at(last, axis);
+            assert!(v.abs() < 0.005, "{what}: no fault detected, {axis} = {v} m/s at the end");
+        }
         return;
     };
-    let log = &r.log;
     let t = log.real("t").unwrap();
     let k0 = t.iter().position(|&t| t >= f.detected_at).unwrap();
     // Speed limits: the plan's v_max, a_max and the hoist's 0.1 m/s. The hoist tracks its
@@ -197,14 +239,29 @@ fn assert_stop_holds(r: &RunResult, what: &str) {
         "{what}: an end stop after the detection: {:?}",
         r.events
     );
-    assert!(f.stopped_at.is_some(), "{what}: the stop never completed");
-    // The motion decays: at the end every axis is still.
-    let last = log.rows() - 1;
-    for axis in ["vx", "vy", "vl"] {
-        assert!(log.at(last, axis).abs() < 0.005, "{what}: {axis} = {} at the end", log.at(last, axis));
-    }
-    for u in ["u_x", "u_y", "u_l"] {
-        assert!(log.real(u).unwrap().iter().all(|u| u.is_finite() && u.abs() <= 24.0), "{what}: {u}");
+    let stopped = f.stopped_at.unwrap_or_else(|| panic!("{what}: the stop never completed"));
+    let k1 = t.iter().position(|&t| t >= stopped).unwrap();
+    let failed = failed_motors(what);
+    // The known gap (README, Reliability): the stop holds the hoist about the command that held
+    // it while it read at rest, so behind a hoist encoder that failed and was never found it
+    // holds whatever that command does; a hold that needs no reading needs the load's weight
+    // within its friction, which the supervisor does not learn yet.
+    let distrusted = log.at(last, "distrusted") as u8;
+    let hoist_unseen = what.contains("channel = \"l\"") && distrusted & 0b100 == 0;
+    for (i, (q, v)) in [("x", "vx"), ("y", "vy"), ("l", "vl")].into_iter().enumerate() {
+        let end = log.at(last, v).abs();
+        if i == 2 && hoist_unseen {
+            assert!(end < 0.01, "{what}: {v} = {end} m/s at the end behind an unnoticed hoist encoder");
+            continue;
+        }
+        assert!(end < 0.005, "{what}: {v} = {end} m/s at the end");
+        if failed & (1 << i) != 0 {
+            continue;
+        }
+        let p = log.real(q).unwrap();
+        let drift = p[k1..].iter().fold(0.0f64, |a, q| a.max((q - p[k1]).abs()));
+        assert!(drift < 2e-3, "{what}: {q} drifted {drift} m after the stop completed at {stopped} s");
+        assert!(end < 0.001, "{what}: {v} = {end} m/s at the end, its motor working");
     }
 }
 
@@ -240,7 +297,7 @@ fn fault_spec() -> impl Strategy<Value = String> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 500, ..ProptestConfig::default() })]
+    #![proptest_config(cases(500))]
 
     #[test]
     fn under_any_combination_of_faults_the_stop_holds(faults in prop::collection::vec(fault_spec(), 1..6)) {
@@ -327,10 +384,13 @@ const FROZEN_Y_THEN_L: &str = "[[faults.sensor]]\nchannel = \"y\"\nkind = \"froz
 /// Also found by the property: y freezes unnoticed in the dwell, the hoist's encoder freezes and
 /// stops the crane as the next move begins. `zvd-mpc`'s path was moving when the stop braked the
 /// reference; the friction feedforward kept the path's sign and crept the trolley off at 7 mm/s.
+/// Where the trolley ends: within 20 mm of where it stood (10 mm before the frozen check allowed
+/// 2.5 times the believed friction: a frozen y is found later as a move starts, and `zvd` moved
+/// it 13.8 mm before the stop); after the stop it holds within 2 mm ([`assert_stop_holds`]).
 #[test]
 fn a_stop_as_a_move_begins_leaves_no_friction_feedforward_behind_a_frozen_encoder() {
     for method in ["zvd", "zvd-damped", "zvd-mpc"] {
-        assert_stop_holds_where_it_stood(FROZEN_Y_THEN_L, method, "y", 1e-2);
+        assert_stop_holds_where_it_stood(FROZEN_Y_THEN_L, method, "y", 2e-2);
     }
 }
 
@@ -346,30 +406,41 @@ fn after_a_long_hoist_only_lift_every_shaped_method_arrives_and_settles() {
     }
 }
 
-/// The same faults under the paper's III: a known defect, not fixed yet. The y encoder freezes in
-/// the dwell, where its reference is at rest and nothing shows it; after the stop for the frozen
-/// hoist, III's feedback settles on −1.4 V against the frozen reading (its observer balanced
-/// between the model's motion and the frozen measurement), below the supervisor's drive model's
-/// break-away (1.5 times the believed friction), and the trolley creeps on at 8.7 mm/s. It was so
-/// before this test (f7a5dae). `cargo test --release -p crane-sim --test reliability -- --ignored`.
+/// The same faults under the paper's III. The y encoder freezes in the dwell, where its reference
+/// is at rest and nothing shows it; after the stop for the frozen hoist, III's feedback settled on
+/// −1.2 to −1.4 V against the frozen reading (its observer balanced between the model's motion
+/// and the frozen measurement), inside the frozen check's dead band, and the trolley crept on at
+/// 5–9 mm/s (so from f7a5dae until the stop's hold, which keeps a trolley's command within the
+/// least break-away of the cranes of the spread once the stop is complete).
 #[test]
-#[ignore = "known defect: III creeps behind an unnoticed frozen encoder after a stop"]
 fn iii_holds_a_stop_behind_an_encoder_that_froze_unnoticed() {
     let text = format!("{FAST_ONE_TRIP}{FROZEN_Y_THEN_L}");
     let r = run(&parse(&text, "f.toml", "f").unwrap()).unwrap();
     assert_stop_holds(&r, "III");
 }
 
-/// A known defect, found by `under_any_combination_of_faults_the_stop_holds_with_integral_action`
-/// (a random case): the hoist encoder freezes in the dwell, where its reference is at rest and
-/// nothing shows it, and `zvd`'s hoist integrator winds on the frozen reading's sub-count error
-/// (0.026 mm) until, at −2.1 V, it breaks the hoist away; the load then lowers unobserved at
-/// 0.6 mm/s. An x encoder lost at 6.7 s stops the crane, and the stop holds the integrator where it
-/// is, so the lowering goes on through the stop; when the hoist encoder comes back at 10.02 s the
-/// loop pulls the load back up and the run ends with the hoist at 7 mm/s. It was so before this
-/// test (e10f561: the same log). `cargo test --release -p crane-sim --test reliability -- --ignored`.
+/// Found by CI with a fresh random seed (stop 28): y freezes during the first return's start,
+/// the hoist's motor fails (limit 0 V) just before; the hoist's encoder then reads a load that
+/// does not follow and the crane stops on it. Behind the y encoder that froze unnoticed III
+/// crept the trolley on at 8.9 mm/s through the stop.
 #[test]
-#[ignore = "known defect: zvd's hoist integrator winds behind a hoist encoder frozen at rest"]
+fn iii_holds_a_stop_behind_a_y_encoder_frozen_as_the_hoist_motor_fails() {
+    let faults = "[[faults.sensor]]\nchannel = \"y\"\nkind = \"frozen\"\nstart = 5.954615566526435\n\
+                  [[faults.motor]]\nmotor = \"l\"\nkind = \"limit\"\nstart = 5.281250399322299\nlimit = 0\n";
+    let text = format!("{FAST_ONE_TRIP}{faults}");
+    let r = run(&parse(&text, "f.toml", "f").unwrap()).unwrap();
+    assert_stop_holds(&r, &text);
+}
+
+/// Found by `under_any_combination_of_faults_the_stop_holds_with_integral_action` (a random case):
+/// the hoist encoder freezes in the dwell, where its reference is at rest and nothing shows it, and
+/// `zvd`'s hoist integrator winds on the frozen reading's error (0.026 mm) until, at −2.1 V, it
+/// breaks the hoist away; the load then lowers unobserved at 0.6 mm/s. An x encoder lost at 6.7 s
+/// stops the crane; the stop held the integrator where it was, so the lowering went on through the
+/// stop, and when the hoist encoder came back at 10.02 s the loop pulled the load back up and the
+/// run ended with the hoist at 7 mm/s (so from e10f561 until the stop's hold about the command
+/// that held the hoist at rest).
+#[test]
 fn zvd_holds_a_stop_behind_a_hoist_encoder_that_froze_unnoticed_at_rest() {
     let faults = "[[faults.sensor]]\nchannel = \"x\"\nkind = \"lost\"\nstart = 6.71630702556744\n\
                   [[faults.sensor]]\nchannel = \"l\"\nkind = \"frozen\"\nstart = 5.252409161484187\n\

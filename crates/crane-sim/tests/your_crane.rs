@@ -296,9 +296,8 @@ fn a_two_kilogram_load_believed_to_weigh_0_8_reaches_the_target_accuracy() {
 #[test]
 fn more_friction_and_damping_than_believed_cost_no_accuracy() {
     // Coulomb friction ×1.5 on every axis and viscous damping ×1.3: the paper's loop stops where
-    // friction holds it; the integral of the measured error does not. (×2 on every axis raises a
-    // false frozen fault: the supervisor's drive model allows 1.5 times the believed friction,
-    // `FRICTION_SPREAD`, and more would hide a frozen encoder.)
+    // friction holds it; the integral of the measured error does not. (The supervisor's frozen
+    // check takes friction ×0.5–2.5 on every axis for healthy: `CraneSpread`.)
     let p = crane_model::CraneParams::default();
     let mut plant = String::from("[plant]");
     for (name, a) in [("x", p.x), ("y", p.y), ("l", p.l)] {

@@ -56,6 +56,14 @@ pub(crate) struct SupervisorSection {
     #[serde(default, deserialize_with = "exact::opt")]
     frozen_time: Option<[f64; 2]>,
     frozen_distance: Option<f64>,
+    /// The cranes the frozen check takes for healthy (`crane_control::supervisor::CraneSpread`):
+    /// least and largest Coulomb friction, largest damping, lightest and heaviest load, each
+    /// times the believed.
+    #[serde(default, deserialize_with = "exact::opt")]
+    friction_spread: Option<[f64; 2]>,
+    damping_spread: Option<f64>,
+    #[serde(default, deserialize_with = "exact::opt")]
+    load_spread: Option<[f64; 2]>,
     lost_time: Option<f64>,
     pub(crate) margin: Option<f64>,
 }
@@ -223,6 +231,13 @@ pub(crate) fn supervisor(
             supervisor.frozen_time = v;
         }
         set(&mut supervisor.frozen_distance, s.frozen_distance);
+        if let Some(v) = s.friction_spread {
+            supervisor.spread.friction = v;
+        }
+        set(&mut supervisor.spread.damping, s.damping_spread);
+        if let Some(v) = s.load_spread {
+            supervisor.spread.load = v;
+        }
         set(&mut supervisor.lost_time, s.lost_time);
         set(&mut supervisor.margin, s.margin);
     }
