@@ -120,3 +120,105 @@ fn an_axis_the_data_cannot_identify_exits_2_and_partial_writes_the_others() {
     assert!(fragment.contains("NOT IDENTIFIED"), "{fragment}");
     crane_sim::parse(&format!("{fragment}{OPEN_LOOP}"), "crane.toml", "crane").unwrap();
 }
+
+/// `log` (this project's CSV) as another tool writes it: a UTF-8 byte-order mark, CRLF line ends,
+/// `t` first and the other columns in another order, columns `identify` does not know, and the
+/// data rows `keep` says.
+fn foreign(log: &str, keep: impl Fn(usize, &[&str], &[&str]) -> bool) -> Vec<u8> {
+    let mut lines = log.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let order =
+        ["t", "l_meas", "theta_y_meas", "u_l", "x_meas", "u_x", "theta_x_meas", "y_meas", "u_y", "zone"];
+    let idx: Vec<usize> = order.iter().map(|c| header.iter().position(|h| h == c).unwrap()).collect();
+    let mut out = b"\xEF\xBB\xBF".to_vec();
+    out.extend(format!("{},operator,ambient_C\r\n", order.join(",")).bytes());
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    for (k, row) in rows.iter().enumerate() {
+        if k == 0 || keep(k, row, &rows[k - 1]) {
+            let fields: Vec<&str> = idx.iter().map(|&i| row[i]).collect();
+            out.extend(format!("{},op 1,21.5\r\n", fields.join(",")).bytes());
+        }
+    }
+    out
+}
+
+/// `crane identify FILE --json` in `dir`, with the report's figures by name: `load_mass` and
+/// each axis's four estimates, each (value, ci95).
+fn fit(dir: &Path, file: &str) -> Vec<(String, f64, f64)> {
+    let out =
+        crane(&["identify", file, "--json", "--out", &format!("{file}.toml"), "--figure", "f.png"], dir);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{file}: {stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["warnings"].as_array().map(Vec::len), Some(0), "{file}: {}", v["warnings"]);
+    let mut got = vec![("load_mass".to_string(), &v["load_mass"])];
+    for a in v["axes"].as_array().unwrap() {
+        for k in ["inertia", "damping", "coulomb_pos", "coulomb_neg"] {
+            got.push((format!("{} {k}", a["axis"].as_str().unwrap()), &a["fit"][k]));
+        }
+    }
+    got.into_iter().map(|(n, e)| (n, e["value"].as_f64().unwrap(), e["ci95"].as_f64().unwrap())).collect()
+}
+
+#[test]
+fn a_log_rewritten_by_another_tool_fits_the_same_crane() {
+    let dir = scratch("identify", "foreign");
+    let log = run_log(&dir, &experiments().join("identify.toml"));
+    let text_log = std::fs::read_to_string(dir.join(log)).unwrap();
+    let reference = fit(&dir, log);
+    assert_eq!(reference.len(), 13);
+    // BOM, CRLF, reordered and unknown columns: the same numbers, to the bit.
+    std::fs::write(dir.join("excel.csv"), foreign(&text_log, |_, _, _| true)).unwrap();
+    assert_eq!(fit(&dir, "excel.csv"), reference);
+    // Uneven sampling: a logger that misses every 7th sample where the voltages did not change
+    // (so the rows kept still say which voltage was held when). The data lose nothing the model
+    // needs; only the window integrals' grid changes. The same crane within 1 % (J_e, B_e, m) and
+    // 2 % (Coulomb friction): a third and a fifth of what the fit is held to against the
+    // simulated crane (the first test here).
+    let u: Vec<usize> = ["u_x", "u_y", "u_l"]
+        .iter()
+        .map(|c| text_log.lines().next().unwrap().split(',').position(|h| h == *c).unwrap())
+        .collect();
+    let held = |k: usize, row: &[&str], prev: &[&str]| k % 7 != 6 || u.iter().any(|&i| row[i] != prev[i]);
+    let uneven = foreign(&text_log, held);
+    let kept = uneven.split(|b| *b == b'\n').count() - 2;
+    let all = text_log.lines().count() - 1;
+    assert!(kept < all - all / 10, "{kept} of {all} rows kept");
+    std::fs::write(dir.join("uneven.csv"), uneven).unwrap();
+    for ((name, got, ci), (_, want, _)) in fit(&dir, "uneven.csv").iter().zip(&reference) {
+        let tol = if name.contains("coulomb") { 0.02 } else { 0.01 };
+        assert!((got / want - 1.0).abs() < tol, "{name}: {got} for {want}");
+        assert!(*ci > 0.0 && ci / got < 0.05, "{name}: ±{ci}");
+    }
+}
+
+#[test]
+fn a_log_identify_cannot_read_exits_2_saying_why_at_its_line() {
+    let dir = scratch("identify", "unreadable");
+    let log = run_log(&dir, &experiments().join("identify.toml"));
+    let text_log = std::fs::read_to_string(dir.join(log)).unwrap();
+    let mut units = text_log.lines().map(|l| format!("{l}\n")).collect::<Vec<_>>();
+    let unit_row: Vec<&str> = units[0].trim().split(',').map(|c| if c == "t" { "s" } else { "-" }).collect();
+    units.insert(1, format!("{}\n", unit_row.join(",")));
+    let mut repeated: Vec<String> = text_log.lines().map(|l| format!("{l}\n")).collect();
+    repeated[101] = repeated[100].clone();
+    for (name, body, want) in [
+        // A spreadsheet in a locale with a decimal comma.
+        ("semicolons.csv", text_log.replace(',', ";"), ["semicolons.csv:1", "comma-separated"]),
+        ("tabs.csv", text_log.replace(',', "\t"), ["tabs.csv:1", "comma-separated"]),
+        // A row of units under the header.
+        ("units.csv", units.concat(), ["units.csv:2", "`t`"]),
+        // A logger that wrote one sample twice.
+        ("repeated.csv", repeated.concat(), ["repeated.csv:102", "does not increase"]),
+    ] {
+        std::fs::write(dir.join(name), body).unwrap();
+        let out = crane(&["identify", name, "--out", "crane.toml", "--figure", "fit.png"], &dir);
+        let (stdout, stderr) = text(&out);
+        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+        for w in want {
+            assert!(stderr.contains(w), "{name}: `{w}` not in {stderr}");
+        }
+        assert!(stdout.is_empty() && !stderr.contains("panicked"), "{name}");
+        assert!(!dir.join("crane.toml").exists() && !dir.join("fit.png").exists(), "{name}");
+    }
+}

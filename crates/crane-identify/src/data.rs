@@ -118,6 +118,20 @@ pub fn parse_log(bytes: &[u8], file: &str) -> Result<LogData, FileError> {
     if header.is_empty() || header.iter().all(str::is_empty) {
         return Err(err(Some(1), None, "empty: needs a header row with t, u_x, u_y, u_l, x, y, l".into()));
     }
+    // A spreadsheet's export in a locale whose decimal point is a comma separates by `;` or a tab:
+    // the header reads as one field, and every column would be reported missing.
+    if let (1, Some(sep)) =
+        (header.len(), header.get(0).and_then(|h| h.chars().find(|c| matches!(c, ';' | '\t'))))
+    {
+        return Err(err(
+            Some(1),
+            None,
+            format!(
+                "fields separated by {}: a log is comma-separated, with `.` as the decimal point",
+                if sep == ';' { "`;`" } else { "tabs" }
+            ),
+        ));
+    }
     let (t_col, u_cols, q_cols, th_cols) = columns(&header, &err)?;
     let mut columns: Vec<(usize, String)> = vec![(t_col, "t".into())];
     for (j, n) in u_cols.iter().zip(["u_x", "u_y", "u_l"]) {
@@ -349,6 +363,15 @@ mod tests {
         assert_eq!(e.line, Some(4), "{e}");
         let e = parse_log(b"", "a.csv").unwrap_err();
         assert!(e.message.contains("header"), "{e}");
+    }
+
+    #[test]
+    fn a_semicolon_or_tab_separated_file_is_named_as_such() {
+        for (sep, named) in [(";", "`;`"), ("\t", "tabs")] {
+            let e = parse_log(rows(60).replace(',', sep).as_bytes(), "a.csv").unwrap_err();
+            assert_eq!((e.line, e.column.as_deref()), (Some(1), None), "{e}");
+            assert!(e.message.contains("comma-separated") && e.message.contains(named), "{e}");
+        }
     }
 
     #[test]
