@@ -314,9 +314,11 @@ fn write_run(dir: &Path, exp: &Experiment, r: &RunResult, m: &Metrics) -> Result
 }
 
 fn run_one(exp: &Experiment, out: Option<PathBuf>, json: bool) -> Result<(), Failure> {
-    let (r, m) = simulate(exp)?;
-    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", exp.name, m.method)));
+    // The directory's lock is taken before the simulation: a second run into it is refused at
+    // once, not after it too has simulated (and then replaces the first's outputs).
+    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", exp.name, exp.method_name())));
     let set = outdir::OutputSet::begin(&dir)?;
+    let (r, m) = simulate(exp)?;
     let files = write_run(set.path(), exp, &r, &m)?;
     set.unless_interrupted()?.commit()?;
     if json {

@@ -26,13 +26,14 @@ pub fn sweep(
         return Err(Failure::BadInput(format!("--runs {runs}: must be in [1, {MAX_RUNS}]")));
     }
     cfg.validate(&exp.drive).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
+    let scenario = exp.method.name;
+    let target = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep-{}", exp.name, scenario)));
+    // Locked before the runs: a second sweep into the same directory is refused at once.
+    let set = crate::outdir::OutputSet::begin(&target)?;
     let started = std::time::Instant::now();
     let rows = run_all(exp, cfg, runs, seed);
     let elapsed = started.elapsed().as_secs_f64();
     let interrupted = crate::interrupted() && (rows.len() as u64) < runs;
-    let scenario = exp.method.name;
-    let target = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep-{}", exp.name, scenario)));
-    let set = crate::outdir::OutputSet::begin(&target)?;
     let summary = summarize(&rows, runs, seed, scenario);
     let mut value = serde_json::to_value(&summary).map_err(|e| Failure::Other(e.to_string()))?;
     value["elapsed_s"] = serde_json::json!(elapsed);
