@@ -293,48 +293,182 @@ impl CraneParams {
     }
 
     /// Validates every parameter; the error names the key, the value and the allowed range.
+    ///
+    /// The ranges are physical ([`ranges`]): an axis is checked in the force units the plant
+    /// integrates (its moving mass, time constant, acceleration per unit command and friction),
+    /// and the error names the key the file wrote for the axis' drive (`inertia` or `mass`,
+    /// `voltage_gain` or `time_constant`). Keys are `crane.…`; a file's `[plant]` renames them.
     pub fn validate(&self) -> Result<(), ParamError> {
-        // Physically meaningful bounds, wide enough for a lab rig and a 100 t bridge crane.
-        require_in("crane.load_mass", self.load_mass, 1e-3, 1e5, "in [0.001, 100000] kg")?;
-        require_in("crane.gravity", self.gravity, 0.1, 100.0, "in [0.1, 100] m/s^2")?;
-        const KEYS: [[&str; 7]; 3] = [
-            [
-                "crane.x.inertia",
-                "crane.x.damping",
-                "crane.x.gear_ratio",
-                "crane.x.pulley_radius",
-                "crane.x.voltage_gain",
-                "crane.x.coulomb_pos",
-                "crane.x.coulomb_neg",
-            ],
-            [
-                "crane.y.inertia",
-                "crane.y.damping",
-                "crane.y.gear_ratio",
-                "crane.y.pulley_radius",
-                "crane.y.voltage_gain",
-                "crane.y.coulomb_pos",
-                "crane.y.coulomb_neg",
-            ],
-            [
-                "crane.l.inertia",
-                "crane.l.damping",
-                "crane.l.gear_ratio",
-                "crane.l.pulley_radius",
-                "crane.l.voltage_gain",
-                "crane.l.coulomb_pos",
-                "crane.l.coulomb_neg",
-            ],
-        ];
-        for (axis, keys) in Axis::ALL.iter().zip(KEYS.iter()) {
-            let p = self.axis(*axis);
-            require_in(keys[0], p.inertia, 1e-12, 1e9, "in [1e-12, 1e9] (Table 1 units)")?;
-            require_in(keys[1], p.damping, 1e-12, 1e9, "in [1e-12, 1e9] (Table 1 units)")?;
-            require_in(keys[2], p.gear_ratio, 1e-6, 1e3, "in [1e-6, 1000]")?;
-            require_in(keys[3], p.pulley_radius, 1e-6, 100.0, "in [1e-6, 100] m")?;
-            require_in(keys[4], p.voltage_gain, 1e-12, 1e9, "in [1e-12, 1e9] (Table 1 units)")?;
-            require_in(keys[5], p.coulomb_pos, 0.0, 1e9, "in [0, 1e9] (Table 1 units)")?;
-            require_in(keys[6], p.coulomb_neg, 0.0, 1e9, "in [0, 1e9] (Table 1 units)")?;
+        ranges::LOAD_MASS.check("crane.load_mass", self.load_mass)?;
+        ranges::GRAVITY.check("crane.gravity", self.gravity)?;
+        for (axis, keys) in Axis::ALL.iter().zip(AXIS_KEYS.iter()) {
+            self.axis(*axis).validate(keys, self.load_mass, self.gravity)?;
+        }
+        Ok(())
+    }
+}
+
+/// A closed range `[lo, hi]` of a parameter, with the words a [`ParamError`] gives for it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bound {
+    /// The smallest value allowed.
+    pub lo: f64,
+    /// The largest value allowed.
+    pub hi: f64,
+    /// The range in words, with its unit: `in [0.001, 100000] kg`.
+    pub allowed: &'static str,
+}
+
+impl Bound {
+    /// True when `v` is finite and in `[lo, hi]`.
+    pub fn contains(&self, v: f64) -> bool {
+        v.is_finite() && v >= self.lo && v <= self.hi
+    }
+    /// `Ok` when `v` is in the range, else the error of `key` = `v`.
+    pub fn check(&self, key: &'static str, v: f64) -> Result<(), ParamError> {
+        if self.contains(v) {
+            Ok(())
+        } else {
+            Err(ParamError { key, value: v, allowed: self.allowed })
+        }
+    }
+}
+
+/// The physically meaningful ranges of a crane's parameters, wide enough for a desk model of a
+/// few hundred grams and a 100 t bridge crane, narrow enough that every value is of some crane
+/// (a value outside is a typo or a unit slip, which would otherwise show up as a diverging run).
+///
+/// An axis is bounded in the force units of the plant (`M·q̈ + B·q̇ + f = F_u·u`, notes §2),
+/// which do not depend on how the file writes it (Table 1's motor and gearbox, a force or a
+/// speed drive): the paper's rig has `M` = 15, 8 and 38 kg, `M/B` = 78, 41 and 27 ms,
+/// `F_u/M` = 0.19, 0.35 and 0.21 m/s² per V and friction 3 %, 2 % and 2 % of the weight it moves;
+/// `experiments/gantry.toml` 12 t, 3 t and 0.8 t, 6 s, 5 s and 0.27 s, 1/M per N and 0.7 %.
+pub mod ranges {
+    use super::Bound;
+
+    /// `m`, the load \[kg\]: a gram to 100 t.
+    pub const LOAD_MASS: Bound = Bound { lo: 1e-3, hi: 1e5, allowed: "in [0.001, 100000] kg" };
+    /// `g` \[m/s²\]: a tenth of the Moon's to ten times the Earth's.
+    pub const GRAVITY: Bound = Bound { lo: 0.1, hi: 100.0, allowed: "in [0.1, 100] m/s^2" };
+    /// `r_g`, the gear ratio \[-\] (1 for force and speed drives).
+    pub const GEAR_RATIO: Bound = Bound { lo: 1e-4, hi: 10.0, allowed: "in [0.0001, 10]" };
+    /// `R_p`, the pulley's radius \[m\] (1 m for force and speed drives).
+    pub const PULLEY_RADIUS: Bound = Bound { lo: 1e-3, hi: 10.0, allowed: "in [0.001, 10] m" };
+    /// `M = J_e/(r_g·R_p)`, an axis' moving mass without the load \[kg\]: 100 g (a desk model's
+    /// trolley) to 1000 t (a large bridge), as a force or speed drive's `mass`.
+    pub const AXIS_MASS: Bound = Bound { lo: 0.1, hi: 1e6, allowed: "in [0.1, 1e6] kg" };
+    /// [`AXIS_MASS`] as a voltage drive's `inertia` reaches it.
+    pub const AXIS_MASS_OF_INERTIA: &str =
+        "such that J_e/(r_g·R_p), the axis' moving mass, is in [0.1, 1e6] kg";
+    /// `K_e/J_e = F_u/M`, the drive's acceleration of the axis per unit of command
+    /// \[m/s² per V or N\]: a force drive's `1/M`, the rig's 0.2 per V, a 1000 V drive of 1 m/s²
+    /// at most.
+    pub const DRIVE_GAIN: Bound = Bound {
+        lo: 1e-6,
+        hi: 1e3,
+        allowed:
+            "such that K_e/J_e, the drive's acceleration of the axis, is in [1e-6, 1000] m/s^2 per unit \
+                  of command",
+    };
+    /// `τ`, a speed drive's speed-loop time constant \[s\]: 1 ms (a loop faster than the sample
+    /// would not be seen) to 100 s.
+    pub const SPEED_LOOP: Bound = Bound { lo: 1e-3, hi: 100.0, allowed: "in [0.001, 100] s" };
+    /// `J_e/B_e = M/B`, the axis' mechanical time constant \[s\]: 1 ms (no crane axis comes to
+    /// its speed faster) to 10⁶ s (next to no viscous damping; none at all is the plant's
+    /// `damping = false`).
+    pub const TIME_CONSTANT: Bound = Bound {
+        lo: 1e-3,
+        hi: 1e6,
+        allowed: "such that the axis' time constant J_e/B_e (mass/damping) is in [0.001, 1e6] s",
+    };
+    /// [`TIME_CONSTANT`] as a speed drive's mechanical `damping` reaches it (`B_e = B + M/τ`).
+    pub const TIME_CONSTANT_OF_SPEED: &str =
+        "such that the axis' time constant mass/(damping + mass/time_constant) is at least 0.001 s";
+    /// The largest Coulomb friction over the weight `(M + m)·g` of what the axis moves: a
+    /// friction coefficient of 1 (rolling friction is 0.1–1 %, the rig's trolleys 3 %).
+    pub const FRICTION_COEFFICIENT: f64 = 1.0;
+    /// [`FRICTION_COEFFICIENT`] for a voltage drive, in Table 1's units.
+    pub const FRICTION_OF_VOLTAGE: &str =
+        "in [0, r_g·R_p·(J_e/(r_g·R_p) + load_mass)·gravity] (Table 1 units): \
+                                           at most the weight of the axis and the load";
+    /// [`FRICTION_COEFFICIENT`] for a force or speed drive \[N\].
+    pub const FRICTION_OF_FORCE: &str =
+        "in [0, (mass + load_mass)·gravity] N: at most the weight of the axis and the load";
+}
+
+/// The dotted keys of one axis as the file writes them, `crane.x.…` (the plant's are the same
+/// under `plant.`).
+struct AxisKeys {
+    inertia: &'static str,
+    mass: &'static str,
+    damping: &'static str,
+    gear_ratio: &'static str,
+    pulley_radius: &'static str,
+    voltage_gain: &'static str,
+    time_constant: &'static str,
+    coulomb_pos: &'static str,
+    coulomb_neg: &'static str,
+}
+
+macro_rules! axis_keys {
+    ($a:literal) => {
+        AxisKeys {
+            inertia: concat!("crane.", $a, ".inertia"),
+            mass: concat!("crane.", $a, ".mass"),
+            damping: concat!("crane.", $a, ".damping"),
+            gear_ratio: concat!("crane.", $a, ".gear_ratio"),
+            pulley_radius: concat!("crane.", $a, ".pulley_radius"),
+            voltage_gain: concat!("crane.", $a, ".voltage_gain"),
+            time_constant: concat!("crane.", $a, ".time_constant"),
+            coulomb_pos: concat!("crane.", $a, ".coulomb_pos"),
+            coulomb_neg: concat!("crane.", $a, ".coulomb_neg"),
+        }
+    };
+}
+
+const AXIS_KEYS: [AxisKeys; 3] = [axis_keys!("x"), axis_keys!("y"), axis_keys!("l")];
+
+impl AxisParams {
+    /// Checks the axis against [`ranges`] with a load of `load_mass` \[kg\] under `gravity`
+    /// \[m/s²\]; errors name the key of the axis' drive.
+    fn validate(&self, keys: &AxisKeys, load_mass: f64, gravity: f64) -> Result<(), ParamError> {
+        use ranges::*;
+        let err = |key, value, allowed| Err(ParamError { key, value, allowed });
+        GEAR_RATIO.check(keys.gear_ratio, self.gear_ratio)?;
+        PULLEY_RADIUS.check(keys.pulley_radius, self.pulley_radius)?;
+        let mass = self.effective_mass();
+        if !AXIS_MASS.contains(mass) {
+            return match self.drive {
+                DriveKind::Voltage => err(keys.inertia, self.inertia, AXIS_MASS_OF_INERTIA),
+                _ => err(keys.mass, self.inertia, AXIS_MASS.allowed),
+            };
+        }
+        match self.drive {
+            // K_e = M/τ.
+            DriveKind::Speed => SPEED_LOOP.check(keys.time_constant, self.inertia / self.voltage_gain)?,
+            _ if !DRIVE_GAIN.contains(self.voltage_gain / self.inertia) => {
+                return err(keys.voltage_gain, self.voltage_gain, DRIVE_GAIN.allowed);
+            }
+            _ => {}
+        }
+        if !TIME_CONSTANT.contains(self.inertia / self.damping) {
+            return match self.drive {
+                // The file's damping is the mechanical part, B = B_e − M/τ.
+                DriveKind::Speed => {
+                    err(keys.damping, self.damping - self.voltage_gain, TIME_CONSTANT_OF_SPEED)
+                }
+                _ => err(keys.damping, self.damping, TIME_CONSTANT.allowed),
+            };
+        }
+        let weight = FRICTION_COEFFICIENT * (mass + load_mass) * gravity;
+        let allowed = match self.drive {
+            DriveKind::Voltage => FRICTION_OF_VOLTAGE,
+            _ => FRICTION_OF_FORCE,
+        };
+        for (key, v) in [(keys.coulomb_pos, self.coulomb_pos), (keys.coulomb_neg, self.coulomb_neg)] {
+            if !(v.is_finite() && v >= 0.0 && v / self.transmission() <= weight) {
+                return err(key, v, allowed);
+            }
         }
         Ok(())
     }
@@ -427,5 +561,29 @@ impl Workspace {
             });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ranges::*;
+    use super::*;
+    use std::format;
+
+    /// `[lo, hi]` as a [`ParamError`] prints numbers.
+    fn interval(b: Bound) -> std::string::String {
+        format!("[{}, {}]", Num(b.lo), Num(b.hi))
+    }
+
+    #[test]
+    fn every_range_says_its_own_bounds() {
+        for b in
+            [LOAD_MASS, GRAVITY, GEAR_RATIO, PULLEY_RADIUS, AXIS_MASS, DRIVE_GAIN, SPEED_LOOP, TIME_CONSTANT]
+        {
+            assert!(b.allowed.contains(&interval(b)), "{b:?} does not say {}", interval(b));
+        }
+        // The same ranges reached through another key.
+        assert!(AXIS_MASS_OF_INERTIA.contains(&interval(AXIS_MASS)));
+        assert!(TIME_CONSTANT_OF_SPEED.contains(&format!("at least {} s", Num(TIME_CONSTANT.lo))));
     }
 }

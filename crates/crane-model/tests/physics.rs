@@ -10,12 +10,13 @@ use std::f64::consts::PI;
 
 const TS: f64 = 0.01;
 
-/// A configuration with the given axes made immovable by a huge effective mass.
+/// A configuration with the given axes held nearly still by the largest effective mass a crane
+/// may have, 1000 t against the 0.8 kg load: what the load does moves them by about 1e-6 of it.
 fn held(axes: &[Axis]) -> CraneParams {
     let mut p = CraneParams::default();
     for a in axes {
         let ax = p.axis_mut(*a);
-        ax.inertia = 1e12 * ax.transmission();
+        ax.inertia = crane_model::params::ranges::AXIS_MASS.hi * ax.transmission();
     }
     p
 }
@@ -352,7 +353,7 @@ fn invalid_parameters_name_the_key_the_value_and_the_range() {
     p.y.pulley_radius = -0.01;
     let e = p.validate().unwrap_err();
     assert_eq!(e.key, "crane.y.pulley_radius");
-    assert!(e.to_string().contains("-0.01") && e.to_string().contains("in [1e-6, 100] m"), "{e}");
+    assert!(e.to_string().contains("-0.01") && e.to_string().contains("in [0.001, 10] m"), "{e}");
     p = CraneParams::default();
     p.load_mass = f64::NAN;
     assert_eq!(p.validate().unwrap_err().key, "crane.load_mass");

@@ -51,7 +51,7 @@ fn errors_name_the_file_the_line_and_the_key() {
 
     let e = err("[trajectory]\npreset = \"fast\"\n[crane.x]\ninertia = -1.0\n");
     assert_eq!((e.line, e.key.as_deref()), (Some(4), Some("crane.x.inertia")), "{e}");
-    assert!(e.message.contains("-1") && e.message.contains("in [1e-12, 1e9]"), "{e}");
+    assert!(e.message.contains("-1") && e.message.contains("moving mass, is in [0.1, 1e6] kg"), "{e}");
 
     let e = err("[trajectory]\npreset = \"fast\"\n[plant.l]\ncoulomb_pos = nan\n");
     assert_eq!((e.line, e.key.as_deref()), (Some(4), Some("plant.l.coulomb_pos")), "{e}");

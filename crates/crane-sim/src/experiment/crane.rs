@@ -2,7 +2,7 @@
 //! (`[plant]`, the same keys as overrides): per axis a drive (`voltage`, the paper's DC motor in
 //! Table 1's units; `force`; `speed`, [`crane_model::DriveKind`]) and its keys.
 
-use crane_model::params::Num;
+use crane_model::params::{ranges, Num};
 use crane_model::{Axis, AxisParams, CraneParams, DriveKind};
 use crane_runtime::FileError;
 use serde::Deserialize;
@@ -81,12 +81,26 @@ impl AxisSection {
             _ => {
                 // B_e = B + M/τ: keep the mechanical part apart from the loop's.
                 let mut mechanical = a.damping - gain_before;
-                set(&mut mechanical, self.damping);
+                if let Some(b) = self.damping {
+                    // `max` below would take a NaN or a negative damping for 0.
+                    if !(b.is_finite() && b >= 0.0) {
+                        return Err(ctx.error(
+                            &format!("{key}.damping"),
+                            format!(
+                                "{} is invalid: must be finite and >= 0 N·s/m (the mechanical damping besides \
+                                 the speed loop's)",
+                                Num(b)
+                            ),
+                        ));
+                    }
+                    mechanical = b;
+                }
                 if let Some(tau) = self.time_constant {
-                    if !(tau.is_finite() && tau > 0.0 && tau <= 100.0) {
+                    // Checked here: K_e = M/τ below would hide a NaN or a zero τ.
+                    if !ranges::SPEED_LOOP.contains(tau) {
                         return Err(ctx.error(
                             &format!("{key}.time_constant"),
-                            format!("{} is invalid: must be in (0, 100] s", Num(tau)),
+                            format!("{} is invalid: must be {}", Num(tau), ranges::SPEED_LOOP.allowed),
                         ));
                     }
                     a.voltage_gain = a.inertia / tau;
