@@ -12,12 +12,14 @@
 //! - [`sweep`]: robustness sweeps over randomly drawn cranes (depends on experiments, not the
 //!   reverse).
 //! - [`design`]: gains for the crane of a file; [`plausible`]: what its drives can do.
+//! - [`fuzz`]: the fuzz targets' bodies, callable from stable tests.
 #![deny(missing_docs)]
 
 pub mod design;
 pub(crate) mod exact;
 pub mod experiment;
 pub mod faults;
+pub mod fuzz;
 pub mod plausible;
 pub mod run;
 pub mod sim_crane;
