@@ -1,6 +1,6 @@
 //! Invariants over many random cases (proptest): the controller and the supervisor never panic
 //! and never output a non-finite or out-of-range voltage; the planner returns a valid plan or an
-//! error, and a valid plan respects its limits.
+//! error, and a plan designed inside the workspace is valid and respects its limits all along.
 
 use crane_control::planner::{design_move, Limits, Move, Plan, Planner, Preset};
 use crane_control::supervisor::{Supervisor, SupervisorConfig};
@@ -69,7 +69,7 @@ proptest! {
     }
 
     #[test]
-    fn plans_are_valid_or_errors_and_valid_plans_respect_limits(
+    fn plans_from_any_values_are_valid_or_errors_and_never_panic(
         from in (any_value(), any_value()),
         to in (any_value(), any_value()),
         rope in (any_value(), any_value(), any_value()),
@@ -79,6 +79,8 @@ proptest! {
         dwell in any_value(),
         lim in (any_value(), any_value(), any_value(), any_value()),
     ) {
+        // Almost no case lands in the workspace and the limits here: that is
+        // `designed_plans_respect_their_limits_along_the_whole_plan`'s work.
         let limits = Limits { v_max: lim.0.abs(), a_max: lim.1.abs(), v_hoist_max: lim.2.abs(), a_hoist_max: lim.3.abs() };
         let ws = Workspace::default();
         let explicit = Move {
@@ -98,28 +100,97 @@ proptest! {
         }
         for m in candidates {
             if let Ok(plan) = Plan::new(&[m], limits, &ws, 0.01) {
-                let m = plan.moves()[0];
-                for ax in 0..2 {
-                    let l = m.trolley(ax);
-                    prop_assert!(l.velocity_peak().abs() <= limits.v_max * (1.0 + 1e-6));
-                    prop_assert!(l.accel_peak().abs() <= limits.a_max * (1.0 + 1e-6));
-                }
-                prop_assert!(ws.x.contains(m.to[0]) && ws.y.contains(m.to[1]));
-                // Running it through the planner never panics and the commands stay finite.
-                let mut p = Planner::new(plan);
-                let mut x = [[m.from[0], 0.0], [m.from[1], 0.0], [m.rope_start, 0.0]];
-                let mut n = 0;
-                while !p.finished() && n < 200_000 {
-                    let out = p.step(&x);
-                    if let Some(r) = out.command.reset { x = r; }
-                    for i in 0..3 {
-                        prop_assert!(out.command.accel[i].is_finite());
-                        x[i] = [x[i][0] + 0.01 * x[i][1], x[i][1] + 0.01 * out.command.accel[i]];
-                    }
-                    n += 1;
-                }
+                check_limits(&plan)?;
+                run_planner(plan)?;
             }
         }
+    }
+}
+
+/// A point inside `r`, drawn uniformly.
+fn inside(r: crane_model::Range) -> impl Strategy<Value = f64> {
+    r.min..=r.max
+}
+
+/// Trolley and hoist limits of the order of a crane's, from a crawl to a fast lab rig
+/// [m/s, m/s², m/s, m/s²].
+fn limits() -> impl Strategy<Value = Limits> {
+    (0.02f64..1.0, 0.02f64..2.0, 0.01f64..0.5, 0.01f64..2.0).prop_map(
+        |(v_max, a_max, v_hoist_max, a_hoist_max)| Limits { v_max, a_max, v_hoist_max, a_hoist_max },
+    )
+}
+
+/// The plan's nominal path, sampled four times a sample from its start to its end: every speed
+/// and acceleration within its limit and every position inside the workspace.
+fn check_limits(plan: &Plan) -> Result<(), TestCaseError> {
+    let (lim, ws) = (*plan.limits(), *plan.workspace());
+    let tol = 1.0 + 1e-6;
+    let dt = plan.ts() / 4.0;
+    let n = (plan.nominal_duration() / dt).ceil() as usize;
+    for k in 0..=n {
+        let t = k as f64 * dt;
+        let [x, y, l] = plan.nominal_at(t);
+        for (axis, [p, v, a], range, v_max, a_max) in [
+            ("x", x, ws.x, lim.v_max, lim.a_max),
+            ("y", y, ws.y, lim.v_max, lim.a_max),
+            ("l", l, ws.l, lim.v_hoist_max, lim.a_hoist_max),
+        ] {
+            prop_assert!(range.contains(p), "{axis} = {p} m at t = {t} s, outside {range:?}");
+            prop_assert!(v.abs() <= v_max * tol, "{axis} speed {v} m/s at t = {t} s over {v_max}");
+            prop_assert!(a.abs() <= a_max * tol, "{axis} acceleration {a} m/s² at t = {t} s over {a_max}");
+        }
+    }
+    Ok(())
+}
+
+/// The plan through the planner with its own reference integrated: no panic, finite commands.
+fn run_planner(plan: Plan) -> Result<(), TestCaseError> {
+    let m = plan.moves()[0];
+    let mut p = Planner::new(plan);
+    let mut x = [[m.from[0], 0.0], [m.from[1], 0.0], [m.rope_start, 0.0]];
+    let mut n = 0;
+    while !p.finished() && n < 200_000 {
+        let out = p.step(&x);
+        if let Some(r) = out.command.reset {
+            x = r;
+        }
+        for i in 0..3 {
+            prop_assert!(out.command.accel[i].is_finite());
+            x[i] = [x[i][0] + 0.01 * x[i][1], x[i][1] + 0.01 * out.command.accel[i]];
+        }
+        n += 1;
+    }
+    prop_assert!(p.finished(), "the planner did not finish in {n} samples");
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    #[test]
+    fn designed_plans_respect_their_limits_along_the_whole_plan(
+        stops in prop::collection::vec(
+            (inside(Workspace::default().x), inside(Workspace::default().y), inside(Workspace::default().l), 0.0f64..5.0),
+            2..6,
+        ),
+        lifts in prop::collection::vec(inside(Workspace::default().l), 5),
+        limits in limits(),
+    ) {
+        // Moves through the drawn stops, each designed by design_move for the drawn limits and
+        // lifted to its own rope length: every case is a valid plan whose limits are checked.
+        let ws = Workspace::default();
+        let mut moves = Vec::new();
+        for (i, w) in stops.windows(2).enumerate() {
+            let (a, b) = (w[0], w[1]);
+            let m = design_move([a.0, a.1], [b.0, b.1], [a.2, lifts[i], b.2], &limits, 0.01, b.3);
+            prop_assert!(m.is_ok(), "{m:?}");
+            moves.push(m.unwrap());
+        }
+        let plan = Plan::new(&moves, limits, &ws, 0.01);
+        prop_assert!(plan.is_ok(), "a designed plan inside the workspace is refused: {plan:?}");
+        let plan = plan.unwrap();
+        check_limits(&plan)?;
+        run_planner(plan)?;
     }
 }
 
