@@ -1,6 +1,8 @@
 //! Input shapers against their definitions: the sensitivity curves by an oscillator integrated
-//! numerically (not by the shaper's own formula), zero residual vibration at the design frequency
-//! on a pendulum of any rope length, and a shaped reference that ends exactly on its target.
+//! numerically (not by the shaper's own formula), the residual vibration of a damped mode from its
+//! definition (zero at the design for ZV and ZVD, EI's tolerance and humps), zero residual
+//! vibration at the design frequency on a pendulum of any rope length, and a shaped reference
+//! that ends exactly on its target.
 
 use crane_control::planner::{design_move, Limits, Plan, Planner};
 use crane_control::reference::{Reference, ReferenceModel, ReferenceSource};
@@ -69,9 +71,90 @@ fn sensitivity_curves_match_their_closed_forms() {
         assert!(Shaper::of(ShaperKind::Zvd).residual(r) < 0.05);
         assert!(Shaper::of(ShaperKind::Ei).residual(r) < 0.05);
     }
-    // Damped ZV: zero residual for a damped mode at its damped frequency, amplitudes summing to 1.
+    // Damped ZV: amplitudes summing to 1 (its residual: the next test).
     let z = Shaper::zv(0.1);
     assert!((z.amplitudes.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+}
+
+/// The residual vibration of a mode of natural frequency `ratio·ω` and damping `zeta` after the
+/// shaper's impulses, the shaper designed for `ω` and `zeta` (its impulses at `c_i·T_d`, `T_d` the
+/// design mode's damped period), relative to one unit impulse at 0, from its definition:
+/// `V = e^{−ζω't_n}·|Σ A_i·e^{ζω't_i}·e^{jω'_d t_i}|` with `ω' = ratio·ω`, `ω'_d = ω'·√(1−ζ²)`.
+/// `ω` is 2π rad/s (any other scales the times and leaves `V` as it is).
+fn damped_residual(s: &Shaper, zeta: f64, ratio: f64) -> f64 {
+    let w = 2.0 * std::f64::consts::PI;
+    let t_d = 2.0 * std::f64::consts::PI / (w * (1.0 - zeta * zeta).sqrt());
+    let (w1, w1d) = (ratio * w, ratio * w * (1.0 - zeta * zeta).sqrt());
+    let t_n = s.fractions[s.len - 1] * t_d;
+    let (mut re, mut im) = (0.0, 0.0);
+    for i in 0..s.len {
+        let t = s.fractions[i] * t_d;
+        let a = s.amplitudes[i] * (zeta * w1 * (t - t_n)).exp();
+        re += a * (w1d * t).cos();
+        im += a * (w1d * t).sin();
+    }
+    re.hypot(im)
+}
+
+#[test]
+fn zv_and_zvd_leave_no_residual_vibration_of_a_damped_mode_at_its_design_and_more_off_it() {
+    for zeta in [0.0, 0.02, 0.1, 0.3, 0.6] {
+        for (name, s) in [("ZV", Shaper::zv(zeta)), ("ZVD", Shaper::zvd(zeta))] {
+            let at_design = damped_residual(&s, zeta, 1.0);
+            assert!(at_design < 1e-9, "{name} at zeta {zeta}: {at_design:e}");
+            // The shaper of another damping leaves some: the design is for this one.
+            let other = if name == "ZV" { Shaper::zv(zeta + 0.1) } else { Shaper::zvd(zeta + 0.1) };
+            assert!(damped_residual(&other, zeta, 1.0) > 1e-3, "{name} for zeta {zeta} + 0.1");
+            // Off the design frequency the residual grows with the distance, on both sides.
+            let mut last = at_design;
+            for off in [0.02, 0.05, 0.1, 0.2, 0.4] {
+                let (below, above) =
+                    (damped_residual(&s, zeta, 1.0 - off), damped_residual(&s, zeta, 1.0 + off));
+                assert!(
+                    below > last && above > last,
+                    "{name}, zeta {zeta}, ±{off}: {below}, {above} after {last}"
+                );
+                last = below.min(above);
+            }
+        }
+        // ZVD's derivative is zero too: its residual grows as the square of the frequency error
+        // near the design (twice the error, four times the residual) where ZV's grows linearly.
+        let growth = |s: &Shaper| damped_residual(s, zeta, 1.002) / damped_residual(s, zeta, 1.001);
+        let (zv, zvd) = (growth(&Shaper::zv(zeta)), growth(&Shaper::zvd(zeta)));
+        assert!((zv - 2.0).abs() < 0.05 && (zvd - 4.0).abs() < 0.1, "zeta {zeta}: ZV x{zv}, ZVD x{zvd}");
+    }
+}
+
+#[test]
+fn ei_leaves_its_tolerance_at_the_design_none_at_its_humps_and_at_most_it_over_a_wider_band_than_zvd() {
+    let v = EI_TOLERANCE;
+    let ei = Shaper::of(ShaperKind::Ei);
+    let zvd = Shaper::of(ShaperKind::Zvd);
+    // EI is an undamped shaper: its residual at the design frequency is V, not 0.
+    assert!((damped_residual(&ei, 0.0, 1.0) - v).abs() < 1e-12);
+    // Its zeros, where (1+V)/2·cos(π·r) = −(1−V)/2, one on each side of the design.
+    let hump = (-(1.0 - v) / (1.0 + v)).acos() / std::f64::consts::PI;
+    for r in [hump, 2.0 - hump] {
+        assert!(damped_residual(&ei, 0.0, r) < 1e-9, "at {r}: {}", damped_residual(&ei, 0.0, r));
+    }
+    // The design is a local maximum of the residual between the zeros (zero derivative), and the
+    // residual stays within V over ±19 %, where ZVD's leaves 5 % at ±15 %.
+    assert!(damped_residual(&ei, 0.0, 0.999) < v && damped_residual(&ei, 0.0, 1.001) < v);
+    for i in 0..=380 {
+        let r = 0.81 + i as f64 * 1e-3;
+        assert!(
+            damped_residual(&ei, 0.0, r) <= v * (1.0 + 1e-12),
+            "EI at {r}: {}",
+            damped_residual(&ei, 0.0, r)
+        );
+    }
+    for r in [0.85, 1.15] {
+        assert!(damped_residual(&zvd, 0.0, r) > v, "ZVD at {r}");
+    }
+    // Further off it grows past V.
+    for r in [0.7, 1.3] {
+        assert!(damped_residual(&ei, 0.0, r) > 2.0 * v, "EI at {r}");
+    }
 }
 
 fn plan(rope: [f64; 3], to: [f64; 2]) -> Plan {
