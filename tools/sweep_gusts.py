@@ -18,6 +18,12 @@ programming (SciPy's HiGHS). It knows the gust as it begins, so it is a bound no
 controller reaches: a run out of reach on both ropes is out of reach of any controller whose
 correction stays within the limit. `--after-gust` lets the correction act only once the gust is
 over (a controller that reacts to it late), `--a-max` sets the limit.
+
+With --lp the exit status says whether the sweep meets the bound: a miss whose targets the
+linear program reaches on both ropes is one a controller so limited could have avoided, and the
+issue's target (p99 of each figure within 0.3) allows 1 % of the runs (`--allow`) to miss. More
+avoidable misses than that is exit 1, with the runs on stderr; misses out of reach of any such
+controller (on either rope) do not count against it. A runs.csv that cannot be read is exit 2.
 """
 
 import argparse
@@ -81,15 +87,19 @@ def main():
     ap.add_argument("--lp", action="store_true", help="bound each miss by linear programming")
     ap.add_argument("--a-max", type=float, default=A_MAX, help="the correction's limit in the bound [m/s^2]")
     ap.add_argument("--after-gust", action="store_true", help="the correction acts only once the gust is over")
+    ap.add_argument("--allow", type=float, default=0.01,
+                    help="with --lp, the fraction of runs that may miss a target within reach (the p99 target's 0.01)")
     args = ap.parse_args()
     try:
         d = pd.read_csv(f"{args.dir}/runs.csv")
     except (OSError, pd.errors.ParserError) as err:
-        sys.exit(f"{args.dir}/runs.csv: {err}")
-    need = {"gust_start", "gust_duration", "gust_fx", "gust_fy", "arrival_swing_deg", "final_error_mm"}
+        print(f"{args.dir}/runs.csv: {err}", file=sys.stderr)
+        return 2
+    need = {"index", "gust_start", "gust_duration", "gust_fx", "gust_fy", "arrival_swing_deg", "final_error_mm"}
     missing = need - set(d.columns)
     if missing:
-        sys.exit(f"{args.dir}/runs.csv: no column {sorted(missing)}")
+        print(f"{args.dir}/runs.csv: no column {sorted(missing)}", file=sys.stderr)
+        return 2
     d["gust_end"] = d.gust_start + d.gust_duration
     arrival = args.arrival
     labels = ["> 3 s", "2-3 s", "1.5-2 s", "1-1.5 s", "< 1 s"]
@@ -127,7 +137,20 @@ def main():
             f" both targets reachable on either rope in {every}, on neither in {none}"
             f" ({100 * none / len(d):.1f} % of the runs out of reach of any controller so limited)"
         )
+        allowed = int(np.floor(args.allow * len(d) + 1e-9))
+        if every > allowed:
+            avoidable = [str(int(i)) for i in miss["index"][reach.all(axis=1)]]
+            runs = ", ".join(avoidable[:20]) + (", ..." if len(avoidable) > 20 else "")
+            print(
+                f"{args.dir}: the LP bound is missed: {every} runs (index {runs}) miss a target that a correction"
+                f" within {args.a_max} m/s^2 {when} reaches on both ropes, more than the {allowed}"
+                f" ({100 * args.allow:g} % of {len(d)} runs) the target allows",
+                file=sys.stderr,
+            )
+            return 1
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
+
