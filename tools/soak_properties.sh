@@ -10,11 +10,14 @@ cd "$(dirname "$0")/.."
 rounds=${1:-5}
 cases=${2:-2000}
 cargo test --release -p crane-sim --test reliability --test file_invariants --no-run --quiet
+cargo test --release -p crane-control --test invariants --no-run --quiet
 for ((r = 1; r <= rounds; r++)); do
   seed=$(od -An -N8 -tu8 /dev/urandom | tr -d ' ')
   echo "round $r of $rounds: PROPTEST_RNG_SEED=$seed PROPTEST_CASES=$cases"
   if ! PROPTEST_RNG_SEED=$seed PROPTEST_CASES=$cases \
-    cargo test --release -p crane-sim --test reliability --test file_invariants --quiet; then
+    cargo test --release -p crane-sim --test reliability --test file_invariants --quiet ||
+    ! PROPTEST_RNG_SEED=$seed PROPTEST_CASES=$cases \
+    cargo test --release -p crane-control --test invariants --quiet; then
     echo "failed with PROPTEST_RNG_SEED=$seed (rerun with that seed to reproduce)" >&2
     exit 1
   fi

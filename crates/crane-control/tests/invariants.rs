@@ -8,6 +8,20 @@ use crane_control::Measurement;
 use crane_control::{Controller, ControllerConfig, ReferenceCommand, Zone};
 use crane_model::Workspace;
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+
+/// `n` cases from a fixed seed, so that a run of the tests reproduces; `PROPTEST_RNG_SEED=<u64>`
+/// draws others and `PROPTEST_CASES` sets their number (`tools/soak_properties.sh`).
+fn cases(n: u32) -> ProptestConfig {
+    let mut c = ProptestConfig::default();
+    if std::env::var_os("PROPTEST_CASES").is_none() {
+        c.cases = n;
+    }
+    if c.rng_seed == RngSeed::Random {
+        c.rng_seed = RngSeed::Fixed(0x6b5a_2019);
+    }
+    c
+}
 
 fn any_value() -> impl Strategy<Value = f64> {
     prop_oneof![
@@ -26,7 +40,7 @@ fn measurement() -> impl Strategy<Value = Measurement> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+    #![proptest_config(cases(2000))]
 
     #[test]
     fn controller_outputs_are_finite_and_within_limits(
@@ -165,7 +179,7 @@ fn run_planner(plan: Plan) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+    #![proptest_config(cases(300))]
 
     #[test]
     fn designed_plans_respect_their_limits_along_the_whole_plan(
