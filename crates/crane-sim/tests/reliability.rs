@@ -101,16 +101,35 @@ proptest! {
     }
 }
 
+/// The fixed limits of a method on an ordinary plan: the settled error of every move (the trolley
+/// within this of each target by the end of its 2 s dwell) \[m\] and the swing at each arrival
+/// \[°\], each method's own, none growing with the run's swing:
+/// - `zvd-damped` and `zvd-mpc` arrive still and in place: 2 mm (the README's figure) and 0.5°.
+/// - The shapers' timing is that of the rope at the plan's start and end; hoisting in between
+///   leaves up to about 2° (`zv` arrived with 1.2° after a hoist-only move followed by a lift at
+///   0.08 m of rope), whose draining at rest (rest damping pulls the reference back at 1.5 rad/s,
+///   slower than the pendulum) walks the trolley: 10 mm and 2°.
+/// - `lqr` and `mpc` feed the swing back but follow an unshaped plan: on a 0.12 m move under
+///   0.56 m of rope they arrived with 3.2° and 1.6°, within 2 mm: 5 mm and 3.5°.
+/// - `damped` is the paper's III with damping at rest: III itself arrived with 4.5° on that
+///   move, and `damped` with 4.8° and 5.1° on two such moves (more than the 4.7°, four times
+///   `a_max/g`, that an unshaped plan lasting one pendulum period can excite: the swing correction
+///   (39) adds to it), its draining of the swing leaving the trolley 32 mm off at the end of the
+///   2 s dwell: 60 mm and 6°. These two rows are what the methods do (README, Reliability), not
+///   targets.
+fn limits(method: &str) -> (f64, f64) {
+    match method {
+        "zvd-damped" | "zvd-mpc" => (2e-3, 0.5),
+        "zv" | "zvd" | "ei" => (10e-3, 2.0),
+        "lqr" | "mpc" => (5e-3, 3.5),
+        "damped" => (60e-3, 6.0),
+        _ => panic!("no limits for {method}"),
+    }
+}
+
 /// What every method must do on an ordinary plan: no fault, no end stop, every move arriving,
-/// the trolley back within 2 mm of each target by the end of its 2 s dwell, within ±24 V.
-/// Every method but the paper's moves the trolley at rest to drain a swing and pulls it back (the
-/// shapers' rest damping too, where a move arrives swinging: zv arrives with 1.2° from a hoist-only
-/// move followed by a lift at 0.08 m of rope); a large swing on a long rope (5° on 0.56 m: 50 mm of
-/// load travel, drained at a_max) outlasts a 2 s dwell. Their bound is 2 mm plus the load's
-/// horizontal swing amplitude at the arrival, `l·sin θ`, twice that for the methods whose damping
-/// at rest pulls the reference back at 1.5 rad/s, slower than the pendulum (`damped` and the
-/// shapers: after a 0.48 m hoist-only lift, `zvd` arrived with 0.43° on 0.43 m of rope, 3.2 mm of
-/// load amplitude, and walked the trolley 5.6 mm to drain it; `zvd-damped`, 0.02 mm).
+/// within its fixed [`limits`] of settled error and arrival swing, and its own command, before
+/// the final clamp, finite.
 fn check_method(text: &str, n: usize, method: &str) -> Result<(), TestCaseError> {
     let exp = match parse(text, "moves.toml", "moves") {
         Ok(e) => e,
@@ -124,21 +143,21 @@ fn check_method(text: &str, n: usize, method: &str) -> Result<(), TestCaseError>
     prop_assert!(r.fault.is_none(), "{method}\n{text}\nfault {:?}", r.fault);
     prop_assert_eq!(r.metrics.end_stops, 0, "{}\n{}", method, text);
     prop_assert_eq!(r.metrics.moves_completed, n, "{}\n{}", method, text);
-    let crane_sim::Drive::ClosedLoop(plan) = &exp.drive else { unreachable!() };
-    let rope = plan.moves().iter().flat_map(|m| [m.rope_lift, m.rope_end]).fold(0.0, f64::max);
-    let walk = if ["damped", "zv", "zvd", "ei"].contains(&method) { 2.0 } else { 1.0 };
-    let bound = 2e-3 + walk * rope * r.metrics.arrival_swing_deg.unwrap_or(0.0).to_radians().sin();
+    let (settled, swing) = limits(method);
+    let arrival = r.metrics.arrival_swing_deg.unwrap_or(f64::NAN);
+    prop_assert!(arrival <= swing, "{method}\n{text}\narrival swing {arrival}° over {swing}°");
     for (i, m) in r.moves.iter().enumerate() {
         let e = m.settled_error.unwrap_or([f64::NAN; 3]);
         prop_assert!(
-            e.iter().all(|e| e.abs() <= bound),
-            "{method}\n{text}\nmove {}: settled error {:?} m",
+            e.iter().all(|e| e.abs() <= settled),
+            "{method}\n{text}\nmove {}: settled error {:?} m over {settled} m",
             i + 1,
             e
         );
     }
-    let v = r.metrics.max_voltage_v;
-    prop_assert!(v.x <= 24.0 + 1e-9 && v.y <= 24.0 + 1e-9 && v.l <= 24.0 + 1e-9, "{method}: {v:?}");
+    for u in ["u_unsat_x", "u_unsat_y", "u_unsat_l"] {
+        prop_assert!(r.log.real(u).unwrap().iter().all(|u| u.is_finite()), "{method}: {u} not finite");
+    }
     Ok(())
 }
 
