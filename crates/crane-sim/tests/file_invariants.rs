@@ -1,22 +1,11 @@
 //! Any experiment text: parsing returns an experiment or an error naming the file, never a panic;
-//! an experiment that parses runs, and its voltages stay finite and within limits.
+//! an experiment that parses runs without an error, and its method's commands stay finite.
 
 use crane_sim::{parse, run};
 use proptest::prelude::*;
-use proptest::test_runner::RngSeed;
+mod common;
 
-/// `n` cases from a fixed seed, so that a run of the tests reproduces; `PROPTEST_RNG_SEED=<u64>`
-/// draws others and `PROPTEST_CASES` sets their number (`tools/soak_properties.sh`).
-fn cases(n: u32) -> ProptestConfig {
-    let mut c = ProptestConfig::default();
-    if std::env::var_os("PROPTEST_CASES").is_none() {
-        c.cases = n;
-    }
-    if c.rng_seed == RngSeed::Random {
-        c.rng_seed = RngSeed::Fixed(0x6b5a_2019);
-    }
-    c
-}
+use common::cases;
 
 fn value() -> impl Strategy<Value = String> {
     prop_oneof![
@@ -109,12 +98,15 @@ proptest! {
             Err(e) => prop_assert!(e.to_string().starts_with("p.toml"), "{e}"),
             Ok(mut exp) => {
                 exp.duration = Some(exp.duration.unwrap_or(1.0).min(1.0));
+                // A file that validates runs: no error from the run itself (a crane that
+                // diverges is a bound the validation lacks), and the method's own command,
+                // before the final clamp, finite.
                 let r = run(&exp);
-                if let Ok(r) = r {
-                    for (axis, lim) in ["u_x", "u_y", "u_l"].iter().zip(exp.description.command_limit) {
-                        for v in r.log.real(axis).unwrap() {
-                            prop_assert!(v.is_finite() && v.abs() <= lim);
-                        }
+                prop_assert!(r.is_ok(), "{text}\nthe run failed: {:?}", r.err());
+                let r = r.unwrap();
+                for axis in ["u_unsat_x", "u_unsat_y", "u_unsat_l"] {
+                    if let Some(u) = r.log.real(axis) {
+                        prop_assert!(u.iter().all(|v| v.is_finite()), "{text}\n{axis} not finite");
                     }
                 }
             }

@@ -5,23 +5,9 @@ use crane_runtime::events::EventKind;
 use crane_runtime::RunResult;
 use crane_sim::{parse, run};
 use proptest::prelude::*;
-use proptest::test_runner::RngSeed;
+mod common;
 
-/// The properties' configuration: `cases` cases drawn from a fixed seed, so that a run of the
-/// tests reproduces (and CI cannot fail at random); `PROPTEST_RNG_SEED=<u64>` draws others and
-/// `PROPTEST_CASES` sets their number, as
-/// `tools/soak_properties.sh` does with fresh seeds. A case it finds goes into
-/// `reliability.proptest-regressions` (replayed first on every run) or becomes a named test.
-fn cases(n: u32) -> ProptestConfig {
-    let mut c = ProptestConfig::default();
-    if std::env::var_os("PROPTEST_CASES").is_none() {
-        c.cases = n;
-    }
-    if c.rng_seed == RngSeed::Random {
-        c.rng_seed = RngSeed::Fixed(0x6b5a_2019);
-    }
-    c
-}
+use common::cases;
 
 /// A move: target and rope lengths.
 #[derive(Clone, Debug)]
