@@ -338,3 +338,29 @@ fn the_hoist_weighs_a_load_it_was_not_told_of() {
         assert!((last - m).abs() <= 0.03 * m, "{m} kg estimated {last}");
     }
 }
+
+/// Issue 22, item 3: the methods that do not shape their path run on the cranes `crane design`
+/// supports: on `experiments/gantry.toml` (`damped` and `lqr` stopped there on a false frozen
+/// fault at 33.5 and 32.2 s before the supervisor took a spread of cranes for healthy) and on a
+/// 10 t gantry with designed gains, every move completes without a fault. (`mpc` completes on
+/// both too, `crane run … --method mpc`; it solves two programs a sample, 40 s of test here.)
+#[test]
+fn damped_and_lqr_complete_on_the_gantry_and_on_ten_tonnes() {
+    let gantry = std::fs::read_to_string(gantry_path()).unwrap();
+    let ten = scaled_gantry(10000.0, "zvd");
+    let ten = with_gains(&ten, &design_text(&ten, "g10t"));
+    let mut cases = vec![("gantry.toml", gantry.as_str(), "damped"), ("gantry.toml", gantry.as_str(), "lqr")];
+    for m in ["damped", "lqr"] {
+        cases.push(("10 t", ten.as_str(), m));
+    }
+    for (name, text, method) in cases {
+        let exp = parse(text, "g.toml", "g").unwrap().with_method(method).unwrap();
+        let r = run(&exp).unwrap();
+        assert!(r.fault.is_none(), "{name}, {method}: {:?}", r.fault);
+        let n = match &exp.drive {
+            crane_sim::Drive::ClosedLoop(p) => p.moves().len(),
+            crane_sim::Drive::OpenLoop(_) => unreachable!(),
+        };
+        assert_eq!(r.metrics.moves_completed, n, "{name}, {method}");
+    }
+}
