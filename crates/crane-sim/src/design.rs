@@ -22,6 +22,9 @@
 //! `ζ_θ = k_θ/(2·√(g·l))`, on the plan's mean rope length `l`; Table 3's 0.17 on the lab's 0.15 m
 //! is `ζ_θ = 0.07`, the default. The second bound is condition (43) with a 10 % margin.
 //!
+//! **Swing observer.** A double pole at ten times the pendulum's frequency on the plan's shortest
+//! rope, at most Table 3's ([`swing_observer`]).
+//!
 //! **Margins.** With the gains fixed, the true drive gain `b1` scaled by `γ`: the range of `γ`
 //! over which the loop with its observer (the 4×4 matrix of plant and estimate) stays stable, in
 //! dB. It covers a mass, a voltage gain or a gear ratio the design did not know.
@@ -132,6 +135,7 @@ pub fn design(exp: &Experiment, spec: &Spec) -> Result<Design, String> {
     };
     let k_theta = (2.0 * spec.swing_damping * (p.gravity * rope).sqrt()).max(1.65 * hoist.abs());
     cfg.swing_gain = [k_theta; 2];
+    cfg.swing_observer = swing_observer(ts, p.gravity, shortest_rope(exp));
     let report =
         crane_control::check(&cfg).map_err(|e| format!("the designed gains fail the checks: {e}"))?;
     let margins = core::array::from_fn(|i| {
@@ -139,6 +143,29 @@ pub fn design(exp: &Experiment, spec: &Spec) -> Result<Design, String> {
         gain_margin(&m, cfg.gains[i])
     });
     Ok(Design { controller: cfg, poles, report, margins, rope })
+}
+
+/// The swing observer (29)–(30) for a crane: a double pole of `A_Oθ − L_Oθ·C_Oθ` at
+/// `z = max(0.5, e^{−10·ω_p·Ts})`, ten times the pendulum's frequency `ω_p = √(g/l)` on the
+/// shortest rope `l` of the plan, or Table 3's `z = 0.5` (69 rad/s at 10 ms) where that is
+/// slower: `L_Oθ = [2·(1 − z), (1 − z)²/Ts]`, Table 3's `[1, 25]` on the lab rig. Ten times keeps
+/// the estimate's lag at the pendulum's frequency near 11°; a faster observer only passes the
+/// angle encoder's counts on: on the 10 m gantry Table 3's turns each 0.088° count into 0.038 rad/s
+/// of swing rate, which `lqr`'s rate gain made 39 kN of a 20 kN limit.
+pub fn swing_observer(ts: f64, gravity: f64, rope: f64) -> [f64; 2] {
+    let z = (-10.0 * (gravity / rope).sqrt() * ts).exp().max(0.5);
+    [2.0 * (1.0 - z), (1.0 - z) * (1.0 - z) / ts]
+}
+
+/// The shortest rope of the experiment's plan (its start and every move's lift and end), or the
+/// initial rope of an open-loop schedule \[m\].
+fn shortest_rope(exp: &Experiment) -> f64 {
+    match &exp.drive {
+        Drive::ClosedLoop(plan) => {
+            plan.moves().iter().flat_map(|m| [m.rope_lift, m.rope_end]).fold(plan.start()[2], f64::min)
+        }
+        Drive::OpenLoop(_) => exp.initial.q[2],
+    }
 }
 
 fn place(m: &AxisModel, s: [f64; 2]) -> Result<[f64; 2], String> {

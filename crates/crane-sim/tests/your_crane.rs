@@ -364,3 +364,21 @@ fn damped_and_lqr_complete_on_the_gantry_and_on_ten_tonnes() {
         assert_eq!(r.metrics.moves_completed, n, "{name}, {method}");
     }
 }
+
+/// The designed swing observer (`crane_sim::design::swing_observer`): Table 3's `[1, 25]` on the
+/// lab rig's plans, whose shortest ropes swing faster than a tenth of its 69 rad/s; on the 10 m
+/// gantry a double pole at ten times the pendulum's frequency on its shortest rope, 9 m (the
+/// error dynamics' spectral radius is that pole), as `experiments/gantry.toml` carries it.
+#[test]
+fn the_swing_observer_is_designed_for_the_rope() {
+    let lab = "[trajectory]\npreset = \"fast\"\nrepetitions = 1\n";
+    assert_eq!(design_text(lab, "lab").controller.swing_observer, [1.0, 25.0]);
+    let gantry = std::fs::read_to_string(gantry_path()).unwrap();
+    let d = design_text(&gantry, "gantry");
+    let ts = d.controller.ts;
+    let z = (-10.0 * (9.81f64 / 9.0).sqrt() * ts).exp();
+    let radius = crane_control::design::swing_observer_radius(ts, d.controller.swing_observer);
+    assert!((radius - z).abs() < 1e-6, "radius {radius}, pole {z}");
+    let file = parse(&gantry, "gantry.toml", "gantry").unwrap();
+    assert_eq!(file.description.gains.swing_observer, d.controller.swing_observer);
+}
