@@ -65,3 +65,18 @@ fn sweep_ranges_are_validated_against_the_plan() {
     let src = format!("{FAST_TOML}\n[sweep]\nload_mass = [0.7, 0.9]\nbogus = 1\n");
     assert!(parse(&src, "s.toml", "s").unwrap_err().message.contains("bogus"));
 }
+
+/// A gantry's loads are sweepable (the span was bounded to 1000 kg, below the gantry's 5 t): the
+/// crane's own range of loads applies, a draw lands in the span and the run completes.
+#[test]
+fn the_gantry_s_load_can_be_swept() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../experiments/gantry.toml");
+    let src = format!("{}\n[sweep]\nload_mass = [4000.0, 6000.0]\n", std::fs::read_to_string(root).unwrap());
+    let loaded = crane_sim::experiment::parse(&src, "g.toml", "g", crane_sim::Purpose::Run)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let cfg = loaded.sweep.expect("a [sweep] section");
+    let r = run_one(&loaded.experiment, &cfg, 1, 0);
+    assert!((4000.0..=6000.0).contains(&r.draw.load_mass), "{:?}", r.draw);
+    let m = r.result.unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(m.outcome, "completed", "{:?}", r.draw);
+}

@@ -78,7 +78,10 @@ impl SweepConfig {
     /// Validates the ranges against what drives the crane (the rope offsets must keep the plan
     /// valid); errors are `(key, message)`.
     pub fn validate(&self, drive: &Drive) -> Result<(), (String, String)> {
-        check_span("load_mass", self.load_mass, 1e-3, 1e3)?;
+        // The crane's own range of loads (a gram to 100 t), so a gantry's 5 t can be swept.
+        let m = crane_model::params::ranges::LOAD_MASS;
+        check_span("load_mass", self.load_mass, m.lo, m.hi)?;
+        check_span("gust_force", self.gust_force, 0.0, 1e6)?;
         check_span("rope_offset", self.rope_offset, -1.0, 1.0)?;
         if let Some(f) = self.friction_scale {
             for s in f {
@@ -86,7 +89,6 @@ impl SweepConfig {
             }
         }
         check_span("damping_scale", self.damping_scale, 1e-3, 100.0)?;
-        check_span("gust_force", self.gust_force, 0.0, 1e3)?;
         check_span("gust_start", self.gust_start, 0.0, 1e5)?;
         check_span("gust_duration", self.gust_duration, 0.0, 1e5)?;
         check_span("position_noise", self.position_noise, 0.0, 0.1)?;
