@@ -365,6 +365,11 @@ struct State {
     at_rest: u32,
     /// Per axis: the command about which the stop holds it once complete ([`Supervisor::hold`]).
     held: [f64; 3],
+    /// The hoist's weighing ([`Supervisor::weigh`]): the last reading and raw speed [m, m/s]
+    /// (NaN before there are any), the weighed load [kg] and how many samples weighed it.
+    weigh_last: [f64; 2],
+    weighed: f64,
+    weighed_samples: u32,
     /// The reference source ran this sample (its signals are current).
     source_ran: bool,
 }
@@ -420,6 +425,9 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 expected_travel: [[0.0; 2]; 3],
                 at_rest: 0,
                 held: [0.0; 3],
+                weigh_last: [f64::NAN; 2],
+                weighed: config.load_mass,
+                weighed_samples: 0,
                 source_ran: false,
             },
         })
@@ -649,6 +657,55 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         }
     }
 
+    /// Weighs the load from the hoist's motion, sample by sample, where the drive model says it can:
+    /// the hoist's equation (9) with (14) at small angles leaves the load as what the drive holds
+    /// beyond the model, `m = −(F_u·u − B·l̇ − M·l̈)/(g − l̈)` with the command held over the last
+    /// sample and the raw speed and acceleration of the reading. A sample counts only while what the
+    /// model does not know (the spread's largest friction, and half the damping at this speed) is
+    /// less than a tenth of the believed weight: always on the gantry (1 kN of friction under 49 kN),
+    /// never on the lab rig (its hoist's friction is nearly the load's weight, and its damping
+    /// twenty times it at speed; friction holds its load in the open-loop hold anyway). The mean of
+    /// the samples (over the last second once there are more) keeps the encoder's steps out. The
+    /// open-loop hoist holds this load once weighed: the believed one hauled a 1.25 t load believed
+    /// 5 t into the gantry's upper end stop at 12 m/s, after a fault 6 samples into the run.
+    fn weigh(&mut self, m: &Measurement, ts: f64) {
+        let c = &self.config;
+        let d = c.drive[2];
+        let l = m.to_array()[2];
+        let fresh = m.stale & 0b100 == 0 && l.is_finite();
+        if d.force_per_volt <= 0.0 || c.load_mass <= 0.0 || !self.trusted(2) || !fresh {
+            self.state.weigh_last = [f64::NAN; 2];
+            return;
+        }
+        let [last, last_speed] = self.state.weigh_last;
+        let v = (l - last) / ts;
+        self.state.weigh_last = [l, v];
+        let a = (v - last_speed) / ts;
+        let unknown = c.spread.friction[1] * d.coulomb + 0.5 * d.damping * libm::fabs(v);
+        if !(a.is_finite() && unknown < 0.1 * c.load_mass * c.gravity && self.state.open_loop & 0b100 == 0) {
+            return;
+        }
+        let r = d.force_per_volt * self.state.last_command[2] - d.damping * v - d.mass * a;
+        let sample = -r / (c.gravity - a);
+        if sample.is_finite() {
+            // The mean of the samples so far, forgetting over a second once there are more.
+            self.state.weighed_samples = self.state.weighed_samples.saturating_add(1);
+            let alpha = (1.0 / self.state.weighed_samples as f64).max(ts / 1.0).min(1.0);
+            self.state.weighed += alpha * (sample - self.state.weighed);
+        }
+    }
+
+    /// The open-loop command of axis `i`: [`SupervisorConfig::hold_command`], on the hoist scaled
+    /// to the load [`Supervisor::weigh`] has weighed once it has 4 samples of it.
+    fn fallback(&self, i: usize) -> f64 {
+        let c = &self.config;
+        if i == 2 && self.state.weighed_samples >= 4 && c.load_mass > 0.0 && self.state.weighed > 0.0 {
+            c.hold_command[2] * self.state.weighed / c.load_mass
+        } else {
+            c.hold_command[i]
+        }
+    }
+
     /// The commands about which a complete stop holds the axes, given the commands `u` of the
     /// sample it completed: 0 on a trolley (nothing but a swing pushes it at rest); on the hoist
     /// `u` itself, what held it while it read at rest for [`SupervisorConfig::rest_time`]. (Not the
@@ -704,6 +761,7 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         self.check_measurement(measurement, ts);
         let reference = self.method.reference();
         self.check_frozen(measurement, &reference, ts);
+        self.weigh(measurement, ts);
         let mut m = *measurement;
         let mut progress = Default::default();
         let mut source_ran = false;
@@ -741,7 +799,7 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         // Axes that cannot be held in closed loop: the safe open-loop action, never driven.
         for i in 0..3 {
             if self.state.open_loop & (1 << i) != 0 {
-                u[i] = self.config.hold_command[i];
+                u[i] = self.fallback(i);
             }
         }
         let stopping = command.zone == Zone::Stopping;
