@@ -61,7 +61,9 @@ fn the_lab_rig_and_a_10_t_gantry_are_in_range() {
     let e = crane_sim::parse(&plant, "plant.toml", "plant").unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(e.plant.params.x.inertia, 24_000.0);
     let too_heavy = plant.replace("load_mass = 7500.0", "load_mass = 10000.0");
-    let e = crane_sim::parse(&too_heavy, "plant.toml", "plant").err().expect("10 t on an 80 kN hoist");
+    let Err(e) = crane_sim::parse(&too_heavy, "plant.toml", "plant") else {
+        panic!("10 t on an 80 kN hoist")
+    };
     assert!(e.to_string().contains("plant.load_mass"), "{e}");
 }
 
