@@ -52,19 +52,12 @@ fn the_lab_rig_and_a_10_t_gantry_are_in_range() {
         experiment::parse(&heavy, "heavy.toml", "heavy", Purpose::Design).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(e.experiment.plant.params.load_mass, 10_000.0);
     assert_eq!(e.experiment.plant.params.x.inertia, 24_000.0);
-    // The mismatched plant on the committed gantry: 7.5 t, what its 80 kN hoist can still hold
-    // (10 t it cannot: `a_load_the_hoist_cannot_hold_is_refused`).
     let plant = format!(
-        "{}\n[plant]\nload_mass = 7500.0\n[plant.x]\nmass = 24000.0\ndamping = 4000.0\ncoulomb_pos = 2400.0\n",
+        "{}\n[plant]\nload_mass = 10000.0\n[plant.x]\nmass = 24000.0\ndamping = 4000.0\ncoulomb_pos = 2400.0\n",
         gantry_toml()
     );
     let e = crane_sim::parse(&plant, "plant.toml", "plant").unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(e.plant.params.x.inertia, 24_000.0);
-    let too_heavy = plant.replace("load_mass = 7500.0", "load_mass = 10000.0");
-    let Err(e) = crane_sim::parse(&too_heavy, "plant.toml", "plant") else {
-        panic!("10 t on an 80 kN hoist")
-    };
-    assert!(e.to_string().contains("plant.load_mass"), "{e}");
 }
 
 #[test]
@@ -216,31 +209,4 @@ fn a_value_far_out_of_range_is_refused_with_exit_2_naming_the_key() {
     }
     let _ = std::fs::remove_dir_all(&dir);
     assert!(failures.is_empty(), "{} cases:\n{}", failures.len(), failures.join("\n"));
-}
-
-/// A load the hoist cannot hold at its command limit (the lab rig's 24 V give 191 N, its friction
-/// 11 N more at rest: 20.6 kg) is refused before anything runs, in `[crane]` and in `[plant]`, with
-/// exit 2 naming the key; a load it can hold is not.
-#[test]
-fn a_load_the_hoist_cannot_hold_is_refused() {
-    let crane = crane();
-    let dir = std::env::temp_dir().join(format!("plant_bounds-hoist-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    for section in ["crane", "plant"] {
-        let (code, err) = run(&crane, &dir, section, &format!("[{section}]\nload_mass = 30.0\n"));
-        assert_eq!(code, Some(2), "{section}: {err}");
-        assert!(
-            err.contains(&format!("`{section}.load_mass`")) && err.contains("more than the hoist can hold"),
-            "{section}: {err}"
-        );
-    }
-    let p = crane_model::CraneParams::default();
-    let l = &p.l;
-    let holds = (l.force_per_volt() * 24.0 + l.coulomb_pos_force().max(l.coulomb_neg_force())) / p.gravity;
-    for (m, refused) in [(0.98 * holds, false), (1.02 * holds, true)] {
-        let text = format!("[trajectory]\npreset = \"fast\"\n[plant]\nload_mass = {m}\n");
-        let r = crane_sim::parse(&text, "m.toml", "m");
-        assert_eq!(r.is_err(), refused, "{m} kg (the hoist holds {holds} kg): {:?}", r.err());
-    }
-    std::fs::remove_dir_all(&dir).ok();
 }

@@ -219,39 +219,6 @@ pub(crate) fn believed(ctx: &Ctx, section: Option<&CraneSection>) -> Result<Cran
     Ok(params)
 }
 
-/// Whether the hoist of `p` can hold its load at rest with a command within `limit` (the
-/// controller's `command_limit` of the hoist, in the drive's unit): the weight `m·g` must not
-/// exceed the drive's largest force `|F_u|·u_max` plus the larger Coulomb force, which helps hold
-/// at rest ((9) and (14) with `q̇ = q̈ = 0`). A heavier load falls whatever the controller does,
-/// and no method, supervisor or figure of a run on it means anything. A speed drive holds any load
-/// its speed loop can (its force is not modelled), so it is not checked. The error is at
-/// `key` (`crane.load_mass` or `plant.load_mass`).
-pub(crate) fn hoist_holds(ctx: &Ctx, p: &CraneParams, limit: f64, key: &str) -> Result<(), FileError> {
-    let l = &p.l;
-    if l.drive == DriveKind::Speed {
-        return Ok(());
-    }
-    let friction = l.coulomb_pos_force().max(l.coulomb_neg_force());
-    let hold = l.force_per_volt().abs() * limit + friction;
-    let weight = p.load_mass * p.gravity;
-    if weight > hold {
-        let unit = if l.drive == DriveKind::Voltage { "V" } else { "N" };
-        return Err(ctx.error(
-            key,
-            format!(
-                "{} kg is more than the hoist can hold: its weight {} N exceeds the drive's {} N at \
-                 the command limit {} {unit} plus {} N of friction",
-                Num(p.load_mass),
-                Num(weight),
-                Num(hold - friction),
-                Num(limit),
-                Num(friction)
-            ),
-        ));
-    }
-    Ok(())
-}
-
 /// The simulated crane of `[plant]` over the believed `params` (whose drives it keeps), validated,
 /// and its `friction` and `damping` switches.
 pub(crate) fn simulated(

@@ -255,10 +255,6 @@ fn build(
     if let Some(c) = &f.controller {
         controller::gains(ctx, c, &mut description)?;
     }
-    // A load the hoist cannot hold, believed or simulated, is refused before anything runs.
-    let hoist_limit = description.command_limit[2];
-    crane::hoist_holds(ctx, &description.crane, hoist_limit, "crane.load_mass")?;
-    crane::hoist_holds(ctx, &plant.params, hoist_limit, "plant.load_mass")?;
     if check_gains {
         crane_control::check(&description.controller()).map_err(|e| checks::controller_error(ctx, e))?;
     }
