@@ -11,6 +11,10 @@ pub enum FaultKind {
     NonFinite,
     /// A reading jumped further than the axis can move in one sample.
     Jump,
+    /// A position moved faster than the axis plausibly can (`max_speed`), step after step of a
+    /// continuous motion: the axis itself, not its sensor (a load far lighter than believed,
+    /// yanked up by the hoist's feedforward). The crane stops; the channel stays trusted.
+    Overspeed,
     /// A swing angle beyond the swing limit.
     SwingLimit,
     /// A position reading outside the workspace.
@@ -33,6 +37,7 @@ impl FaultKind {
         match self {
             FaultKind::NonFinite => "non_finite",
             FaultKind::Jump => "jump",
+            FaultKind::Overspeed => "overspeed",
             FaultKind::SwingLimit => "swing_limit",
             FaultKind::OutsideWorkspace => "outside_workspace",
             FaultKind::Frozen => "frozen",

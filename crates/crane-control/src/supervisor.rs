@@ -365,6 +365,8 @@ struct State {
     at_rest: u32,
     /// Per axis: the command about which the stop holds it once complete ([`Supervisor::hold`]).
     held: [f64; 3],
+    /// Per position: its last step between readings \[m\], for [`FaultKind::Overspeed`].
+    last_step: [f64; 3],
     /// The hoist's weighing ([`Supervisor::weigh`]): the last reading and raw speed [m, m/s]
     /// (NaN before there are any), the weighed load [kg] and how many samples weighed it.
     weigh_last: [f64; 2],
@@ -425,6 +427,7 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 expected_travel: [[0.0; 2]; 3],
                 at_rest: 0,
                 held: [0.0; 3],
+                last_step: [0.0; 3],
                 weigh_last: [f64::NAN; 2],
                 weighed: config.load_mass,
                 weighed_samples: 0,
@@ -474,8 +477,9 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         if self.state.fault.is_none() {
             self.state.fault = Some(Fault { kind, channel, sample: self.state.k, value });
         }
-        // A swing beyond its limit or a reference near the end is no sensor fault.
-        if matches!(kind, FaultKind::SwingLimit | FaultKind::WorkspaceLimit) {
+        // A swing beyond its limit, a reference near the end or an axis too fast is no sensor
+        // fault.
+        if matches!(kind, FaultKind::SwingLimit | FaultKind::WorkspaceLimit | FaultKind::Overspeed) {
             return;
         }
         self.state.distrusted |= 1 << channel;
@@ -511,11 +515,19 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 continue;
             }
             if self.state.have_previous && self.state.previous[i].is_finite() {
-                let d = libm::fabs(v - self.state.previous[i]);
+                let step = v - self.state.previous[i];
+                let d = libm::fabs(step);
                 let bound =
                     if i < 3 { c.max_speed[i] } else { c.max_swing_rate } * ts + 2.0 * c.resolution[i];
                 if d > bound {
-                    self.latch(FaultKind::Jump, i, d);
+                    // A position's step that differs from the one before by less than half the
+                    // bound is a motion, continuous in speed (a sensor's jump is a step out of
+                    // nowhere, and back): the axis itself too fast.
+                    let continuous = i < 3 && libm::fabs(step - self.state.last_step[i]) <= 0.5 * bound;
+                    self.latch(if continuous { FaultKind::Overspeed } else { FaultKind::Jump }, i, d);
+                }
+                if i < 3 {
+                    self.state.last_step[i] = step;
                 }
                 if d == 0.0 {
                     self.state.unchanged[i] = self.state.unchanged[i].saturating_add(1);
@@ -685,9 +697,15 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         if !(a.is_finite() && unknown < 0.1 * c.load_mass * c.gravity && self.state.open_loop & 0b100 == 0) {
             return;
         }
+        // Not while the load falls at near `g` (the sample divides by `g − l̈`), nor a sample no
+        // load of the spread could give.
+        if c.gravity - a < 0.5 * c.gravity {
+            return;
+        }
         let r = d.force_per_volt * self.state.last_command[2] - d.damping * v - d.mass * a;
         let sample = -r / (c.gravity - a);
-        if sample.is_finite() {
+        let plausible = 0.5 * c.spread.load[0] * c.load_mass..=2.0 * c.spread.load[1] * c.load_mass;
+        if plausible.contains(&sample) {
             // The mean of the samples so far, forgetting over a second once there are more.
             self.state.weighed_samples = self.state.weighed_samples.saturating_add(1);
             let alpha = (1.0 / self.state.weighed_samples as f64).max(ts / 1.0).min(1.0);
