@@ -125,17 +125,19 @@ pub fn design(exp: &Experiment, spec: &Spec) -> Result<Design, String> {
         poles[i] = (fb, obs);
     }
     // The swing gain on the plan's mean rope.
-    let (rope, hoist) = match &exp.drive {
+    // The swing observer on the plan's shortest rope (its start and every move's lift and end).
+    let (rope, shortest, hoist) = match &exp.drive {
         Drive::ClosedLoop(plan) => {
             let ropes: Vec<f64> = plan.moves().iter().flat_map(|m| [m.rope_lift, m.rope_end]).collect();
             let mean = (ropes.iter().sum::<f64>() + plan.start()[2]) / (ropes.len() as f64 + 1.0);
-            (mean, plan.max_hoist_speed())
+            let shortest = ropes.iter().copied().fold(plan.start()[2], f64::min);
+            (mean, shortest, plan.max_hoist_speed())
         }
-        Drive::OpenLoop(_) => (exp.initial.q[2], 0.0),
+        Drive::OpenLoop(_) => (exp.initial.q[2], exp.initial.q[2], 0.0),
     };
     let k_theta = (2.0 * spec.swing_damping * (p.gravity * rope).sqrt()).max(1.65 * hoist.abs());
     cfg.swing_gain = [k_theta; 2];
-    cfg.swing_observer = swing_observer(ts, p.gravity, shortest_rope(exp));
+    cfg.swing_observer = swing_observer(ts, p.gravity, shortest);
     let report =
         crane_control::check(&cfg).map_err(|e| format!("the designed gains fail the checks: {e}"))?;
     let margins = core::array::from_fn(|i| {
@@ -155,17 +157,6 @@ pub fn design(exp: &Experiment, spec: &Spec) -> Result<Design, String> {
 pub fn swing_observer(ts: f64, gravity: f64, rope: f64) -> [f64; 2] {
     let z = (-10.0 * (gravity / rope).sqrt() * ts).exp().max(0.5);
     [2.0 * (1.0 - z), (1.0 - z) * (1.0 - z) / ts]
-}
-
-/// The shortest rope of the experiment's plan (its start and every move's lift and end), or the
-/// initial rope of an open-loop schedule \[m\].
-fn shortest_rope(exp: &Experiment) -> f64 {
-    match &exp.drive {
-        Drive::ClosedLoop(plan) => {
-            plan.moves().iter().flat_map(|m| [m.rope_lift, m.rope_end]).fold(plan.start()[2], f64::min)
-        }
-        Drive::OpenLoop(_) => exp.initial.q[2],
-    }
 }
 
 fn place(m: &AxisModel, s: [f64; 2]) -> Result<[f64; 2], String> {
