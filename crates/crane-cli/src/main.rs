@@ -1,9 +1,10 @@
 //! `crane`: runs the experiments of Khatamianfar & Savkin (2019) on the simulated crane and shows
 //! what happened: logs, metrics, figures.
 //!
-//! Exit codes: 0 success; 2 bad input (message on stderr); 3 the run was simulated and its
-//! outputs written, but the crane did not complete the plan (a fault stop, an end stop); 1
-//! anything else. A closed standard output (`crane ... | head`) ends the command quietly.
+//! Exit codes: 0 success; 2 bad input (message on stderr); 3 the runs were simulated and their
+//! outputs written, but the crane did not complete the plan (a fault stop, an end stop, the run
+//! cut short) in `run`, under some method in `compare`, or in some run of a `sweep`; 1 anything
+//! else. A closed standard output (`crane ... | head`) ends the command quietly.
 
 mod identify;
 mod outdir;
@@ -329,11 +330,11 @@ fn run_one(exp: &Experiment, out: Option<PathBuf>, json: bool) -> Result<(), Fai
     }
     if m.outcome != "completed" {
         return Err(Failure::Incomplete(format!(
-            "{}: the crane did not complete the plan ({}; {} of {} moves); see {}",
+            "{}: the crane did not complete the plan ({}; {} of {} moves arrived); see {}",
             exp.name,
             m.outcome,
-            m.moves_completed,
-            m.moves,
+            m.moves_arrived,
+            m.moves_planned,
             dir.join("events.csv").display()
         )));
     }
@@ -418,6 +419,21 @@ fn compare(
             subdirs.join(", "),
             file_names(&figs)
         );
+    }
+    let short: Vec<String> = runs
+        .iter()
+        .filter(|(_, _, m)| m.outcome != "completed")
+        .map(|(s, _, m)| {
+            format!("{s} ({}, {} of {} moves arrived)", m.outcome, m.moves_arrived, m.moves_planned)
+        })
+        .collect();
+    if !short.is_empty() {
+        return Err(Failure::Incomplete(format!(
+            "{}: not every method completed the plan: {}; see the events.csv of each in {}",
+            exp.name,
+            short.join(", "),
+            dir.display()
+        )));
     }
     Ok(())
 }

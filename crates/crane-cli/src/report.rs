@@ -26,9 +26,21 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
     } else {
         "the file's"
     };
-    let _ = writeln!(s, "{}: {} moves, {crane}, controller gains {gains}", exp.name, m[0].moves);
-    let head: Vec<String> = m.iter().map(|m| m.method.clone()).collect();
+    let _ =
+        writeln!(s, "{}: {} moves planned, {crane}, controller gains {gains}", exp.name, m[0].moves_planned);
+    // A method that did not complete the plan is marked in the head and named below the table.
+    let head: Vec<String> = m
+        .iter()
+        .map(|m| if m.outcome == "completed" { m.method.clone() } else { format!("{}*", m.method) })
+        .collect();
     row(&mut s, "", &head, "paper, experiment (notes §8)");
+    row(&mut s, "outcome", &m.iter().map(|m| m.outcome.clone()).collect::<Vec<_>>(), "");
+    row(
+        &mut s,
+        "moves arrived",
+        &m.iter().map(|m| format!("{}/{}", m.moves_arrived, m.moves_planned)).collect::<Vec<_>>(),
+        "",
+    );
     let f = |v: f64, d: usize| if v.is_finite() { format!("{v:.d$}") } else { "-".to_string() };
     let paper_fast = exp.name.contains("fast");
     row(
@@ -68,7 +80,17 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
             .collect::<Vec<_>>(),
         "",
     );
-    figure_rows(&mut s, m);
+    figure_rows(&mut s, m, exp.description.command_limit);
+    for m in m.iter().filter(|m| m.outcome != "completed") {
+        let fault = m.fault.as_ref().map_or(String::new(), |f| {
+            format!(" ({} {} detected at {:.2} s)", f.kind, f.channel, f.detected_at_s)
+        });
+        let _ = writeln!(
+            s,
+            "* {} did not complete the plan: {}{fault}, {} of {} moves arrived, so no final or settled error ('-')",
+            m.method, m.outcome, m.moves_arrived, m.moves_planned
+        );
+    }
     let _ = writeln!(
         s,
         "(Simulation of the identified model: the ordering should match the paper, not the absolute numbers.)"
@@ -80,8 +102,11 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
 pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     let mut s = String::new();
     let u = exp.description.crane.command_units();
-    let _ =
-        writeln!(s, "{} / method {}: {:.2} s simulated, {} moves", exp.name, m.method, m.duration_s, m.moves);
+    let _ = writeln!(
+        s,
+        "{} / method {}: {:.2} s simulated, {}; {} of {} moves arrived",
+        exp.name, m.method, m.duration_s, m.outcome, m.moves_arrived, m.moves_planned
+    );
     let _ =
         writeln!(s, "  max swing          x {:.3} deg, y {:.3} deg", m.max_swing_deg.x, m.max_swing_deg.y);
     let _ = writeln!(
@@ -120,7 +145,7 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     let _ = writeln!(
         s,
         "  max command        x {:.2} {}, y {:.2} {}, l {:.2} {}",
-        m.max_voltage_v.x, u[0], m.max_voltage_v.y, u[1], m.max_voltage_v.l, u[2]
+        m.max_command.x, u[0], m.max_command.y, u[1], m.max_command.l, u[2]
     );
     if let Some(t) = m.solve_time_us {
         let _ = writeln!(
@@ -144,9 +169,38 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     s
 }
 
-/// The comparison's rows of errors, commands, solve times and re-plans, one column per method.
-fn figure_rows(s: &mut String, m: &[&Metrics]) {
-    let f = |v: f64, d: usize| if v.is_finite() { format!("{v:.d$}") } else { "-".to_string() };
+/// A row of the comparison: its label, the figure of a method, the note at its end.
+type Row = (String, fn(&Metrics) -> f64, String);
+
+/// The comparison's rows of errors, commands, solve times and re-plans, one column per method;
+/// the commands in their drives' units, beside the drives' limits `command_limit`.
+fn figure_rows(s: &mut String, m: &[&Metrics], command_limit: [f64; 3]) {
+    // Large figures (the effort of a drive in newtons) in scientific notation, to fit a column.
+    let f = |v: f64, d: usize| match v {
+        v if !v.is_finite() => "-".to_string(),
+        v if v.abs() >= 1e7 => format!("{v:.4e}"),
+        v => format!("{v:.d$}"),
+    };
+    let u = m[0].command_unit;
+    let command_rows: [Row; 5] = [
+        (
+            format!("max |u_x| [{}]", u.x),
+            |m| m.max_command.x,
+            format!("within ±{} (limit)", command_limit[0]),
+        ),
+        (
+            format!("max |u_y| [{}]", u.y),
+            |m| m.max_command.y,
+            format!("within ±{} (limit)", command_limit[1]),
+        ),
+        (
+            format!("max |u_l| [{}]", u.l),
+            |m| m.max_command.l,
+            format!("within ±{} (limit)", command_limit[2]),
+        ),
+        (format!("effort x, int u^2 dt [{}^2 s]", u.x), |m| m.command_effort.x, String::new()),
+        (format!("effort y, int u^2 dt [{}^2 s]", u.y), |m| m.command_effort.y, String::new()),
+    ];
     for (label, get) in [
         ("final error x [mm]", (|m: &Metrics| m.final_error_mm.x) as fn(&Metrics) -> f64),
         ("final error y [mm]", |m| m.final_error_mm.y),
@@ -161,18 +215,15 @@ fn figure_rows(s: &mut String, m: &[&Metrics]) {
         ("max tracking error y [mm]", |m| m.max_tracking_error_mm.y),
         ("max tracking error l [mm]", |m| m.max_tracking_error_mm.l),
         ("rms tracking error x [mm]", |m| m.rms_tracking_error_mm.x),
-        ("max |u_x| [V]", |m| m.max_voltage_v.x),
-        ("max |u_y| [V]", |m| m.max_voltage_v.y),
-        ("max |u_l| [V]", |m| m.max_voltage_v.l),
-        ("effort x, int u^2 dt [V^2 s]", |m| m.effort_v2s.x),
-        ("effort y, int u^2 dt [V^2 s]", |m| m.effort_v2s.y),
     ] {
         let paper = match label {
             "final error x [mm]" | "final error y [mm]" => "< 1 with feedforward (II, III)",
-            "max |u_x| [V]" => "within ±24",
             _ => "",
         };
         row(s, label, &m.iter().map(|m| f(get(m), 3)).collect::<Vec<_>>(), paper);
+    }
+    for (label, get, note) in command_rows {
+        row(s, &label, &m.iter().map(|m| f(get(m), 3)).collect::<Vec<_>>(), &note);
     }
     if m.iter().any(|m| m.solve_time_us.is_some()) {
         row(
@@ -190,7 +241,7 @@ fn figure_rows(s: &mut String, m: &[&Metrics]) {
     row(
         s,
         "moves ending within 1 mm (x, y)",
-        &m.iter().map(|m| format!("{}/{}", m.moves_within_1mm, m.moves)).collect::<Vec<_>>(),
+        &m.iter().map(|m| format!("{}/{}", m.moves_within_1mm, m.moves_planned)).collect::<Vec<_>>(),
         "",
     );
     row(

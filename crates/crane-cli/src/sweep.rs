@@ -70,6 +70,16 @@ pub fn sweep(
             dir.display()
         )));
     }
+    if summary.runs_incomplete > 0 || summary.runs_failed > 0 {
+        return Err(Failure::Incomplete(format!(
+            "{}: {} of {} runs did not complete the plan and {} failed to simulate; runs.csv's `outcome`, `fault` and `error` columns say which, in {}",
+            exp.name,
+            summary.runs_incomplete,
+            summary.runs_done,
+            summary.runs_failed,
+            dir.display()
+        )));
+    }
     Ok(())
 }
 
@@ -145,7 +155,7 @@ fn print_summary(exp: &Experiment, summary: &Summary) -> Result<(), Failure> {
         ("max swing [deg]".to_string(), "max_swing_deg"),
         ("residual swing [deg]".to_string(), "residual_swing_deg"),
         ("final error x/y [mm]".to_string(), "final_error_mm"),
-        (format!("max command [{unit}]"), "max_voltage_v"),
+        (format!("max command [{unit}]"), "max_command"),
         ("arrival swing [deg]".to_string(), "arrival_swing_deg"),
         ("settled error x/y [mm]".to_string(), "settled_error_mm"),
         ("longest move [s]".to_string(), "longest_move_s"),
@@ -156,7 +166,7 @@ fn print_summary(exp: &Experiment, summary: &Summary) -> Result<(), Failure> {
         }
     }
     outln!(
-        "limits violated: final error > 1 mm in {}, voltage saturation in {}, a fault in {}, incomplete {}, failed runs {}",
+        "limits violated: final error > 1 mm (or a move not arrived) in {}, command saturation in {}, a fault in {}, incomplete {}, failed runs {}",
         summary.violations_final_error, summary.violations_saturation, summary.violations_fault, summary.runs_incomplete, summary.runs_failed
     );
     Ok(())

@@ -195,7 +195,7 @@ fn designed_gains_spliced_into_the_gantry_run_its_moves_as_the_committed_file_do
     std::fs::write(dir.join("spliced/gantry.toml"), spliced).unwrap();
     let m = run_metrics(&dir, "spliced/gantry.toml", "designed");
     assert_eq!(m["outcome"], "completed");
-    assert_eq!(m["moves_completed"], m["moves"]);
+    assert_eq!(m["moves_arrived"], m["moves_planned"]);
     // Every move arrives within 0.1 % of the travel of the longest move (x and y: of their own
     // travel), measured on the log's true positions, with at most 0.3° of swing.
     let mut rd = csv::Reader::from_path(dir.join("designed/log.csv")).unwrap();

@@ -21,7 +21,7 @@ use common::{crane, experiments, scratch};
 use serde_json::{json, Value as Json};
 
 /// Columns that hold text: hashed as bytes.
-const TEXT: [&str; 5] = ["zone", "fault", "saturated", "error", "kind"];
+const TEXT: [&str; 6] = ["zone", "fault", "saturated", "error", "kind", "outcome"];
 
 /// Wall-clock columns and keys, left out.
 fn wall_clock(name: &str) -> bool {

@@ -112,8 +112,8 @@ fn compare_json_holds_each_compared_method_once_as_its_own_run_gives_it() {
         assert_eq!(entry["duration_s"].as_f64().unwrap(), *t.last().unwrap(), "{m}: duration");
         for (axis, k) in [("x", 0), ("y", 1), ("l", 2)] {
             let u = column(&log, &format!("u_{axis}")).iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            let max_u = entry["max_voltage_v"][axis].as_f64().unwrap();
-            assert_eq!(max_u, u, "{m}: max_voltage_v.{axis}");
+            let max_u = entry["max_command"][axis].as_f64().unwrap();
+            assert_eq!(max_u, u, "{m}: max_command.{axis}");
             assert!(max_u <= limit[k], "{m}: {max_u} V over the {} V limit", limit[k]);
         }
         for axis in ["x", "y"] {

@@ -1,5 +1,10 @@
 //! Figures of merit of a run, in the units people read: degrees, millimetres, seconds, and the
-//! drives' own units (volts on the paper's rig) for the commands.
+//! drives' own units (volts on the paper's rig, newtons on a force drive, m/s on a speed drive)
+//! for the commands; `command_unit` names them.
+//!
+//! Aliases kept for one release (files written before they were renamed): `max_voltage_v` is
+//! `max_command` and `effort_v2s` is `command_effort` (in the drives' units, whatever their
+//! names say); `moves_completed` is `moves_arrived`; `scenario` is `method`.
 
 use crane_control::Zone;
 use serde::Serialize;
@@ -19,13 +24,13 @@ pub struct Xy {
 
 /// A value per actuated axis.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
-pub struct Xyl {
+pub struct Xyl<T = f64> {
     /// Travelling (x).
-    pub x: f64,
+    pub x: T,
     /// Traversing (y).
-    pub y: f64,
+    pub y: T,
     /// Hoisting (l).
-    pub l: f64,
+    pub l: T,
 }
 
 impl Xyl {
@@ -119,7 +124,11 @@ pub struct Metrics {
     pub final_load_error_mm: Xy,
     /// Largest `|load − target|` horizontally at the end of each dwell \[mm\].
     pub settled_load_error_mm: Xy,
-    /// Control effort `∫u² dt` of the trolley drives \[V²·s\].
+    /// Control effort `∫u² dt` of the trolley drives \[unit²·s\], in the square of the
+    /// drive's unit (`command_unit`): V²·s on the paper's rig.
+    pub command_effort: Xy,
+    /// Alias of `command_effort` kept for one release (in the drive's unit, whatever its name
+    /// says).
     pub effort_v2s: Xy,
     /// Per-step solve times of a method that solves an optimisation online (`mpc`), `null` for
     /// the others.
@@ -128,23 +137,34 @@ pub struct Metrics {
     pub max_tracking_error_mm: Xyl,
     /// RMS of `x_ref − x` \[mm\].
     pub rms_tracking_error_mm: Xyl,
-    /// Largest `|u|` \[V\].
+    /// The unit of each drive's command: `V` (voltage drive, the paper's rig), `N` (force) or
+    /// `m/s` (speed).
+    pub command_unit: Xyl<&'static str>,
+    /// Largest `|u|` \[`command_unit`\].
+    pub max_command: Xyl,
+    /// Alias of `max_command` kept for one release (in the drive's unit, whatever its name says).
     pub max_voltage_v: Xyl,
-    /// Share of samples at the voltage limit [-].
+    /// Share of samples at the command limit [-].
     pub saturated_fraction: Xyl,
     /// Per move.
     pub move_time_s: Vec<MoveTime>,
     /// Re-planning.
     pub replans: Replans,
-    /// How the run ended: `completed` (every move arrived, no fault, no end stop), `fault_stop`
-    /// (the supervisor stopped the crane), `end_stop` (an axis hit an end stop) or `incomplete`
-    /// (the run ended before every move arrived).
+    /// How the run ended: `completed` (every planned move arrived, no fault, no end stop),
+    /// `fault_stop` (the supervisor stopped the crane), `end_stop` (an axis hit an end stop) or
+    /// `incomplete` (the run ended before every planned move arrived).
     pub outcome: String,
-    /// Moves whose reference reached the target.
+    /// Moves of the plan (0 in an open-loop run).
+    pub moves_planned: usize,
+    /// Moves that started (their reference left its start).
+    pub moves_started: usize,
+    /// Moves that arrived (their reference reached the target).
+    pub moves_arrived: usize,
+    /// Alias of `moves_arrived` kept for one release.
     pub moves_completed: usize,
-    /// Moves whose final error is within 1 mm on x and y.
+    /// Arrived moves whose final error is within 1 mm on x and y.
     pub moves_within_1mm: usize,
-    /// Moves.
+    /// The same as `moves_planned` (the count the summaries read as "of N moves").
     pub moves: usize,
     /// End-stop hits.
     pub end_stops: usize,
@@ -312,8 +332,12 @@ pub(crate) struct Parts<'a> {
     pub ts: f64,
     /// The per-sample statistics.
     pub stats: &'a SampleStats,
-    /// The moves.
+    /// The moves that started.
     pub moves: &'a [MoveRecord],
+    /// How many moves the plan has.
+    pub planned: usize,
+    /// Each drive's kind, for the commands' unit.
+    pub drives: [crane_model::DriveKind; 3],
     /// The events.
     pub events: &'a [Event],
     /// The fault handling.
@@ -346,9 +370,13 @@ impl Metrics {
             m.max_tracking_error_mm = Xyl::from([f64::NAN; 3]);
             m.rms_tracking_error_mm = Xyl::from([f64::NAN; 3]);
         }
-        m.max_voltage_v = Xyl::from(s.max_u);
+        let [ux, uy, ul] = p.drives.map(crane_model::DriveKind::unit);
+        m.command_unit = Xyl { x: ux, y: uy, l: ul };
+        m.max_command = Xyl::from(s.max_u);
+        m.max_voltage_v = m.max_command;
         m.saturated_fraction = Xyl::from(s.sat.map(|c| c as f64 / n));
-        m.effort_v2s = Xy { x: s.effort[0] * p.ts, y: s.effort[1] * p.ts };
+        m.command_effort = Xy { x: s.effort[0] * p.ts, y: s.effort[1] * p.ts };
+        m.effort_v2s = m.command_effort;
         m.solve_time_us = s.solve.as_ref().filter(|(t, _)| !t.is_empty()).map(|(t, fallbacks)| {
             let mut sorted = t.clone();
             sorted.sort_by(f64::total_cmp);
@@ -362,10 +390,14 @@ impl Metrics {
             }
         });
         let [fin, set, fin_load, set_load] = move_figures(&mut m, p.moves, p.ts);
-        m.moves = p.moves.len();
-        m.moves_completed = p.moves.iter().filter(|mv| mv.final_error.is_some()).count();
-        // A move that did not arrive has no final error: `null`, never a perfect 0.
-        let all_arrived = m.moves > 0 && m.moves_completed == m.moves;
+        m.moves_planned = p.planned;
+        m.moves = p.planned;
+        m.moves_started = p.moves.len();
+        m.moves_arrived = p.moves.iter().filter(|mv| mv.final_error.is_some()).count();
+        m.moves_completed = m.moves_arrived;
+        // A move that did not arrive, or never started, has no final error: the run's worst is
+        // `null`, never the best of the moves that did arrive.
+        let all_arrived = m.moves_planned > 0 && m.moves_arrived == m.moves_planned;
         m.final_error_mm = Xyl::from(if all_arrived { fin } else { [f64::NAN; 3] });
         let all_settled = all_arrived && p.moves.iter().all(|mv| mv.settled_error.is_some());
         m.settled_error_mm = Xyl::from(if all_settled { set } else { [f64::NAN; 3] });

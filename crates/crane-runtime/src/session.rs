@@ -124,6 +124,8 @@ impl Session {
             ts: self.ts,
             stats: &stats,
             moves: &moves,
+            planned: self.moves.len(),
+            drives: self.drives,
             events: &events,
             fault: fault.as_ref(),
             load_final,

@@ -166,9 +166,10 @@ pub fn visit_figures(m: &Metrics, command_unit: &'static str, f: &mut dyn FnMut(
         &Signal::new("final_error_mm", "mm", "largest error of the trolley at the arrivals, the larger of x and y (empty or NaN: a move did not arrive)"),
         m.final_error_mm.x.max(m.final_error_mm.y),
     );
+    let max_command = m.max_command.x.max(m.max_command.y).max(m.max_command.l);
     f(
-        &Signal::new("max_voltage_v", command_unit, "largest command of any drive, in the drives' unit"),
-        m.max_voltage_v.x.max(m.max_voltage_v.y).max(m.max_voltage_v.l),
+        &Signal::new("max_command", command_unit, "largest command of any drive, in the drives' unit"),
+        max_command,
     );
     f(
         &Signal::new("arrival_swing_deg", "deg", "arrival swing: the largest swing amplitude from a move's arrival to the end of its dwell, worst move"),
@@ -183,6 +184,14 @@ pub fn visit_figures(m: &Metrics, command_unit: &'static str, f: &mut dyn FnMut(
         m.settled_error_mm.x.max(m.settled_error_mm.y),
     );
     f(&Signal::new("longest_move_s", "s", "longest move of the run, from its start to its arrival"), longest);
+    f(
+        &Signal::new(
+            "max_voltage_v",
+            command_unit,
+            "alias of max_command kept for one release (in the drives' unit, whatever its name says)",
+        ),
+        max_command,
+    );
 }
 
 /// The unit of the drives' commands, `-` where they differ.
@@ -241,6 +250,12 @@ pub fn visit_run(
     const FAULT: Signal =
         Signal::new("fault", "", "the fault the supervisor latched, kind:channel (empty: none)");
     const ERROR: Signal = Signal::new("error", "", "why the run failed to simulate (empty: it ran)");
+    const OUTCOME: Signal = Signal::new(
+        "outcome",
+        "",
+        "how the run ended: completed, fault_stop, end_stop or incomplete (empty: it failed to simulate)",
+    );
+    const ARRIVED: Signal = Signal::new("moves_arrived", "-", "moves that arrived, of the plan's");
     match &r.result {
         Ok(m) => {
             visit_figures(m, command_unit, &mut |s, v| f(s, Cell::Real(v)));
@@ -252,12 +267,16 @@ pub fn visit_run(
                 Cell::Text(m.fault.as_ref().map(|x| format!("{}:{}", x.kind, x.channel)).unwrap_or_default()),
             );
             f(&ERROR, Cell::Text(String::new()));
+            f(&OUTCOME, Cell::Text(m.outcome.clone()));
+            f(&ARRIVED, Cell::from(Value::Int(m.moves_arrived as i64)));
         }
         Err(e) => {
             visit_figures(&Metrics::default(), command_unit, &mut |s, _| f(s, Cell::Real(f64::NAN)));
             f(&SATURATED, Cell::Text(String::new()));
             f(&FAULT, Cell::Text(String::new()));
             f(&ERROR, Cell::Text(e.clone()));
+            f(&OUTCOME, Cell::Text(String::new()));
+            f(&ARRIVED, Cell::Real(f64::NAN));
         }
     }
 }
@@ -324,7 +343,8 @@ pub struct Summary {
     /// no run has the figure).
     #[serde(flatten)]
     pub figures: BTreeMap<&'static str, Option<Stats>>,
-    /// Runs whose final error exceeds 1 mm on x or y.
+    /// Runs in which some move did not end within 1 mm on x and y: its final error exceeds 1 mm,
+    /// or it did not arrive.
     pub violations_final_error: u64,
     /// Runs that hit a command limit.
     pub violations_saturation: u64,

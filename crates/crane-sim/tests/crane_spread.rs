@@ -50,8 +50,8 @@ fn failure(method: &str, corner: [f64; 3]) -> Option<String> {
             "{method} on {corner:?}: {:?} on channel {} at {} s",
             f.fault.kind, f.fault.channel, f.detected_at
         ))
-    } else if r.metrics.moves_completed != 2 {
-        Some(format!("{method} on {corner:?}: {} of 2 moves", r.metrics.moves_completed))
+    } else if r.metrics.moves_arrived != 2 {
+        Some(format!("{method} on {corner:?}: {} of 2 moves", r.metrics.moves_arrived))
     } else {
         None
     }

@@ -120,7 +120,7 @@ fn zvd_damped_stays_on_the_shaped_path_when_nothing_disturbs_it() {
     assert!(m.max_swing_deg.x <= 0.7 && m.max_swing_deg.y <= 0.7, "{:?}", m.max_swing_deg);
     assert!(m.arrival_swing_deg.unwrap() <= 0.1, "{:?}", m.arrival_swing_deg);
     assert!(m.final_error_mm.x <= 0.3 && m.final_error_mm.y <= 0.3, "{:?}", m.final_error_mm);
-    assert!(m.max_voltage_v.x <= 24.0 && m.max_voltage_v.y <= 24.0);
+    assert!(m.max_command.x <= 24.0 && m.max_command.y <= 24.0);
 }
 
 #[test]
@@ -134,8 +134,8 @@ fn every_compared_method_completes_the_fast_experiment_within_the_limits() {
             spec.name, m.max_swing_deg.x, m.max_swing_deg.y, m.arrival_swing_deg, m.settled_error_mm
         );
         assert!(r.fault.is_none() && m.end_stops == 0, "{}: {:?}", spec.name, r.fault);
-        assert_eq!(m.moves_completed, m.moves, "{}", spec.name);
-        for v in [m.max_voltage_v.x, m.max_voltage_v.y, m.max_voltage_v.l] {
+        assert_eq!(m.moves_arrived, m.moves, "{}", spec.name);
+        for v in [m.max_command.x, m.max_command.y, m.max_command.l] {
             assert!(v <= 24.0 + 1e-9, "{}: {v} V", spec.name);
         }
         // Every method but the paper's Scenario I (no feedforward: friction leaves it 1.4 mm off
@@ -186,7 +186,7 @@ fn the_fastest_moves_arrive_still_in_the_kinematic_minimum_plus_half_a_period() 
     println!("fastest: arrival swing {:?} deg, final error {:?} mm", m.arrival_swing_deg, m.final_error_mm);
     assert!(m.arrival_swing_deg.unwrap() <= 0.2, "{:?}", m.arrival_swing_deg);
     assert!(m.final_error_mm.x <= 0.3 && m.final_error_mm.y <= 0.3, "{:?}", m.final_error_mm);
-    assert!(m.max_voltage_v.x <= 24.0 && m.max_voltage_v.y <= 24.0);
+    assert!(m.max_command.x <= 24.0 && m.max_command.y <= 24.0);
     // The same moves unshaped (the paper's III) swing and arrive swinging.
     let iii = run(&exp.with_method("III").unwrap()).unwrap().metrics;
     assert!(

@@ -21,7 +21,7 @@ fn fast_experiment_orders_the_scenarios_as_the_paper() {
         println!("{}: {}", m.scenario, serde_json::to_string(m).unwrap());
         assert_eq!(m.moves, 6, "three round trips");
         // No voltage beyond the motors' 24 V.
-        for v in [m.max_voltage_v.x, m.max_voltage_v.y, m.max_voltage_v.l] {
+        for v in [m.max_command.x, m.max_command.y, m.max_command.l] {
             assert!(v <= 24.0 + 1e-12, "{v} V");
         }
         // Every move ends at its target (Scenario I without feedforward: within 5 mm).
@@ -52,7 +52,7 @@ fn fast_experiment_orders_the_scenarios_as_the_paper() {
 fn slow_experiment_runs_within_limits() {
     let m = metrics(SLOW_TOML, "III");
     assert_eq!(m.moves_within_1mm, m.moves);
-    assert!(m.max_voltage_v.x <= 24.0 && m.max_voltage_v.l <= 24.0);
+    assert!(m.max_command.x <= 24.0 && m.max_command.l <= 24.0);
 }
 
 #[test]

@@ -188,7 +188,7 @@ fn speed_drives_follow_their_reference() {
     let m = &r.metrics;
     assert!(m.final_error_mm.x <= 15.0 && m.final_error_mm.y <= 6.0, "{:?}", m.final_error_mm);
     // Speed references within their limit.
-    assert!(m.max_voltage_v.x <= 0.8 + 1e-9);
+    assert!(m.max_command.x <= 0.8 + 1e-9);
 }
 
 fn error_of(src: &str) -> crane_runtime::FileError {
@@ -361,7 +361,7 @@ fn damped_and_lqr_complete_on_the_gantry_and_on_ten_tonnes() {
             crane_sim::Drive::ClosedLoop(p) => p.moves().len(),
             crane_sim::Drive::OpenLoop(_) => unreachable!(),
         };
-        assert_eq!(r.metrics.moves_completed, n, "{name}, {method}");
+        assert_eq!(r.metrics.moves_arrived, n, "{name}, {method}");
     }
 }
 
