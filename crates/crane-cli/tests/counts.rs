@@ -123,6 +123,7 @@ fn a_sweep_with_runs_that_did_not_complete_exits_3_with_their_outcome_and_no_fin
     let h = rd.headers().unwrap().clone();
     let col = |name: &str| h.iter().position(|c| c == name).unwrap_or_else(|| panic!("no {name}: {h:?}"));
     let (outcome, arrived, fin) = (col("outcome"), col("moves_arrived"), col("final_error_mm"));
+    let (settled, longest) = (col("settled_error_mm"), col("longest_move_s"));
     let rows: Vec<csv::StringRecord> = rd.records().map(Result::unwrap).collect();
     assert_eq!(rows.len(), 3);
     for r in &rows {
@@ -130,6 +131,8 @@ fn a_sweep_with_runs_that_did_not_complete_exits_3_with_their_outcome_and_no_fin
         assert_eq!(&r[arrived], "1", "{r:?}");
         // The schema's declared missing value: pandas reads it as a missing value.
         assert_eq!(&r[fin], "NaN", "no final error: {r:?}");
+        assert_eq!(&r[settled], "NaN", "no settled error: {r:?}");
+        assert_eq!(&r[longest], "NaN", "no longest move of a plan that did not arrive: {r:?}");
     }
     let schema = read_json(&dir.join("s/runs.json"));
     assert_eq!(schema["schema"]["missingValues"][0], "NaN");

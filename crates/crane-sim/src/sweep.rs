@@ -147,9 +147,12 @@ pub fn run_one(exp: &Experiment, cfg: &SweepConfig, seed: u64, index: u64) -> Sw
 /// meaning: `f` is called once per figure, in a fixed order, with NaN where the run has none.
 /// `command_unit` is the unit of the drives' commands.
 pub fn visit_figures(m: &Metrics, command_unit: &'static str, f: &mut dyn FnMut(&Signal, f64)) {
-    // NaN unless every move arrived.
-    let longest =
-        m.move_time_s.iter().try_fold(f64::NAN, |a: f64, t| t.actual.map(|v| a.max(v))).unwrap_or(f64::NAN);
+    // NaN unless every planned move arrived (a move that never started has no time either).
+    let longest = if m.moves_arrived < m.moves_planned {
+        f64::NAN
+    } else {
+        m.move_time_s.iter().try_fold(f64::NAN, |a: f64, t| t.actual.map(|v| a.max(v))).unwrap_or(f64::NAN)
+    };
     f(
         &Signal::new("max_swing_deg", "deg", "largest swing, the larger of theta_x and theta_y"),
         m.max_swing_deg.x.max(m.max_swing_deg.y),
