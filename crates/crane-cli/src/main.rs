@@ -8,6 +8,7 @@
 mod identify;
 mod outdir;
 mod plots;
+mod progress;
 mod report;
 mod sweep;
 
@@ -64,6 +65,8 @@ enum Command {
         /// Print the metrics as JSON on stdout, an object keyed by method.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        progress: progress::Choice,
     },
     /// Run the experiment on many cranes drawn from the [sweep] ranges (the controller stays nominal).
     Sweep {
@@ -86,6 +89,8 @@ enum Command {
         /// Re-run one run of the sweep alone, with its full log and figures.
         #[arg(long, value_name = "INDEX")]
         replay: Option<u64>,
+        #[command(flatten)]
+        progress: progress::Choice,
     },
     /// Fit the axis model (7)-(9) with Coulomb friction (15) to a measured log; writes a `[crane]` fragment.
     Identify(identify::Args),
@@ -213,21 +218,21 @@ fn main() -> ExitCode {
         Some(Command::Run { file, method, out, json }) => {
             load(&file).and_then(|e| with_method(e, method.chosen())).and_then(|e| run_one(&e, out, json))
         }
-        Some(Command::Compare { file, methods, out, json }) => {
-            load(&file).and_then(|e| compare(&e, &methods, out, json))
+        Some(Command::Compare { file, methods, out, json, progress }) => {
+            load(&file).and_then(|e| compare(&e, &methods, out, json, progress.mode()))
         }
         Some(Command::Check { file }) => load(&file).and_then(|e| check(&e)),
         Some(Command::Identify(args)) => identify::run(args),
         Some(Command::Design { file, poles, lqr, observer_poles, swing_damping, out }) => {
             design(&file, poles, lqr, observer_poles, swing_damping, out)
         }
-        Some(Command::Sweep { file, runs, seed, method, out, json, replay }) => {
+        Some(Command::Sweep { file, runs, seed, method, out, json, replay, progress }) => {
             load_file(&file, Purpose::Run).and_then(|loaded| {
                 let cfg = loaded.sweep.unwrap_or_default();
                 let e = with_method(loaded.experiment, method.chosen())?;
                 match replay {
                     Some(i) => replay_one(&e, &cfg, seed, i, out, json),
-                    None => sweep::sweep(&e, &cfg, runs, seed, out, json),
+                    None => sweep::sweep(&e, &cfg, runs, seed, out, json, progress.mode()),
                 }
             })
         }
@@ -279,7 +284,7 @@ fn default_job() -> Result<(), Failure> {
             crane_methods::find(n).ok_or_else(|| Failure::Other(format!("method {n} is not registered")))
         })
         .collect::<Result<_, _>>()?;
-    compare(&exp, &chosen, Some(PathBuf::from("out").join("fast")), false)
+    compare(&exp, &chosen, Some(PathBuf::from("out").join("fast")), false, progress::Mode::Auto.resolved())
 }
 
 fn simulate(exp: &Experiment) -> Result<(RunResult, Metrics), Failure> {
@@ -354,6 +359,7 @@ fn compare(
     chosen: &[&'static MethodSpec],
     out: Option<PathBuf>,
     json: bool,
+    progress: progress::Mode,
 ) -> Result<(), Failure> {
     if let Drive::OpenLoop(_) = exp.drive {
         return Err(Failure::BadInput(format!(
@@ -372,13 +378,25 @@ fn compare(
     // The methods run side by side, one thread each (each run is independent and deterministic).
     let exps: Vec<Experiment> =
         chosen.iter().map(|spec| with_method(exp.clone(), Some(spec))).collect::<Result<_, _>>()?;
+    let bar = progress::Progress::start("compare", "methods", progress, exps.len() as u64);
     let results: Vec<Result<(RunResult, Metrics), Failure>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = exps.iter().map(|e| scope.spawn(move || simulate(e))).collect();
+        let bar = &bar;
+        let handles: Vec<_> = exps
+            .iter()
+            .map(|e| {
+                scope.spawn(move || {
+                    let r = simulate(e);
+                    bar.finished(r.is_err(), r.as_ref().is_ok_and(|(_, m)| m.outcome != "completed"));
+                    r
+                })
+            })
+            .collect();
         handles
             .into_iter()
             .map(|h| h.join().unwrap_or_else(|_| Err(Failure::Other("a simulation thread panicked".into()))))
             .collect()
     });
+    bar.finish(interrupted());
     if interrupted() {
         return Err(Failure::Other(format!("interrupted: {} left as it was", target.display())));
     }

@@ -1,14 +1,14 @@
-//! `crane sweep`: many runs in parallel on all cores, a progress bar on stderr, Ctrl-C keeps what
-//! is done.
+//! `crane sweep`: many runs in parallel on all cores, their progress on stderr
+//! ([`crate::progress`]), Ctrl-C keeps what is done.
 
 use std::path::{Path, PathBuf};
 
 use crane_runtime::output::{csv, schema, write_atomic, Cell, Rows, Table as _};
 use crane_sim::experiment::{Experiment, SweepConfig};
 use crane_sim::sweep::{run_one, runs_table, summarize, Summary, SweepRow};
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
+use crate::progress::{self, Progress};
 use crate::{outln, plots, Failure};
 
 /// Largest sweep: its results are kept in memory until written.
@@ -21,6 +21,7 @@ pub fn sweep(
     seed: u64,
     out: Option<PathBuf>,
     json: bool,
+    progress: progress::Mode,
 ) -> Result<(), Failure> {
     if runs == 0 || runs > MAX_RUNS {
         return Err(Failure::BadInput(format!("--runs {runs}: must be in [1, {MAX_RUNS}]")));
@@ -31,7 +32,7 @@ pub fn sweep(
     // Locked before the runs: a second sweep into the same directory is refused at once.
     let set = crate::outdir::OutputSet::begin(&target)?;
     let started = std::time::Instant::now();
-    let rows = run_all(exp, cfg, runs, seed);
+    let rows = run_all(exp, cfg, runs, seed, progress);
     let elapsed = started.elapsed().as_secs_f64();
     let interrupted = crate::interrupted() && (rows.len() as u64) < runs;
     let summary = summarize(&rows, runs, seed, scenario);
@@ -46,12 +47,12 @@ pub fn sweep(
         outln!("{text}");
     } else {
         outln!(
-            "{}: {} of {} runs in {:.1} s ({:.0} runs/s), seed {seed}, method {scenario}",
+            "{}: {} of {} runs in {:.1} s ({} runs/s), seed {seed}, method {scenario}",
             exp.name,
             summary.runs_done,
             runs,
             elapsed,
-            summary.runs_done as f64 / elapsed.max(1e-9)
+            progress::rate(summary.runs_done as f64 / elapsed.max(1e-9))
         );
         print_summary(exp, &summary)?;
         outln!("outputs in {}: runs.csv, runs.json, summary.json, hist_max_swing.png, hist_residual_swing.png, hist_final_error.png", dir.display());
@@ -73,15 +74,9 @@ pub fn sweep(
     Ok(())
 }
 
-/// Runs `0..runs` on all cores with a progress bar, until done or interrupted.
-fn run_all(exp: &Experiment, cfg: &SweepConfig, runs: u64, seed: u64) -> Vec<SweepRow> {
-    let bar = ProgressBar::new(runs);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} runs  {per_sec}  elapsed {elapsed_precise}  left {eta_precise}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+/// Runs `0..runs` on all cores with their progress on stderr, until done or interrupted.
+fn run_all(exp: &Experiment, cfg: &SweepConfig, runs: u64, seed: u64, mode: progress::Mode) -> Vec<SweepRow> {
+    let bar = Progress::start("sweep", "runs", mode, runs);
     let rows: Vec<SweepRow> = (0..runs)
         .into_par_iter()
         .filter_map(|i| {
@@ -89,11 +84,12 @@ fn run_all(exp: &Experiment, cfg: &SweepConfig, runs: u64, seed: u64) -> Vec<Swe
                 return None;
             }
             let r = run_one(exp, cfg, seed, i);
-            bar.inc(1);
+            let incomplete = r.result.as_ref().is_ok_and(|m| m.outcome != "completed");
+            bar.finished(r.result.is_err(), incomplete);
             Some(r)
         })
         .collect();
-    bar.finish_and_clear();
+    bar.finish((rows.len() as u64) < runs);
     rows
 }
 
