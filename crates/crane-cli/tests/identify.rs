@@ -222,3 +222,37 @@ fn a_log_identify_cannot_read_exits_2_saying_why_at_its_line() {
         assert!(!dir.join("crane.toml").exists() && !dir.join("fit.png").exists(), "{name}");
     }
 }
+
+#[test]
+fn a_bad_value_is_reported_on_the_line_an_editor_shows() {
+    let dir = scratch("identify", "lines");
+    // 200 data rows; the value on editor line `bad` (the header is line 1) is not a number.
+    let lines = |bad: usize, blank_at: Option<usize>| -> Vec<String> {
+        let mut v = vec!["t,u_x,u_y,u_l,x,y,l".to_string()];
+        for k in 0..200 {
+            v.push(format!("{},1,2,3,0.1,0.2,0.3", k as f64 * 0.01));
+        }
+        if let Some(b) = blank_at {
+            v.insert(b - 1, String::new());
+        }
+        v[bad - 1] = v[bad - 1].replacen(",0.1,", ",abc,", 1);
+        v
+    };
+    for (name, bom, end, blank_at) in [
+        ("unix.csv", false, "\n", None),
+        ("windows.csv", true, "\r\n", None),
+        ("windows-blank.csv", true, "\r\n", Some(40)),
+        ("mac.csv", false, "\r", None),
+        ("unix-blank.csv", false, "\n", Some(3)),
+    ] {
+        for bad in [2, 3, 101, 150].into_iter().filter(|&b| blank_at.is_none_or(|at| b > at)) {
+            let mut bytes = if bom { b"\xEF\xBB\xBF".to_vec() } else { Vec::new() };
+            bytes.extend((lines(bad, blank_at).join(end) + end).bytes());
+            std::fs::write(dir.join(name), &bytes).unwrap();
+            let out = crane(&["identify", name, "--out", "crane.toml", "--figure", "fit.png"], &dir);
+            let (_, stderr) = text(&out);
+            assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+            assert!(stderr.contains(&format!("{name}:{bad}: column `x`")), "{name} line {bad}: {stderr}");
+        }
+    }
+}

@@ -105,8 +105,13 @@ pub fn read_log(path: &Path) -> Result<LogData, FileError> {
     parse_log(&bytes, &path.display().to_string())
 }
 
-/// Parses and validates log text; `file` names it in errors.
+/// Parses and validates log text; `file` names it in errors, with lines numbered as an editor
+/// shows them (the header is line 1; `\n`, `\r\n` and a lone `\r` each end one line, blank lines
+/// count).
 pub fn parse_log(bytes: &[u8], file: &str) -> Result<LogData, FileError> {
+    // Without the byte order mark, a record's byte offset is its offset in `lines`' text.
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let lines = LineIndex::new(bytes);
     let err = |line: Option<u64>, column: Option<&str>, message: String| FileError {
         line: line.map(|l| l as usize),
         column: column.map(str::to_string),
@@ -146,13 +151,13 @@ pub fn parse_log(bytes: &[u8], file: &str) -> Result<LogData, FileError> {
     let mut last_t = f64::NEG_INFINITY;
     loop {
         let more = reader.read_record(&mut record).map_err(|e| {
-            let line = e.position().map(|p| p.line());
+            let line = e.position().map(|p| lines.line_of(p.byte()));
             err(line, None, format!("not a CSV row: {}", csv_message(&e)))
         })?;
         if !more {
             break;
         }
-        let line = record.position().map(|p| p.line());
+        let line = record.position().map(|p| lines.line_of(p.byte()));
         if record.iter().all(str::is_empty) {
             continue;
         }
@@ -246,6 +251,45 @@ fn columns(
         }
     };
     Ok((t_col, u_cols, q_cols, th_cols))
+}
+
+/// Where the lines of a text start, as an editor counts them: `\n`, `\r\n` and a lone `\r` each
+/// end a line. (The `csv` reader's own line count takes `\r\n` for two line ends in some places
+/// and none in others.)
+struct LineIndex<'a> {
+    text: &'a [u8],
+    /// The byte offset of the start of every line after the first.
+    starts: Vec<usize>,
+}
+
+impl<'a> LineIndex<'a> {
+    fn new(text: &'a [u8]) -> Self {
+        let mut starts = Vec::new();
+        let mut i = 0;
+        while i < text.len() {
+            match text[i] {
+                b'\r' if text.get(i + 1) == Some(&b'\n') => {
+                    starts.push(i + 2);
+                    i += 2;
+                }
+                b'\r' | b'\n' => {
+                    starts.push(i + 1);
+                    i += 1;
+                }
+                _ => i += 1,
+            }
+        }
+        LineIndex { text, starts }
+    }
+
+    /// The 1-based line of the record that starts at byte `at`: the line of its first byte that
+    /// is not a line end (the reader may start a record at the blank lines before it).
+    fn line_of(&self, at: u64) -> u64 {
+        let at = usize::try_from(at).unwrap_or(usize::MAX).min(self.text.len());
+        let first = self.text[at..].iter().position(|b| !matches!(b, b'\r' | b'\n')).map_or(at, |k| at + k);
+        // Lines that start at or before `first`, plus the first line.
+        (self.starts.partition_point(|&s| s <= first) + 1) as u64
+    }
 }
 
 fn csv_message(e: &csv::Error) -> String {
@@ -345,6 +389,30 @@ mod tests {
         let s = rows(60).replacen("0.02,1,2,3,0.1", "0.02,1,2,NaN,0.1", 1);
         let e = parse_log(s.as_bytes(), "a.csv").unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (Some(4), Some("u_l")), "{e}");
+    }
+
+    #[test]
+    fn lines_are_counted_as_an_editor_shows_them_whatever_the_line_ends() {
+        // The bad value is on editor line 5 (the header is line 1).
+        let lf = rows(60).replacen("0.03,1,2,3,0.1", "0.03,1,2,3,abc", 1);
+        for (what, text, line) in [
+            ("LF", lf.clone(), 5),
+            ("CRLF", lf.replace('\n', "\r\n"), 5),
+            ("CR", lf.replace('\n', "\r"), 5),
+            ("BOM and CRLF", format!("\u{feff}{}", lf.replace('\n', "\r\n")), 5),
+            ("a blank line", lf.replacen("0.01,", "\n0.01,", 1), 6),
+            ("a blank CRLF line", lf.replace('\n', "\r\n").replacen("0.01,", "\r\n0.01,", 1), 6),
+        ] {
+            let e = parse_log(text.as_bytes(), "a.csv").unwrap_err();
+            assert_eq!((e.line, e.column.as_deref()), (Some(line), Some("x")), "{what}: {e}");
+        }
+        // A ragged row and a time that goes back, in a CRLF file.
+        let crlf = rows(60).replace('\n', "\r\n");
+        let e = parse_log(crlf.replacen("0.02,1,2,3,0.1,0.2,0.3", "0.02,1,2", 1).as_bytes(), "a.csv")
+            .unwrap_err();
+        assert_eq!(e.line, Some(4), "{e}");
+        let e = parse_log(crlf.replacen("0.03,", "0.01,", 1).as_bytes(), "a.csv").unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (Some(5), Some("t")), "{e}");
     }
 
     #[test]
