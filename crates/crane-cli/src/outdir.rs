@@ -1,7 +1,8 @@
 //! A run's output set is atomic as a whole: its files are written into a fresh hidden directory
 //! beside the target (`.NAME.tmpXXXXXX`) and the directory is renamed into place when complete,
 //! replacing the previous set entirely. A lock (`.NAME.lock`, held with `flock` for the life of
-//! the process, so a killed run releases it) refuses a second run writing the same directory.
+//! the writer, so a killed run releases it) refuses a second run writing the same directory; the
+//! writer unlinks it, still holding it, when it ends, so nothing is left beside the output.
 //! Leftovers of a run that was killed are removed by the next run under the lock.
 
 use std::fs::File;
@@ -9,11 +10,82 @@ use std::path::{Path, PathBuf};
 
 use crate::Failure;
 
-/// An output directory being written.
+/// An output directory being written. (Fields drop in order: the unfinished set goes before the
+/// lock is released.)
 pub struct OutputSet {
     target: PathBuf,
     tmp: tempfile::TempDir,
-    _lock: File,
+    _lock: Lock,
+}
+
+/// The lock file of an output, held; unlinked when dropped, before it is closed (which releases
+/// the `flock`).
+struct Lock {
+    path: PathBuf,
+    _file: File,
+}
+
+/// How many times a writer retries a lock file that its holder unlinked under it.
+const LOCK_TRIES: usize = 64;
+
+impl Lock {
+    /// Takes the lock at `path` for `target`, or refuses: another writer holds it.
+    fn take(path: &Path, target: &Path) -> Result<Lock, Failure> {
+        for _ in 0..LOCK_TRIES {
+            let file = File::options()
+                .create(true)
+                .truncate(false)
+                .write(true)
+                .open(path)
+                .map_err(|e| other(path, e))?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    return Err(Failure::Other(format!(
+                        "{}: another crane run is writing this directory (lock {})",
+                        target.display(),
+                        path.display()
+                    )))
+                }
+                Err(std::fs::TryLockError::Error(e)) => return Err(other(path, e)),
+            }
+            // The writer before may have ended between our open and our lock, unlinking the file
+            // we opened: a lock on it excludes nobody. Only the file still at `path` counts.
+            if still_at(&file, path) {
+                return Ok(Lock { path: path.to_path_buf(), _file: file });
+            }
+        }
+        Err(Failure::Other(format!(
+            "{}: the lock {} kept changing under {LOCK_TRIES} tries; is another crane run starting and \
+             ending there?",
+            target.display(),
+            path.display()
+        )))
+    }
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        // Unlinked while still held: a writer that opened it and waits for it finds it gone and
+        // takes a fresh one, so no two writers ever hold different files for the same output.
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// True when `path` names the file `file` is open on.
+#[cfg(unix)]
+fn still_at(file: &File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt as _;
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+/// True when `path` names the file `file` is open on (elsewhere an open file cannot be unlinked).
+#[cfg(not(unix))]
+fn still_at(_file: &File, path: &Path) -> bool {
+    path.is_file()
 }
 
 fn other(what: &Path, e: std::io::Error) -> Failure {
@@ -32,24 +104,7 @@ impl OutputSet {
         if target.exists() && !target.is_dir() {
             return Err(Failure::BadInput(format!("{}: exists and is not a directory", target.display())));
         }
-        let lock_path = parent.join(format!(".{name}.lock"));
-        let lock = File::options()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(&lock_path)
-            .map_err(|e| other(&lock_path, e))?;
-        match lock.try_lock() {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                return Err(Failure::Other(format!(
-                    "{}: another crane run is writing this directory (lock {})",
-                    target.display(),
-                    lock_path.display()
-                )))
-            }
-            Err(std::fs::TryLockError::Error(e)) => return Err(other(&lock_path, e)),
-        }
+        let lock = Lock::take(&parent.join(format!(".{name}.lock")), target)?;
         // Under the lock no other run uses our temporary names: remove what a killed run left.
         if let Ok(entries) = std::fs::read_dir(parent) {
             for e in entries.flatten() {
@@ -104,5 +159,47 @@ impl OutputSet {
             let _ = std::fs::remove_dir_all(&old);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("crane-outdir-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn a_held_lock_refuses_a_second_writer_and_goes_with_the_first() {
+        let d = scratch("held");
+        let path = d.join(".o.lock");
+        let first = Lock::take(&path, &d.join("o")).unwrap_or_else(|_| panic!("first"));
+        let Err(Failure::Other(m)) = Lock::take(&path, &d.join("o")) else { panic!("a second writer") };
+        assert!(m.contains("another crane run"), "{m}");
+        drop(first);
+        assert!(!path.exists());
+        let again = Lock::take(&path, &d.join("o"));
+        assert!(again.is_ok() && path.exists());
+    }
+
+    #[test]
+    fn a_waiter_whose_lock_file_was_unlinked_under_it_takes_a_fresh_one() {
+        let d = scratch("unlinked");
+        let path = d.join(".o.lock");
+        let first = Lock::take(&path, &d.join("o")).unwrap_or_else(|_| panic!("first"));
+        // A waiter opened the file before the first writer ended.
+        let stale = File::options().write(true).open(&path).unwrap();
+        drop(first);
+        // Its lock succeeds but is on a file no longer at the path: it locks nothing.
+        stale.try_lock().unwrap();
+        assert!(!still_at(&stale, &path));
+        // A writer that now starts makes a new file; the waiter's is not it.
+        let next = Lock::take(&path, &d.join("o")).unwrap_or_else(|_| panic!("next"));
+        assert!(!still_at(&stale, &path));
+        assert!(still_at(&next._file, &path));
     }
 }

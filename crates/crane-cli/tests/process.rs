@@ -183,3 +183,70 @@ fn what_a_file_or_a_flag_may_ask_for_is_bounded() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("(43)"), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!dir.join("w").exists());
 }
+
+/// The names in `dir` that start with a dot: what a writer left beside its outputs.
+fn hidden(dir: &std::path::Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect()
+}
+
+#[test]
+fn no_lock_file_is_left_beside_an_output_once_its_writer_ends() {
+    let dir = scratch_("nolock");
+    let trip = common::one_trip(&dir);
+    let trip = trip.to_str().unwrap();
+    let run = |args: &[&str]| {
+        let o = bin().args(args).current_dir(&dir).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&["run", trip, "--out", "r"]);
+    // Twice: a directory written before is replaced under the lock, which goes too.
+    run(&["run", trip, "--out", "r"]);
+    run(&["compare", trip, "--methods", "I,III", "--out", "c"]);
+    run(&["sweep", trip, "--runs", "2", "--out", "s"]);
+    run(&["sweep", trip, "--replay", "1", "--out", "p"]);
+    run(&["design", trip, "--out", "gains.toml"]);
+    run(&["run", trip]);
+    for d in [dir.clone(), dir.join("out")] {
+        assert_eq!(hidden(&d), Vec::<String>::new(), "in {}", d.display());
+    }
+    // Interrupted: the finished runs are kept, the lock goes.
+    let (out, _, _) = common::interrupted_sweep(&dir, "INT");
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(hidden(&dir), Vec::<String>::new());
+}
+
+#[test]
+fn of_two_runs_started_together_into_one_directory_one_is_refused_and_no_lock_remains() {
+    let dir = scratch_("race");
+    let trip = common::one_trip(&dir);
+    for round in 0..3 {
+        let spawn = || {
+            bin()
+                .args(["sweep", trip.to_str().unwrap(), "--runs", "4", "--out", "o"])
+                .current_dir(&dir)
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap()
+        };
+        let (a, b) = (spawn(), spawn());
+        let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+        let codes = [a.status.code(), b.status.code()];
+        let refused = [&a, &b]
+            .iter()
+            .filter(|o| String::from_utf8_lossy(&o.stderr).contains("another crane run"))
+            .count();
+        // Either they overlapped (one refused) or one ran after the other (both succeeded).
+        assert!(codes.contains(&Some(0)), "round {round}: {codes:?}");
+        assert!(
+            refused == 0 && codes == [Some(0), Some(0)] || refused == 1 && codes.contains(&Some(1)),
+            "round {round}: {codes:?}"
+        );
+        assert!(dir.join("o/runs.csv").is_file());
+        assert_eq!(hidden(&dir), Vec::<String>::new(), "round {round}");
+    }
+}
