@@ -5,6 +5,7 @@
 //! outputs written, but the crane did not complete the plan (a fault stop, an end stop); 1
 //! anything else. A closed standard output (`crane ... | head`) ends the command quietly.
 
+mod args;
 mod identify;
 mod outdir;
 mod plots;
@@ -25,11 +26,6 @@ use crane_sim::experiment::{parse_scenario, Drive, Experiment, Purpose, SweepCon
     name = "crane",
     version,
     about = "Real-time crane control (Khatamianfar & Savkin 2019) on a simulated 3D crane"
-)]
-#[command(
-    long_about = "Without a command: the paper's fast experiment under Scenarios I, II and III and the \
-                  recommended method, a comparison table on the terminal, and logs, metrics and figures \
-                  under out/fast."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -56,7 +52,7 @@ enum Command {
         /// Experiment file (TOML).
         file: PathBuf,
         /// Methods to compare, comma separated [default: the registered methods marked compared].
-        #[arg(long, value_delimiter = ',', value_parser = method_arg())]
+        #[arg(long, value_delimiter = ',', value_parser = args::method_arg())]
         methods: Vec<&'static MethodSpec>,
         /// Output directory [default: out/EXPERIMENT].
         #[arg(long)]
@@ -70,10 +66,10 @@ enum Command {
         /// Experiment file (TOML).
         file: PathBuf,
         /// Number of runs.
-        #[arg(long, default_value_t = 1000)]
+        #[arg(long, default_value_t = 1000, value_parser = args::runs, allow_hyphen_values = true)]
         runs: u64,
         /// Seed; run i is reproducible alone from (seed, i).
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, value_parser = args::seed, allow_hyphen_values = true)]
         seed: u64,
         #[command(flatten)]
         method: MethodChoice,
@@ -84,7 +80,7 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Re-run one run of the sweep alone, with its full log and figures.
-        #[arg(long, value_name = "INDEX")]
+        #[arg(long, value_name = "INDEX", value_parser = args::replay, allow_hyphen_values = true)]
         replay: Option<u64>,
     },
     /// Fit the axis model (7)-(9) with Coulomb friction (15) to a measured log; writes a `[crane]` fragment.
@@ -99,18 +95,20 @@ enum Command {
     Design {
         /// Experiment file (TOML); its own gains are ignored.
         file: PathBuf,
-        /// Two real poles of A-BK for every axis [rad/s, negative], e.g. --poles=-8,-8 [default: the
+        /// Two real poles of A-BK for every axis [rad/s, negative], e.g. --poles -8,-8 [default: the
         /// bandwidth rule of `crane_sim::design`].
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true, conflicts_with = "lqr")]
+        // Hyphen values: `-8,-8` is not one number, which is all `allow_negative_numbers` takes.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with = "lqr")]
         poles: Option<Vec<f64>>,
         /// LQR weights instead of poles: position [1/m^2], velocity [1/(m/s)^2], command [1/unit^2].
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         lqr: Option<Vec<f64>>,
         /// Two real poles of A-LC [rad/s, negative] [default: 2.5 times the feedback's].
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         observer_poles: Option<Vec<f64>>,
-        /// Damping ratio the swing gain (39) gives the pendulum (0.07 is Table 3's on the lab rig).
-        #[arg(long, default_value_t = 0.07)]
+        /// Damping ratio the swing gain (39) gives the pendulum, in (0, 2] (as Table 3's gain does on
+        /// the lab rig).
+        #[arg(long, default_value_t = 0.07, allow_negative_numbers = true)]
         swing_damping: f64,
         /// Write the `[controller]` section to this file (atomically) instead of standard output.
         #[arg(long)]
@@ -118,20 +116,23 @@ enum Command {
     },
 }
 
-/// The command line, its help naming what the registry holds: the methods `compare` runs by
-/// default are the registered ones marked compared, listed by name.
+/// The command line, its help naming what the registry holds: what bare `crane` runs, the
+/// methods `compare` runs by default (the registered ones marked compared) and the method a file
+/// that names none runs.
 fn parse_args() -> Cli {
-    let compared: Vec<&str> = crane_methods::METHODS.iter().filter(|m| m.compared).map(|m| m.name).collect();
-    let help = format!("Methods to compare, comma separated [default: {}]", compared.join(","));
-    let cmd = Cli::command().mut_subcommand("compare", |c| c.mut_arg("methods", |a| a.help(help)));
+    let cmd = Cli::command()
+        .long_about(args::default_job_help())
+        .mut_subcommand("compare", |c| c.mut_arg("methods", |a| a.help(args::compare_methods_help())))
+        .mut_subcommand("run", |c| c.mut_arg("method", |a| a.help(args::method_help())))
+        .mut_subcommand("sweep", |c| c.mut_arg("method", |a| a.help(args::method_help())));
     Cli::from_arg_matches(&cmd.get_matches()).unwrap_or_else(|e| e.exit())
 }
 
 /// The method of `crane run` and `crane sweep`: `--method`, or the paper's `--scenario` alias.
 #[derive(clap::Args)]
 struct MethodChoice {
-    /// Control method [default: the file's, else III].
-    #[arg(long, value_parser = method_arg(), conflicts_with = "scenario")]
+    /// Control method [default: the file's, else the registry's default].
+    #[arg(long, value_parser = args::method_arg(), conflicts_with = "scenario")]
     method: Option<&'static MethodSpec>,
     /// The paper's scenario, an alias of --method: I, II or III.
     #[arg(long, value_parser = scenario_arg)]
@@ -147,13 +148,6 @@ impl MethodChoice {
 
 fn scenario_arg(s: &str) -> Result<&'static MethodSpec, String> {
     parse_scenario(s).ok_or_else(|| format!("`{s}`: must be I, II or III"))
-}
-
-/// The registered methods, which `--help` lists and the parser accepts.
-fn method_arg() -> impl clap::builder::TypedValueParser<Value = &'static MethodSpec> {
-    use clap::builder::TypedValueParser as _;
-    clap::builder::PossibleValuesParser::new(crane_methods::names())
-        .map(|s| crane_methods::find(&s).expect("a registered name"))
 }
 
 /// Failure: bad input (exit 2), a run the crane did not complete (exit 3), a closed standard
@@ -273,7 +267,7 @@ fn default_job() -> Result<(), Failure> {
     let exp = crane_sim::parse(crane_sim::FAST_TOML, "experiments/fast.toml (built in)", "fast")
         .map_err(|e| Failure::Other(format!("the built-in experiment is invalid: {e}")))?;
     // The paper's comparison and the method the README recommends.
-    let chosen: Vec<&'static MethodSpec> = ["I", "II", "III", crane_methods::RECOMMENDED]
+    let chosen: Vec<&'static MethodSpec> = args::DEFAULT_JOB
         .iter()
         .map(|n| {
             crane_methods::find(n).ok_or_else(|| Failure::Other(format!("method {n} is not registered")))

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use crate::{outln, plots, Failure};
 
 /// Largest sweep: its results are kept in memory until written.
-const MAX_RUNS: u64 = 1_000_000;
+pub(crate) const MAX_RUNS: u64 = 1_000_000;
 
 pub fn sweep(
     exp: &Experiment,
