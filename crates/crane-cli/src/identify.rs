@@ -38,6 +38,11 @@ pub(crate) struct Args {
 /// Runs `crane identify`.
 pub(crate) fn run(args: Args) -> Result<(), Failure> {
     let bad = |e: &dyn std::fmt::Display| Failure::BadInput(e.to_string());
+    let out = args.out.unwrap_or_else(|| PathBuf::from("out").join("identify").join("crane.toml"));
+    let fig = args.figure.unwrap_or_else(|| PathBuf::from("out").join("identify").join("fit.png"));
+    // Where the results go is checked before the fit, which can take a while.
+    crate::outdir::check_file(&out)?;
+    crate::outdir::check_file(&fig)?;
     let data = identify::read_log(&args.log).map_err(|e| bad(&e))?;
     let prior = match &args.crane {
         Some(p) => crane_sim::experiment::load_prior(p).map_err(|e| bad(&e))?,
@@ -46,8 +51,6 @@ pub(crate) fn run(args: Args) -> Result<(), Failure> {
     let started = std::time::Instant::now();
     let id = identify::identify(&data, &prior, &Options::default());
     let seconds = started.elapsed().as_secs_f64();
-    let out = args.out.unwrap_or_else(|| PathBuf::from("out").join("identify").join("crane.toml"));
-    let fig = args.figure.unwrap_or_else(|| PathBuf::from("out").join("identify").join("fit.png"));
     let mut written = Vec::new();
     if id.axes.iter().any(|a| a.fit.is_some()) {
         figure(&fig, &id).map_err(Failure::Other)?;

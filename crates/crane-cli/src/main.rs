@@ -432,6 +432,9 @@ fn design(
     out: Option<PathBuf>,
 ) -> Result<(), Failure> {
     use crane_sim::design::{Feedback, Spec};
+    if let Some(path) = &out {
+        outdir::check_file(path)?;
+    }
     let exp = load_file(file, Purpose::Design)?.experiment;
     let pair = |v: &[f64]| [v[0], v[1]];
     let bad = |what: &str, v: &[f64]| {

@@ -4,6 +4,9 @@
 //! the writer, so a killed run releases it) refuses a second run writing the same directory; the
 //! writer unlinks it, still holding it, when it ends, so nothing is left beside the output.
 //! Leftovers of a run that was killed are removed by the next run under the lock.
+//!
+//! An output path is checked before any work: a regular file where a directory is needed (the
+//! target, or any folder above it or above a file output) is bad input, named.
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -88,6 +91,44 @@ fn still_at(_file: &File, path: &Path) -> bool {
     path.is_file()
 }
 
+/// The first folder of `path` and its parents, from the top, that exists and is not a directory.
+fn file_in_the_way(path: &Path) -> Option<&Path> {
+    let mut found = None;
+    for a in path.ancestors().filter(|a| !a.as_os_str().is_empty()) {
+        if std::fs::metadata(a).is_ok_and(|m| !m.is_dir()) {
+            found = Some(a);
+        }
+    }
+    found
+}
+
+/// Refuses an output directory `dir` that is, or lies below, something other than a directory.
+pub fn check_dir(dir: &Path) -> Result<(), Failure> {
+    match file_in_the_way(dir) {
+        Some(f) => Err(Failure::BadInput(format!(
+            "{}: {} is a file, not a directory; give --out a directory's path",
+            dir.display(),
+            f.display()
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// Refuses an output file `path` below something other than a directory, or that is a directory.
+pub fn check_file(path: &Path) -> Result<(), Failure> {
+    if let Some(f) = path.parent().and_then(file_in_the_way) {
+        return Err(Failure::BadInput(format!(
+            "{}: {} is a file, not a directory",
+            path.display(),
+            f.display()
+        )));
+    }
+    if path.is_dir() {
+        return Err(Failure::BadInput(format!("{}: is a directory, not a file", path.display())));
+    }
+    Ok(())
+}
+
 fn other(what: &Path, e: std::io::Error) -> Failure {
     Failure::Other(format!("{}: {e}", what.display()))
 }
@@ -99,11 +140,9 @@ impl OutputSet {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .ok_or_else(|| Failure::BadInput(format!("{}: not a directory name", target.display())))?;
+        check_dir(target)?;
         let parent = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         std::fs::create_dir_all(parent).map_err(|e| other(parent, e))?;
-        if target.exists() && !target.is_dir() {
-            return Err(Failure::BadInput(format!("{}: exists and is not a directory", target.display())));
-        }
         let lock = Lock::take(&parent.join(format!(".{name}.lock")), target)?;
         // Under the lock no other run uses our temporary names: remove what a killed run left.
         if let Ok(entries) = std::fs::read_dir(parent) {
@@ -201,5 +240,18 @@ mod tests {
         let next = Lock::take(&path, &d.join("o")).unwrap_or_else(|_| panic!("next"));
         assert!(!still_at(&stale, &path));
         assert!(still_at(&next._file, &path));
+    }
+
+    #[test]
+    fn a_file_in_the_way_of_an_output_is_named() {
+        let d = scratch("inway");
+        std::fs::write(d.join("f"), "x").unwrap();
+        for p in [d.join("f"), d.join("f/a"), d.join("f/a/b")] {
+            let Err(Failure::BadInput(m)) = check_dir(&p) else { panic!("{}", p.display()) };
+            assert!(m.contains(&format!("{} is a file, not a directory", d.join("f").display())), "{m}");
+        }
+        assert!(check_dir(&d.join("g/h")).is_ok());
+        assert!(check_file(&d.join("f/a.toml")).is_err() && check_file(&d.join("a.toml")).is_ok());
+        assert!(matches!(check_file(&d), Err(Failure::BadInput(_))));
     }
 }

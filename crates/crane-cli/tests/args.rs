@@ -161,3 +161,45 @@ fn a_count_seed_or_index_out_of_range_names_the_flag_and_its_range() {
         assert!(!dir.join("s").exists(), "{flag} {value}");
     }
 }
+
+/// `crane ARGS` in `dir` exits 2 saying that `file` is a file, and leaves `file` as it was.
+fn refused_under_file(dir: &Path, args: &[&str], file: &str) {
+    let out = crane(args, dir);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert!(err.contains(&format!("{file} is a file, not a directory")), "{args:?}: {err}");
+    assert!(!err.contains("os error"), "{args:?}: {err}");
+    assert_eq!(std::fs::read_to_string(dir.join(file)).unwrap(), "x", "{args:?}");
+    let left: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "{args:?} left {left:?}");
+}
+
+#[test]
+fn an_output_path_through_a_regular_file_is_refused_naming_the_file() {
+    let dir = scratch_("underfile");
+    std::fs::write(dir.join("f"), "x").unwrap();
+    let trip = common::one_trip(&dir);
+    let trip = trip.to_str().unwrap();
+    // A log identify can read (the data are never fitted: the outputs are checked first).
+    let mut log = String::from("t,u_x,u_y,u_l,x,y,l\n");
+    for k in 0..60 {
+        log += &format!("{},1,2,3,0.1,0.2,0.3\n", k as f64 * 0.01);
+    }
+    std::fs::write(dir.join("log.csv"), log).unwrap();
+    for out in ["f", "f/sub", "f/sub/deeper"] {
+        refused_under_file(&dir, &["run", trip, "--out", out], "f");
+        refused_under_file(&dir, &["compare", trip, "--methods", "III", "--out", out], "f");
+        refused_under_file(&dir, &["sweep", trip, "--runs", "2", "--out", out], "f");
+        refused_under_file(&dir, &["sweep", trip, "--replay", "1", "--out", out], "f");
+    }
+    for out in ["f/crane.toml", "f/sub/crane.toml"] {
+        refused_under_file(&dir, &["identify", "log.csv", "--out", out, "--figure", "fit.png"], "f");
+        refused_under_file(&dir, &["identify", "log.csv", "--out", "c.toml", "--figure", out], "f");
+        refused_under_file(&dir, &["design", trip, "--out", out], "f");
+        assert!(!dir.join("fit.png").exists() && !dir.join("c.toml").exists());
+    }
+}

@@ -156,10 +156,11 @@ fn a_bad_design_option_exits_2_naming_it_and_leaves_the_output_file_as_it_was() 
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--poles") && err.contains("--lqr"), "{err}");
     assert_eq!(std::fs::read_to_string(dir.join("gains.toml")).unwrap(), "# keep me\n");
-    // An output the design cannot write (under a file): an error, the file untouched.
+    // An output the design cannot write (under a file): bad input naming both, the file untouched.
     let out = crane(&["design", file, "--out", "gains.toml/x.toml"], &dir);
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("gains.toml/x.toml"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("gains.toml/x.toml: gains.toml is a file, not a directory"), "{err}");
     assert_eq!(std::fs::read_to_string(dir.join("gains.toml")).unwrap(), "# keep me\n");
     // A good run replaces it whole, leaving no temporary file beside it.
     let out = crane(&["design", file, "--out", "gains.toml"], &dir);
