@@ -9,6 +9,7 @@ mod args;
 mod identify;
 mod outdir;
 mod plots;
+mod replay;
 mod report;
 mod sweep;
 
@@ -19,7 +20,7 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use crane_methods::MethodSpec;
 use crane_runtime::output::{events_csv, write_atomic, LOG_FORMATS};
 use crane_runtime::{Metrics, RunResult};
-use crane_sim::experiment::{parse_scenario, Drive, Experiment, Purpose, SweepConfig};
+use crane_sim::experiment::{parse_scenario, Drive, Experiment, Purpose};
 
 #[derive(Parser)]
 #[command(
@@ -204,9 +205,9 @@ fn main() -> ExitCode {
     let cli = parse_args();
     let result = match cli.command {
         None => default_job(),
-        Some(Command::Run { file, method, out, json }) => {
-            load(&file).and_then(|e| with_method(e, method.chosen())).and_then(|e| run_one(&e, out, json))
-        }
+        Some(Command::Run { file, method, out, json }) => load(&file)
+            .and_then(|e| with_method(e, method.chosen()))
+            .and_then(|e| run_one(&e, out, json, &Frame::default())),
         Some(Command::Compare { file, methods, out, json }) => {
             load(&file).and_then(|e| compare(&e, &methods, out, json))
         }
@@ -220,7 +221,7 @@ fn main() -> ExitCode {
                 let cfg = loaded.sweep.unwrap_or_default();
                 let e = with_method(loaded.experiment, method.chosen())?;
                 match replay {
-                    Some(i) => replay_one(&e, &cfg, seed, i, out, json),
+                    Some(i) => replay::replay(&e, &cfg, seed, i, out, json),
                     None => sweep::sweep(&e, &cfg, runs, seed, out, json),
                 }
             })
@@ -307,7 +308,15 @@ fn write_run(dir: &Path, exp: &Experiment, r: &RunResult, m: &Metrics) -> Result
     Ok(files)
 }
 
-fn run_one(exp: &Experiment, out: Option<PathBuf>, json: bool) -> Result<(), Failure> {
+/// What a caller puts around a run's report: text before it, and the JSON object its metrics go
+/// in (as `metrics`; without one, the metrics alone).
+#[derive(Default)]
+struct Frame {
+    text: String,
+    json: Option<serde_json::Value>,
+}
+
+fn run_one(exp: &Experiment, out: Option<PathBuf>, json: bool, frame: &Frame) -> Result<(), Failure> {
     // The directory's lock is taken before the simulation: a second run into it is refused at
     // once, not after it too has simulated (and then replaces the first's outputs).
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", exp.name, exp.method_name())));
@@ -316,9 +325,16 @@ fn run_one(exp: &Experiment, out: Option<PathBuf>, json: bool) -> Result<(), Fai
     let files = write_run(set.path(), exp, &r, &m)?;
     set.unless_interrupted()?.commit()?;
     if json {
-        outln!("{}", serde_json::to_string_pretty(&m).map_err(|e| Failure::Other(e.to_string()))?);
+        let text = match frame.json.clone() {
+            None => serde_json::to_string_pretty(&m),
+            Some(mut framed) => serde_json::to_value(&m).and_then(|v| {
+                framed["metrics"] = v;
+                serde_json::to_string_pretty(&framed)
+            }),
+        };
+        outln!("{}", text.map_err(|e| Failure::Other(e.to_string()))?);
     } else {
-        out!("{}", report::single(exp, &m, &r));
+        out!("{}{}", frame.text, report::single(exp, &m, &r));
         outln!("outputs in {}: {}", dir.display(), file_names(&files));
     }
     if m.outcome != "completed" {
@@ -485,22 +501,4 @@ fn design(
         }
     }
     Ok(())
-}
-
-fn replay_one(
-    exp: &Experiment,
-    cfg: &SweepConfig,
-    seed: u64,
-    index: u64,
-    out: Option<PathBuf>,
-    json: bool,
-) -> Result<(), Failure> {
-    cfg.validate(&exp.drive).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
-    let draw = cfg.draw(seed, index);
-    let mut e = cfg.apply(exp, &draw, seed).map_err(Failure::Other)?;
-    e.name = format!("{}-sweep-{seed}-{index}", exp.name);
-    if !json {
-        errln!("replaying run {index} of seed {seed}: {draw:?}");
-    }
-    run_one(&e, out, json)
 }

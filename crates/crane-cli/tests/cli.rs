@@ -164,7 +164,8 @@ fn sweep_results_do_not_depend_on_the_number_of_threads() {
         &dir,
     );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let m: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let m = &v["metrics"];
     let row: Vec<&str> = csv[0].lines().nth(8).unwrap().split(',').collect();
     assert_eq!(row[0], "7");
     let swing = m["max_swing_deg"]["x"].as_f64().unwrap().max(m["max_swing_deg"]["y"].as_f64().unwrap());
@@ -180,4 +181,78 @@ fn ctrl_c_stops_a_sweep_and_keeps_the_finished_runs() {
     assert!(rows > 0 && rows < 1_000_000, "{rows} rows");
     assert_eq!(v["interrupted"], true);
     assert_eq!(v["runs_done"].as_u64().unwrap() as usize, rows);
+}
+
+/// The runs table of a sweep in `dir/DIR`: its header and its rows, by column name.
+fn runs_csv(dir: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let text = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    lines
+        .map(|l| header.iter().map(|h| h.to_string()).zip(l.split(',').map(str::to_string)).collect())
+        .collect()
+}
+
+#[test]
+fn a_replay_shows_the_drawn_crane_as_runs_csv_names_it() {
+    let dir = scratch_("replay");
+    // The shipped sweep, as a user copies it: its experiment is named `sweep`.
+    std::fs::copy(experiments().join("sweep.toml"), dir.join("sweep.toml")).unwrap();
+    let out = crane(&["sweep", "sweep.toml", "--runs", "3", "--seed", "5", "--out", "s"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rows = runs_csv(&dir.join("s"));
+    let schema: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("s/runs.json")).unwrap()).unwrap();
+    let unit = |name: &str| {
+        schema["schema"]["fields"].as_array().unwrap().iter().find(|f| f["name"] == name).unwrap()["unit"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+
+    // As text: one line per drawn parameter, its runs.csv name, value and unit; no debug dump.
+    let out = crane(&["sweep", "sweep.toml", "--seed", "5", "--replay", "2"], &dir);
+    let (text, err) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{err}");
+    assert!(!err.contains("Draw {") && !text.contains("Draw {"), "{err}{text}");
+    let mut shown = 0;
+    for line in text.lines() {
+        let cells: Vec<&str> = line.split_whitespace().collect();
+        let Some(value) = cells.first().and_then(|name| rows[2].get(*name)) else { continue };
+        if cells[0] == "index" || cells.len() < 3 {
+            continue;
+        }
+        assert_eq!(cells[1], value, "{line}");
+        assert_eq!(cells[2], unit(cells[0]), "{line}");
+        shown += 1;
+    }
+    for name in ["load_mass", "rope_offset", "friction_x", "gust_fx", "swing0_y"] {
+        assert!(text.lines().any(|l| l.split_whitespace().next() == Some(name)), "{name} not in {text}");
+    }
+    assert!(shown >= 14, "{shown} parameters in {text}");
+    // Named for the run it replays, once "sweep": its default directory says which run it is.
+    let names: Vec<String> = std::fs::read_dir(dir.join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["sweep-run-2-seed-5-III"], "{text}");
+    assert!(text.contains("sweep-run-2-seed-5 / method III"), "{text}");
+
+    // As JSON: the draw by the same names beside the run's metrics.
+    let out = crane(&["sweep", "sweep.toml", "--seed", "5", "--replay", "1", "--out", "r", "--json"], &dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is one JSON value");
+    assert_eq!((v["seed"].as_u64(), v["index"].as_u64()), (Some(5), Some(1)));
+    let draw = v["draw"].as_object().unwrap();
+    assert!(draw.len() >= 14, "{draw:?}");
+    for (name, p) in draw {
+        let csv: f64 = rows[1][name].parse().unwrap();
+        assert_eq!(p["value"].as_f64(), Some(csv), "{name}");
+        assert_eq!(p["unit"].as_str(), Some(unit(name).as_str()), "{name}");
+    }
+    let m = &v["metrics"];
+    assert_eq!(
+        m["max_swing_deg"]["x"].as_f64().unwrap().max(m["max_swing_deg"]["y"].as_f64().unwrap()),
+        rows[1]["max_swing_deg"].parse::<f64>().unwrap()
+    );
 }

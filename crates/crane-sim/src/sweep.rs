@@ -193,20 +193,9 @@ pub fn command_unit(exp: &Experiment) -> &'static str {
     }
 }
 
-/// One row of the runs table: what was drawn (the nominal value where a quantity was not), the
-/// run's figures, whether a drive saturated, the fault, and the error of a run that failed; `f`
-/// is called once per column, in a fixed order.
-pub fn visit_run(
-    r: &SweepRow,
-    nominal_mass: f64,
-    command_unit: &'static str,
-    f: &mut dyn FnMut(&Signal, Cell),
-) {
-    let d = &r.draw;
-    f(
-        &Signal::new("index", "-", "run index: the run is reproduced alone from (seed, index)"),
-        Cell::from(Value::Int(d.index as i64)),
-    );
+/// What run `d` drew, by the runs table's names, units and meanings (the nominal value where a
+/// quantity was not drawn): `f` is called once per drawn quantity, in the table's order.
+pub fn visit_draw(d: &Draw, nominal_mass: f64, f: &mut dyn FnMut(&Signal, f64)) {
     let drawn = [
         ("load_mass", "kg", "load mass", if d.load_mass.is_finite() { d.load_mass } else { nominal_mass }),
         ("rope_offset", "m", "offset added to every rope length of the moves", d.rope_offset),
@@ -234,8 +223,25 @@ pub fn visit_run(
         ("swing0_y", "rad", "initial swing theta_y", d.initial_swing[1]),
     ];
     for (name, unit, doc, v) in drawn {
-        f(&Signal::new(name, unit, doc), Cell::Real(v));
+        f(&Signal::new(name, unit, doc), v);
     }
+}
+
+/// One row of the runs table: what was drawn (the nominal value where a quantity was not), the
+/// run's figures, whether a drive saturated, the fault, and the error of a run that failed; `f`
+/// is called once per column, in a fixed order.
+pub fn visit_run(
+    r: &SweepRow,
+    nominal_mass: f64,
+    command_unit: &'static str,
+    f: &mut dyn FnMut(&Signal, Cell),
+) {
+    let d = &r.draw;
+    f(
+        &Signal::new("index", "-", "run index: the run is reproduced alone from (seed, index)"),
+        Cell::from(Value::Int(d.index as i64)),
+    );
+    visit_draw(d, nominal_mass, &mut |s, v| f(s, Cell::Real(v)));
     const SATURATED: Signal =
         Signal::new("saturated", "", "true when a drive's command reached its limit in the run");
     const FAULT: Signal =

@@ -4,6 +4,25 @@
 
 use super::{Field, Table};
 
+/// A real number as [`render`] writes it: the shortest form that reads back to the same `f64`,
+/// `NaN`, `inf` or `-inf` (for a value shown elsewhere as its CSV shows it).
+///
+/// ```
+/// use crane_runtime::output::csv::real;
+/// assert_eq!([real(0.1), real(1.0), real(f64::NAN)], ["0.1", "1.0", "NaN"]);
+/// ```
+pub fn real(x: f64) -> String {
+    if x.is_finite() {
+        ryu::Buffer::new().format_finite(x).to_string()
+    } else if x.is_nan() {
+        "NaN".into()
+    } else if x > 0.0 {
+        "inf".into()
+    } else {
+        "-inf".into()
+    }
+}
+
 /// The CSV bytes of `table`.
 pub fn render(table: &dyn Table) -> Result<Vec<u8>, String> {
     let columns = table.columns();
