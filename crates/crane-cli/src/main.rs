@@ -297,14 +297,13 @@ fn write_run(dir: &Path, exp: &Experiment, r: &RunResult, m: &Metrics) -> Result
         write_atomic(&p, &bytes).map_err(|e| Failure::Other(format!("{}: {e}", p.display())))?;
         files.push(p);
     }
-    if let Drive::ClosedLoop(_) = exp.drive {
-        let title = format!("{} / method {}", exp.name, exp.method.name);
-        let d = &exp.description;
-        files.extend(
-            plots::run_figures(dir, &title, r, d.command_limit, d.crane.command_units())
-                .map_err(Failure::Other)?,
-        );
-    }
+    // An open-loop run too: the figures of what it measured and commanded.
+    let title = format!("{} / method {}", exp.name, exp.method_name());
+    let d = &exp.description;
+    files.extend(
+        plots::run_figures(dir, &title, r, d.command_limit, d.crane.command_units())
+            .map_err(Failure::Other)?,
+    );
     Ok(files)
 }
 

@@ -246,8 +246,10 @@ fn move_window(r: &RunResult, index: usize) -> (f64, f64) {
 
 const MM: f64 = 1e3;
 
-/// Writes the figures of one closed-loop run into `dir`; returns their paths. Curves of signals a
-/// method does not have are left out.
+/// Writes the figures of one run into `dir`; returns their paths. Curves of signals a method does
+/// not have are left out, and so are the figures that need a signal the run does not have: the
+/// swing observer's needs its estimate, the reference's a reference, the tracking error's the
+/// reference followed (an open-loop run gets its trajectories, commands and swing).
 pub fn run_figures(
     dir: &Path,
     name: &str,
@@ -256,11 +258,16 @@ pub fn run_figures(
     units: [&str; 3],
 ) -> Result<Vec<PathBuf>, String> {
     let s = View::all(&r.log);
+    let has = |column: &str| r.log.index(column).is_some();
+    let tracked = has("x_ref");
     let mut out = Vec::new();
     let p = dir.join("fig08_trajectories.png");
     figure(
         &p,
-        &format!("{name}: actual and reference trajectories (Fig. 8)"),
+        &format!(
+            "{name}: {} (Fig. 8)",
+            if tracked { "actual and reference trajectories" } else { "trajectories" }
+        ),
         3,
         1,
         &[
@@ -273,24 +280,30 @@ pub fn run_figures(
     let p = dir.join("fig09_voltages.png");
     commands_figure(&p, name, &s, limits, units)?;
     out.push(p);
-    let p = dir.join("fig10_swing_observer.png");
-    observer_figure(&p, name, r)?;
-    out.push(p);
+    if has("theta_x_hat") {
+        let p = dir.join("fig10_swing_observer.png");
+        observer_figure(&p, name, r)?;
+        out.push(p);
+    }
     let p = dir.join("fig11_swing.png");
     figure(&p, &format!("{name}: load swing (Fig. 11)"), 1, 1, &[swing_panel("swing angles", &s)])?;
     out.push(p);
-    let p = dir.join("fig12_reference.png");
-    reference_figure(&p, name, r)?;
-    out.push(p);
-    let p = dir.join("fig13_tracking_error.png");
-    figure(
-        &p,
-        &format!("{name}: trajectory tracking error (Fig. 13)"),
-        1,
-        1,
-        &[error_panel("x_ref − x", &s)],
-    )?;
-    out.push(p);
+    if has("x_nom") || tracked {
+        let p = dir.join("fig12_reference.png");
+        reference_figure(&p, name, r)?;
+        out.push(p);
+    }
+    if tracked {
+        let p = dir.join("fig13_tracking_error.png");
+        figure(
+            &p,
+            &format!("{name}: trajectory tracking error (Fig. 13)"),
+            1,
+            1,
+            &[error_panel("x_ref − x", &s)],
+        )?;
+        out.push(p);
+    }
     Ok(out)
 }
 

@@ -114,8 +114,10 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     );
     let _ = writeln!(
         s,
-        "  max tracking error x {:.3} mm, y {:.3} mm, l {:.3} mm",
-        m.max_tracking_error_mm.x, m.max_tracking_error_mm.y, m.max_tracking_error_mm.l
+        "  max tracking error x {} mm, y {} mm, l {} mm",
+        mm(m.max_tracking_error_mm.x),
+        mm(m.max_tracking_error_mm.y),
+        mm(m.max_tracking_error_mm.l)
     );
     let _ = writeln!(
         s,

@@ -256,3 +256,26 @@ fn a_replay_shows_the_drawn_crane_as_runs_csv_names_it() {
         rows[1]["max_swing_deg"].parse::<f64>().unwrap()
     );
 }
+
+#[test]
+fn an_open_loop_run_writes_the_figures_it_has_and_prints_no_nan() {
+    let dir = scratch_("openloop");
+    std::fs::write(
+        dir.join("ol.toml"),
+        "[open_loop]\nschedule = [[0, 3, -2, 0], [0.5, 0, 0, 0]]\n[simulation]\nduration = 2\n",
+    )
+    .unwrap();
+    let out = crane(&["run", "ol.toml", "--out", "o"], &dir);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!text.to_lowercase().contains("nan"), "{text}");
+    // What was measured and commanded, drawn; nothing that needs a reference or an estimate.
+    for f in ["fig08_trajectories.png", "fig09_voltages.png", "fig11_swing.png"] {
+        let png = std::fs::read(dir.join("o").join(f)).unwrap_or_else(|e| panic!("{f}: {e}\n{text}"));
+        assert!(png.starts_with(b"\x89PNG"), "{f}");
+        assert!(text.contains(f), "{f} not listed in {text}");
+    }
+    for f in ["fig10_swing_observer.png", "fig12_reference.png", "fig13_tracking_error.png"] {
+        assert!(!dir.join("o").join(f).exists(), "{f}");
+    }
+}

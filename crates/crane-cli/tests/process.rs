@@ -102,9 +102,13 @@ fn a_reused_directory_holds_only_the_new_run_and_a_busy_one_is_refused() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert!(!names.iter().any(|n| n.ends_with(".png")), "the previous run's figures are gone: {names:?}");
+    // An open-loop run has no reference: the closed-loop run's figures of one are gone.
+    for f in ["fig10_swing_observer.png", "fig12_reference.png", "fig13_tracking_error.png"] {
+        assert!(!names.iter().any(|n| n == f), "the previous run's {f} is gone: {names:?}");
+    }
     assert!(names.iter().any(|n| n == "log.csv"));
     // Another run holding the directory's lock: refused, nothing touched.
+    let log = std::fs::read(dir.join("o/log.csv")).unwrap();
     let lock =
         std::fs::File::options().create(true).truncate(false).write(true).open(dir.join(".o.lock")).unwrap();
     lock.lock().unwrap();
@@ -112,7 +116,9 @@ fn a_reused_directory_holds_only_the_new_run_and_a_busy_one_is_refused() {
         bin().args(["run", fast().to_str().unwrap(), "--out", "o"]).current_dir(&dir).output().unwrap();
     assert_eq!(busy.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&busy.stderr).contains("another crane run"));
-    assert!(!dir.join("o/fig08_trajectories.png").exists(), "the busy directory is untouched");
+    // The busy directory is untouched: still the open-loop run, without a closed-loop run's figures.
+    assert_eq!(std::fs::read(dir.join("o/log.csv")).unwrap(), log, "the busy directory is untouched");
+    assert!(!dir.join("o/fig12_reference.png").exists(), "the busy directory is untouched");
     drop(lock);
     // No temporary file or directory is left beside or inside it.
     for d in [dir.clone(), dir.join("o")] {
