@@ -107,15 +107,17 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
         "{} / method {}: {:.2} s simulated, {}; {} of {} moves arrived",
         exp.name, m.method, m.duration_s, m.outcome, m.moves_arrived, m.moves_planned
     );
+    // A move that did not arrive has no error, a run that never dwelt no residual swing (NaN
+    // inside, null in JSON): "-", never a number.
+    let mm = |v: f64| if v.is_finite() { format!("{v:.3}") } else { "-".to_string() };
     let _ =
         writeln!(s, "  max swing          x {:.3} deg, y {:.3} deg", m.max_swing_deg.x, m.max_swing_deg.y);
     let _ = writeln!(
         s,
-        "  residual swing     x {:.3} deg, y {:.3} deg",
-        m.residual_swing_deg.x, m.residual_swing_deg.y
+        "  residual swing     x {} deg, y {} deg",
+        mm(m.residual_swing_deg.x),
+        mm(m.residual_swing_deg.y)
     );
-    // A move that did not arrive has no error (NaN inside, null in JSON): "-", never a number.
-    let mm = |v: f64| if v.is_finite() { format!("{v:.3}") } else { "-".to_string() };
     let _ = writeln!(
         s,
         "  final error        x {} mm, y {} mm, l {} mm",

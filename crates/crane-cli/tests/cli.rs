@@ -278,4 +278,12 @@ fn an_open_loop_run_writes_the_figures_it_has_and_prints_no_nan() {
     for f in ["fig10_swing_observer.png", "fig12_reference.png", "fig13_tracking_error.png"] {
         assert!(!dir.join("o").join(f).exists(), "{f}");
     }
+    // No dwell after a move, so no residual swing (it read 0.000 deg); no reference, so no
+    // tracking error: null, not 0.
+    assert!(text.contains("residual swing     x - deg, y - deg"), "{text}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("o/metrics.json")).unwrap()).unwrap();
+    for key in ["residual_swing_deg", "max_tracking_error_mm"] {
+        assert!(m[key]["x"].is_null() && m[key]["y"].is_null(), "{key}: {}", m[key]);
+    }
 }

@@ -108,7 +108,8 @@ pub struct Metrics {
     pub duration_s: f64,
     /// Largest `|θ|` over the run \[deg\].
     pub max_swing_deg: Xy,
-    /// Largest `|θ|` while dwelling after the moves \[deg\].
+    /// Largest `|θ|` while dwelling after the moves \[deg\] (NaN inside, `null` in JSON, in a run
+    /// that never dwelt after a move: an open-loop run, a run stopped in its first move).
     pub residual_swing_deg: Xy,
     /// Arrival swing: the largest swing amplitude `√(θx² + θy²)` from a move's arrival to the end
     /// of its dwell, worst move \[deg\] (`null` without a dwell).
@@ -222,7 +223,8 @@ impl SampleStats {
             max_u: [0.0; 3],
             sat: [0; 3],
             swing: [0.0; 2],
-            residual: [0.0; 2],
+            // NaN until a sample after a move (`f64::max` takes the other operand over a NaN).
+            residual: [f64::NAN; 2],
             moved: false,
             swing_after_fault: 0.0,
             dwell: None,
