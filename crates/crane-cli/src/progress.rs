@@ -79,7 +79,7 @@ pub struct Snapshot {
     pub failed: u64,
     /// Runs that simulated but did not complete the plan, of `done`.
     pub incomplete: u64,
-    /// Wall time since the start [s].
+    /// Wall time since the start \[s\].
     pub elapsed_s: f64,
 }
 
