@@ -23,7 +23,8 @@
 //! ```
 //!
 //! - `# ...` is a comment for the reader.
-//! - `run: CMD` runs CMD (several allowed, in order); `exit: N` the exit code the last must give.
+//! - `run: CMD` runs CMD (several allowed, in order); `exit: N` the exit code the `run:` above it
+//!   must give (else 0).
 //!   A shown command is covered by a `run:` that starts with it (the same command with more
 //!   options, e.g. an `--out`); `covers "TEXT"` names one a `run:` stands for otherwise.
 //! - `skip "TEXT": REASON` leaves the shown command TEXT unrun, saying why.
@@ -241,7 +242,8 @@ struct Case {
     scope_end: usize,
     runs: Vec<String>,
     col_runs: BTreeMap<String, String>,
-    exit: i32,
+    /// The exit code each of `runs` must give.
+    exits: Vec<i32>,
     covers: Vec<String>,
     skips: Vec<(String, String)>,
     table: bool,
@@ -280,6 +282,7 @@ fn annotations(text: &str) -> Result<Vec<Case>, Vec<String>> {
             let bad = |m: &str| format!("README.md:{lineno}: {m}: {l}");
             if let Some(c) = l.strip_prefix("run:") {
                 case.runs.push(c.trim().to_string());
+                case.exits.push(0);
             } else if let Some(r) = l.strip_prefix("run[") {
                 match r.split_once("]:") {
                     Some((col, c)) => {
@@ -288,9 +291,10 @@ fn annotations(text: &str) -> Result<Vec<Case>, Vec<String>> {
                     None => errors.push(bad("run[COLUMN]: CMD")),
                 }
             } else if let Some(n) = l.strip_prefix("exit:") {
-                match n.trim().parse() {
-                    Ok(n) => case.exit = n,
-                    Err(_) => errors.push(bad("exit: N")),
+                match (n.trim().parse(), case.exits.last_mut()) {
+                    (Ok(n), Some(e)) => *e = n,
+                    (Ok(_), None) => errors.push(bad("exit: N after the run: it is for")),
+                    (Err(_), _) => errors.push(bad("exit: N")),
                 }
             } else if let Some(f) = l.strip_prefix("file:") {
                 file = Some(f.trim().to_string());
@@ -838,7 +842,7 @@ impl Doctest {
         let mut stdout = String::new();
         let mut ok = true;
         for (i, r) in case.runs.iter().enumerate() {
-            let exit = if i + 1 == case.runs.len() { case.exit } else { 0 };
+            let exit = case.exits[i];
             if r.contains("{col}") {
                 for col in columns.iter().filter(|c| case.columns.is_empty() || case.columns.contains(c)) {
                     let cmd = case.col_runs.get(col).cloned().unwrap_or_else(|| r.replace("{col}", col));
