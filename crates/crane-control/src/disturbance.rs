@@ -36,6 +36,19 @@ pub fn coulomb(c: &Coefficients, i: usize, v: f64) -> f64 {
     }
 }
 
+/// The load's mass that the hoist's drive holds beyond its model \[kg\]: the hoist's equation (9)
+/// with (14) at small angles leaves `F_u·u − B·l̇ − f_c − M·l̈ = −m·(g − l̈)`, so
+/// `m = −(F_u·u − B·l̇ − f_c − M·l̈)/(g − l̈)`, with `drive = [F_u, B, M]` the hoist's force per
+/// volt, damping and mass, `u` the command held over the sample, `v` and `a` the hoisting speed
+/// and acceleration, and `friction` the Coulomb force `f_c` counted (0 where it is unknown). The
+/// one formula behind [`crate::controller::MassEstimate`] and the supervisor's weighing of the
+/// load for the open-loop hoist.
+#[inline(always)]
+pub(crate) fn hoist_load(drive: [f64; 3], gravity: f64, u: f64, v: f64, a: f64, friction: f64) -> f64 {
+    let [force_per_volt, damping, mass] = drive;
+    -(force_per_volt * u - damping * v - friction - mass * a) / (gravity - a)
+}
+
 /// The load terms of (12)–(14) without friction \[N\].
 pub fn load_terms(c: &Coefficients, d: &DisturbanceInput) -> [f64; 3] {
     load_terms_of(c, d, &SwingTrig::of(d.theta))

@@ -33,6 +33,7 @@
 use crane_model::params::{require_in, ParamError};
 use crane_model::{CraneParams, Workspace};
 
+use crate::disturbance::hoist_load;
 use crate::measurement::Measurement;
 
 pub use crate::fault::{Fault, FaultKind, StopState, CHANNELS};
@@ -671,7 +672,8 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
 
     /// Weighs the load from the hoist's motion, sample by sample, where the drive model says it can:
     /// the hoist's equation (9) with (14) at small angles leaves the load as what the drive holds
-    /// beyond the model, `m = −(F_u·u − B·l̇ − M·l̈)/(g − l̈)` with the command held over the last
+    /// beyond the model, `m = −(F_u·u − B·l̇ − M·l̈)/(g − l̈)` (`hoist_load`, the formula of
+    /// [`crate::controller::MassEstimate`] without the friction) with the command held over the last
     /// sample and the raw speed and acceleration of the reading. A sample counts only while what the
     /// model does not know (the spread's largest friction, and half the damping at this speed) is
     /// less than a tenth of the believed weight: always on the gantry (1 kN of friction under 49 kN),
@@ -702,8 +704,9 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         if c.gravity - a < 0.5 * c.gravity {
             return;
         }
-        let r = d.force_per_volt * self.state.last_command[2] - d.damping * v - d.mass * a;
-        let sample = -r / (c.gravity - a);
+        // Friction left out: it is the `unknown` above, under a tenth of the weight here.
+        let drive = [d.force_per_volt, d.damping, d.mass];
+        let sample = hoist_load(drive, c.gravity, self.state.last_command[2], v, a, 0.0);
         let plausible = 0.5 * c.spread.load[0] * c.load_mass..=2.0 * c.spread.load[1] * c.load_mass;
         if plausible.contains(&sample) {
             // The mean of the samples so far, forgetting over a second once there are more.

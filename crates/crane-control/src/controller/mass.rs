@@ -3,7 +3,7 @@
 
 use crane_model::dynamics::Coefficients;
 
-use crate::disturbance::coulomb;
+use crate::disturbance::{coulomb, hoist_load};
 
 /// The load's mass from the hoist while it hoists, in place of the believed
 /// `m` in the disturbance (12)–(14) once the hoist has both lifted and lowered.
@@ -65,8 +65,8 @@ impl MassEstimate {
         if rejected & (1 << 2) != 0 || libm::fabs(v) < self.min_speed || st.held < self.settle {
             return;
         }
-        let r = c.force_per_volt[2] * u - c.damping[2] * v - coulomb(c, 2, v) - c.mass[2] * a;
-        let m = -r / (c.gravity - a);
+        let drive = [c.force_per_volt[2], c.damping[2], c.mass[2]];
+        let m = hoist_load(drive, c.gravity, u, v, a, coulomb(c, 2, v));
         if !m.is_finite() {
             return;
         }
