@@ -109,9 +109,9 @@ pub fn read_log(path: &Path) -> Result<LogData, FileError> {
 /// shows them (the header is line 1; `\n`, `\r\n` and a lone `\r` each end one line, blank lines
 /// count).
 pub fn parse_log(bytes: &[u8], file: &str) -> Result<LogData, FileError> {
-    // Without the byte order mark, a record's byte offset is its offset in `lines`' text.
+    // Without the byte order mark, a record's byte offset is its offset in the text lines count.
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    let lines = LineIndex::new(bytes);
+    let line_at = |p: Option<&csv::Position>| p.map(|p| editor_line(bytes, p.byte()));
     let err = |line: Option<u64>, column: Option<&str>, message: String| FileError {
         line: line.map(|l| l as usize),
         column: column.map(str::to_string),
@@ -150,14 +150,13 @@ pub fn parse_log(bytes: &[u8], file: &str) -> Result<LogData, FileError> {
     let mut record = csv::StringRecord::new();
     let mut last_t = f64::NEG_INFINITY;
     loop {
-        let more = reader.read_record(&mut record).map_err(|e| {
-            let line = e.position().map(|p| lines.line_of(p.byte()));
-            err(line, None, format!("not a CSV row: {}", csv_message(&e)))
-        })?;
+        let more = reader
+            .read_record(&mut record)
+            .map_err(|e| err(line_at(e.position()), None, format!("not a CSV row: {}", csv_message(&e))))?;
         if !more {
             break;
         }
-        let line = record.position().map(|p| lines.line_of(p.byte()));
+        let line = || line_at(record.position());
         if record.iter().all(str::is_empty) {
             continue;
         }
@@ -165,17 +164,17 @@ pub fn parse_log(bytes: &[u8], file: &str) -> Result<LogData, FileError> {
             let field = record.get(*j).unwrap_or("");
             let v: f64 = field.parse().map_err(|_| {
                 let shown: String = field.chars().take(40).collect();
-                err(line, Some(name), format!("`{shown}` is not a number"))
+                err(line(), Some(name), format!("`{shown}` is not a number"))
             })?;
             if !v.is_finite() {
-                return Err(err(line, Some(name), format!("{field} is not a finite number")));
+                return Err(err(line(), Some(name), format!("{field} is not a finite number")));
             }
             out.push(v);
         }
         let t = values[0][values[0].len() - 1];
         if t <= last_t {
             return Err(err(
-                line,
+                line(),
                 Some("t"),
                 format!("t = {t} s does not increase (the row before has t = {last_t} s)"),
             ));
@@ -253,43 +252,22 @@ fn columns(
     Ok((t_col, u_cols, q_cols, th_cols))
 }
 
-/// Where the lines of a text start, as an editor counts them: `\n`, `\r\n` and a lone `\r` each
-/// end a line. (The `csv` reader's own line count takes `\r\n` for two line ends in some places
-/// and none in others.)
-struct LineIndex<'a> {
-    text: &'a [u8],
-    /// The byte offset of the start of every line after the first.
-    starts: Vec<usize>,
-}
-
-impl<'a> LineIndex<'a> {
-    fn new(text: &'a [u8]) -> Self {
-        let mut starts = Vec::new();
-        let mut i = 0;
-        while i < text.len() {
-            match text[i] {
-                b'\r' if text.get(i + 1) == Some(&b'\n') => {
-                    starts.push(i + 2);
-                    i += 2;
-                }
-                b'\r' | b'\n' => {
-                    starts.push(i + 1);
-                    i += 1;
-                }
-                _ => i += 1,
-            }
-        }
-        LineIndex { text, starts }
-    }
-
-    /// The 1-based line of the record that starts at byte `at`: the line of its first byte that
-    /// is not a line end (the reader may start a record at the blank lines before it).
-    fn line_of(&self, at: u64) -> u64 {
-        let at = usize::try_from(at).unwrap_or(usize::MAX).min(self.text.len());
-        let first = self.text[at..].iter().position(|b| !matches!(b, b'\r' | b'\n')).map_or(at, |k| at + k);
-        // Lines that start at or before `first`, plus the first line.
-        (self.starts.partition_point(|&s| s <= first) + 1) as u64
-    }
+/// The 1-based line, as an editor counts them (`\n`, `\r\n` and a lone `\r` each end one line),
+/// of the record that starts at byte `at` of `text`: the line of its first byte that is not a
+/// line end (the reader may start a record at the blank lines before it). The `csv` reader's own
+/// line count takes `\r\n` for two line ends in some places and none in others. Counted only
+/// when an error names the line.
+fn editor_line(text: &[u8], at: u64) -> u64 {
+    let at = usize::try_from(at).unwrap_or(usize::MAX).min(text.len());
+    let first = text[at..].iter().position(|b| !matches!(b, b'\r' | b'\n')).map_or(at, |k| at + k);
+    let before = &text[..first];
+    // Each `\n` ends a line, and each `\r` that no `\n` follows.
+    let ends = before
+        .iter()
+        .enumerate()
+        .filter(|&(i, &b)| b == b'\n' || (b == b'\r' && before.get(i + 1) != Some(&b'\n')))
+        .count();
+    ends as u64 + 1
 }
 
 fn csv_message(e: &csv::Error) -> String {
