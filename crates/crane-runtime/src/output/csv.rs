@@ -12,14 +12,19 @@ use super::{Field, Table};
 /// assert_eq!([real(0.1), real(1.0), real(f64::NAN)], ["0.1", "1.0", "NaN"]);
 /// ```
 pub fn real(x: f64) -> String {
+    real_in(&mut ryu::Buffer::new(), x).to_string()
+}
+
+/// [`real`] in `b`, without allocating.
+fn real_in(b: &mut ryu::Buffer, x: f64) -> &str {
     if x.is_finite() {
-        ryu::Buffer::new().format_finite(x).to_string()
+        b.format_finite(x)
     } else if x.is_nan() {
-        "NaN".into()
+        "NaN"
     } else if x > 0.0 {
-        "inf".into()
+        "inf"
     } else {
-        "-inf".into()
+        "-inf"
     }
 }
 
@@ -37,9 +42,7 @@ pub fn render(table: &dyn Table) -> Result<Vec<u8>, String> {
                 return;
             }
             let r = match v {
-                Field::Real(x) if x.is_finite() => w.write_field(b.format_finite(x)),
-                Field::Real(x) if x.is_nan() => w.write_field("NaN"),
-                Field::Real(x) => w.write_field(if x > 0.0 { "inf" } else { "-inf" }),
+                Field::Real(x) => w.write_field(real_in(&mut b, x)),
                 Field::Int(n) => w.write_field(ints.format(n)),
                 Field::Text(s) => w.write_field(s),
             };
