@@ -342,7 +342,7 @@ fn run_one(exp: &Experiment, out: Option<PathBuf>, json: bool, frame: &Frame) ->
         out!("{}{}", frame.text, report::single(exp, &m, &r));
         outln!("outputs in {}: {}", dir.display(), file_names(&files));
     }
-    if m.outcome != "completed" {
+    if !m.completed() {
         return Err(Failure::Incomplete(format!(
             "{}: the crane did not complete the plan ({}; {} of {} moves arrived); see {}",
             exp.name,
@@ -396,7 +396,7 @@ fn compare(
             .map(|e| {
                 scope.spawn(move || {
                     let r = simulate(e);
-                    bar.finished(r.is_err(), r.as_ref().is_ok_and(|(_, m)| m.outcome != "completed"));
+                    bar.finished(r.is_err(), r.as_ref().is_ok_and(|(_, m)| !m.completed()));
                     r
                 })
             })
@@ -449,7 +449,7 @@ fn compare(
     }
     let short: Vec<String> = runs
         .iter()
-        .filter(|(_, _, m)| m.outcome != "completed")
+        .filter(|(_, _, m)| !m.completed())
         .map(|(s, _, m)| {
             format!("{s} ({}, {} of {} moves arrived)", m.outcome, m.moves_arrived, m.moves_planned)
         })

@@ -29,10 +29,8 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
     let _ =
         writeln!(s, "{}: {} moves planned, {crane}, controller gains {gains}", exp.name, m[0].moves_planned);
     // A method that did not complete the plan is marked in the head and named below the table.
-    let head: Vec<String> = m
-        .iter()
-        .map(|m| if m.outcome == "completed" { m.method.clone() } else { format!("{}*", m.method) })
-        .collect();
+    let head: Vec<String> =
+        m.iter().map(|m| if m.completed() { m.method.clone() } else { format!("{}*", m.method) }).collect();
     row(&mut s, "", &head, "paper, experiment (notes §8)");
     row(&mut s, "outcome", &m.iter().map(|m| m.outcome.clone()).collect::<Vec<_>>(), "");
     row(
@@ -81,7 +79,7 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
         "",
     );
     figure_rows(&mut s, m, exp.description.command_limit);
-    for m in m.iter().filter(|m| m.outcome != "completed") {
+    for m in m.iter().filter(|m| !m.completed()) {
         let fault = m.fault.as_ref().map_or(String::new(), |f| {
             format!(" ({} {} detected at {:.2} s)", f.kind, f.channel, f.detected_at_s)
         });
@@ -173,9 +171,6 @@ pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     s
 }
 
-/// A row of the comparison: its label, the figure of a method, the note at its end.
-type Row = (String, fn(&Metrics) -> f64, String);
-
 /// The comparison's rows of errors, commands, solve times and re-plans, one column per method;
 /// the commands in their drives' units, beside the drives' limits `command_limit`.
 fn figure_rows(s: &mut String, m: &[&Metrics], command_limit: [f64; 3]) {
@@ -186,25 +181,7 @@ fn figure_rows(s: &mut String, m: &[&Metrics], command_limit: [f64; 3]) {
         v => format!("{v:.d$}"),
     };
     let u = m[0].command_unit;
-    let command_rows: [Row; 5] = [
-        (
-            format!("max |u_x| [{}]", u.x),
-            |m| m.max_command.x,
-            format!("within ±{} (limit)", command_limit[0]),
-        ),
-        (
-            format!("max |u_y| [{}]", u.y),
-            |m| m.max_command.y,
-            format!("within ±{} (limit)", command_limit[1]),
-        ),
-        (
-            format!("max |u_l| [{}]", u.l),
-            |m| m.max_command.l,
-            format!("within ±{} (limit)", command_limit[2]),
-        ),
-        (format!("effort x, int u^2 dt [{}^2 s]", u.x), |m| m.command_effort.x, String::new()),
-        (format!("effort y, int u^2 dt [{}^2 s]", u.y), |m| m.command_effort.y, String::new()),
-    ];
+    let units = [u.x, u.y, u.l];
     for (label, get) in [
         ("final error x [mm]", (|m: &Metrics| m.final_error_mm.x) as fn(&Metrics) -> f64),
         ("final error y [mm]", |m| m.final_error_mm.y),
@@ -226,8 +203,16 @@ fn figure_rows(s: &mut String, m: &[&Metrics], command_limit: [f64; 3]) {
         };
         row(s, label, &m.iter().map(|m| f(get(m), 3)).collect::<Vec<_>>(), paper);
     }
-    for (label, get, note) in command_rows {
-        row(s, &label, &m.iter().map(|m| f(get(m), 3)).collect::<Vec<_>>(), &note);
+    let axes = ["x", "y", "l"];
+    for i in 0..3 {
+        let cells: Vec<String> = m.iter().map(|m| f(m.max_command.to_array()[i], 3)).collect();
+        let note = format!("within ±{} (limit)", command_limit[i]);
+        row(s, &format!("max |u_{}| [{}]", axes[i], units[i]), &cells, &note);
+    }
+    for i in 0..2 {
+        let cells: Vec<String> =
+            m.iter().map(|m| f([m.command_effort.x, m.command_effort.y][i], 3)).collect();
+        row(s, &format!("effort {}, int u^2 dt [{}^2 s]", axes[i], units[i]), &cells, "");
     }
     if m.iter().any(|m| m.solve_time_us.is_some()) {
         row(

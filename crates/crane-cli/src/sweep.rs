@@ -94,7 +94,7 @@ fn run_all(exp: &Experiment, cfg: &SweepConfig, runs: u64, seed: u64, mode: prog
                 return None;
             }
             let r = run_one(exp, cfg, seed, i);
-            let incomplete = r.result.as_ref().is_ok_and(|m| m.outcome != "completed");
+            let incomplete = r.result.as_ref().is_ok_and(|m| !m.completed());
             bar.finished(r.result.is_err(), incomplete);
             Some(r)
         })

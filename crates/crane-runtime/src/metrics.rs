@@ -39,6 +39,13 @@ impl Xyl {
     }
 }
 
+impl<T: Copy> Xyl<T> {
+    /// `[x, y, l]`.
+    pub fn to_array(&self) -> [T; 3] {
+        [self.x, self.y, self.l]
+    }
+}
+
 /// Planned and actual duration of a move.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct MoveTime {
@@ -349,6 +356,11 @@ pub(crate) struct Parts<'a> {
 }
 
 impl Metrics {
+    /// Whether the run completed its plan (`outcome` is `completed`).
+    pub fn completed(&self) -> bool {
+        self.outcome == "completed"
+    }
+
     /// The metrics of a run from its observers.
     pub(crate) fn from_parts(p: &Parts) -> Metrics {
         let s = p.stats;

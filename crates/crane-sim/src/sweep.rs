@@ -402,7 +402,7 @@ pub fn summarize(rows: &[SweepRow], requested: u64, seed: u64, method: &str) -> 
                 if m.fault.is_some() {
                     s.violations_fault += 1;
                 }
-                if m.outcome != "completed" {
+                if !m.completed() {
                     s.runs_incomplete += 1;
                 }
             }
