@@ -3,20 +3,12 @@
 //! what was wrong and where.
 
 mod common;
-use common::{crane, experiments};
+use common::{crane, experiments, stderr, stdout};
 
 use std::path::Path;
 
 fn scratch_(name: &str) -> std::path::PathBuf {
     common::scratch("args", name)
-}
-
-fn stderr(out: &std::process::Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn stdout(out: &std::process::Output) -> String {
-    String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 /// The text of `crane ARGS --help`.

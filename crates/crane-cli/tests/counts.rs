@@ -5,7 +5,7 @@
 //! says `command`.
 
 mod common;
-use common::crane;
+use common::{column, crane, read_json, stderr, stdout};
 
 use std::path::Path;
 
@@ -20,19 +20,6 @@ const TWO: &str = "[trajectory]\nstart = [0.1, 0.1, 0.2]\n\
 /// The x encoder reads NaN from 4.5 s on: in the first move's dwell, so the second never starts.
 const FAULT_IN_DWELL: &str =
     "[[faults.sensor]]\nchannel = \"x\"\nkind = \"nan\"\nstart = 4.5\nduration = 100.0\n";
-
-fn read_json(p: &Path) -> Json {
-    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
-
-fn stdout(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// The counts and errors of a run stopped before its second move: 2 planned, 1 started, 1
 /// arrived, and no final or settled error, since the plan did not arrive.
@@ -151,13 +138,6 @@ fn short_gantry(dir: &Path) {
         &src[..cut]
     );
     std::fs::write(dir.join("gantry.toml"), text).unwrap();
-}
-
-/// Column `name` of the CSV at `p`.
-fn column(p: &Path, name: &str) -> Vec<f64> {
-    let mut rd = csv::Reader::from_path(p).unwrap();
-    let i = rd.headers().unwrap().iter().position(|h| h == name).unwrap_or_else(|| panic!("no {name}"));
-    rd.records().map(|r| r.unwrap()[i].parse().unwrap()).collect()
 }
 
 #[test]

@@ -17,7 +17,7 @@ mod common;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use common::{crane, experiments, scratch};
+use common::{crane, experiments, read_json, scratch};
 use serde_json::{json, Value as Json};
 
 /// Columns that hold text: hashed as bytes.
@@ -66,11 +66,6 @@ fn csv_hashes(path: &Path) -> Json {
         .map(|(n, h)| (n, format!("{h:016x}")))
         .collect();
     json!({ "rows": rows, "columns": columns })
-}
-
-fn read_json(path: &Path) -> Json {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-        .unwrap()
 }
 
 /// `doc` without its wall-clock keys (at any depth) and the solve times' wall-clock statistics.

@@ -3,20 +3,13 @@
 //! the keys of a run's `metrics.json`, and figures that agree with the method's own `log.csv`.
 
 mod common;
-use common::crane;
-
-use std::path::Path;
+use common::{column, crane, read_json};
 
 use serde_json::Value as Json;
 
 /// A short closed-loop experiment: one diagonal move with a lift and a 1 s dwell (4 s simulated).
 const SHORT: &str = "[trajectory]\nstart = [0.1, 0.1, 0.2]\n[[trajectory.moves]]\nto = [0.3, 0.25]\n\
                      rope_lift = 0.15\nrope_end = 0.2\ndwell = 1.0\n";
-
-fn read_json(p: &Path) -> Json {
-    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
 
 /// The key paths of `v` (objects only; an array's elements by index), sorted.
 fn key_paths(v: &Json, at: &str, out: &mut Vec<String>) {
@@ -60,13 +53,6 @@ fn assert_same_run(a: &Json, b: &Json, what: &str) {
             assert!(median > 0.0 && median <= s["max"].as_f64().unwrap(), "{what}: {s}");
         }
     }
-}
-
-/// Column `name` of `log.csv` at `p`.
-fn column(p: &Path, name: &str) -> Vec<f64> {
-    let mut rd = csv::Reader::from_path(p).unwrap();
-    let i = rd.headers().unwrap().iter().position(|h| h == name).unwrap_or_else(|| panic!("no {name}"));
-    rd.records().map(|r| r.unwrap()[i].parse().unwrap()).collect()
 }
 
 #[test]

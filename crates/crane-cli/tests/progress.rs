@@ -3,6 +3,7 @@
 //! `--quiet`, and the interval of the periodic lines (`CRANE_PROGRESS_INTERVAL_S`).
 
 mod common;
+use common::stderr;
 
 use std::process::{Command, Output};
 
@@ -26,10 +27,6 @@ fn sweep_ok(name: &str, runs: u64, args: &[&str], interval: Option<&str>) -> Out
     let out = sweep(name, runs, args, interval);
     assert!(out.status.success(), "{args:?}: {}", stderr(&out));
     out
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 /// The progress lines of `plain`.

@@ -52,3 +52,26 @@ pub fn interrupted_sweep(dir: &Path, signal: &str) -> (Output, usize, serde_json
         serde_json::from_str(&std::fs::read_to_string(dir.join("s/summary.json")).unwrap()).unwrap();
     (out, csv.lines().count() - 1, summary)
 }
+
+/// The JSON file at `p`, parsed; a panic names the file.
+pub fn read_json(p: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Column `name` of the CSV file at `p`, as numbers.
+pub fn column(p: &Path, name: &str) -> Vec<f64> {
+    let mut rd = csv::Reader::from_path(p).unwrap();
+    let i = rd.headers().unwrap().iter().position(|h| h == name).unwrap_or_else(|| panic!("no {name}"));
+    rd.records().map(|r| r.unwrap()[i].parse().unwrap()).collect()
+}
+
+/// A command's standard output, as text.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A command's standard error, as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
