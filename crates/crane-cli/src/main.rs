@@ -509,41 +509,15 @@ fn design(
     swing_damping: f64,
     out: Option<PathBuf>,
 ) -> Result<(), Failure> {
-    use crane_sim::design::{Feedback, Spec};
+    use crane_sim::design::Spec;
     if let Some(path) = &out {
         outdir::check_file(path)?;
     }
     let exp = load_file(file, Purpose::Design)?.experiment;
-    let pair = |v: &[f64]| [v[0], v[1]];
-    let bad = |what: &str, v: &[f64]| {
-        Failure::BadInput(format!("--{what} {v:?}: every value must be finite and negative [rad/s]"))
-    };
-    for (what, v, n) in [("poles", &poles, 2), ("observer-poles", &observer, 2), ("lqr", &lqr, 3)] {
-        if let Some(v) = v.as_deref().filter(|v| v.len() != n) {
-            return Err(Failure::BadInput(format!("--{what} {v:?}: give {n} comma-separated numbers")));
-        }
-    }
-    if let Some(p) = poles.as_deref().filter(|p| p.iter().any(|v| !(v.is_finite() && *v < 0.0))) {
-        return Err(bad("poles", p));
-    }
-    if let Some(p) = observer.as_deref().filter(|p| p.iter().any(|v| !(v.is_finite() && *v < 0.0))) {
-        return Err(bad("observer-poles", p));
-    }
-    if let Some(w) = lqr.as_deref().filter(|w| w.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || w[2] <= 0.0)
-    {
-        return Err(Failure::BadInput(format!(
-            "--lqr {w:?}: the weights must be finite and >= 0, the command's > 0"
-        )));
-    }
-    if !(swing_damping.is_finite() && swing_damping > 0.0 && swing_damping <= 2.0) {
-        return Err(Failure::BadInput(format!("--swing-damping {swing_damping}: must be in (0, 2]")));
-    }
-    let feedback = match (poles.as_deref(), lqr.as_deref()) {
-        (Some(p), _) => Feedback::Poles(pair(p)),
-        (None, Some(w)) => Feedback::Lqr([w[0], w[1], w[2]]),
-        (None, None) => Feedback::Default,
-    };
-    let spec = Spec { feedback, observer: observer.as_deref().map(pair), swing_damping };
+    let spec = Spec::checked(poles.as_deref(), lqr.as_deref(), observer.as_deref(), swing_damping, &|n| {
+        format!("--{}", n.replace('_', "-"))
+    })
+    .map_err(Failure::BadInput)?;
     let d = crane_sim::design::design(&exp, &spec)
         .map_err(|e| Failure::BadInput(format!("{}: {e}", file.display())))?;
     let toml = crane_sim::design::to_toml(&d, &file.display().to_string());

@@ -87,7 +87,7 @@ impl Log {
 }
 
 /// Records every signal of every sample.
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct LogRecorder {
     log: Log,
     /// Samples to make room for at the first one.
@@ -170,7 +170,7 @@ pub struct PlannedMove {
 /// rig over a link), they are the encoders' readings' (a sample with every channel fresh and
 /// finite; the load's position from the measured rope and angles): what a rig can know of its
 /// own accuracy.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct MoveTracker {
     plan: Vec<PlannedMove>,
     ts: f64,
@@ -322,7 +322,7 @@ pub struct FaultRecord {
 
 /// Collects the events, and from them the fault handling; adds the `end` event. Or, counting
 /// ([`EventLog::counting`]), keeps none of them, only the fault handling and the end stops.
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct EventLog {
     events: Vec<Event>,
     fault: Option<FaultRecord>,

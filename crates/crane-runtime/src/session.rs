@@ -11,11 +11,12 @@ use crate::metrics::{Metrics, Parts, SampleStats};
 use crate::observe::{
     End, EventLog, FaultRecord, Log, LogRecorder, MoveFigures, MoveRecord, MoveTracker, Observer, PlannedMove,
 };
+use crate::record::Record;
 use crate::stepper::Stepper;
 use crate::timing::TimingStats;
 
 /// How long a run goes on after a controlled stop, to show the load held \[s\].
-pub(crate) const HOLD_AFTER_STOP: f64 = 3.0;
+pub const HOLD_AFTER_STOP: f64 = 3.0;
 
 /// What a run is and how long it lasts.
 #[derive(Clone, Debug, PartialEq)]
@@ -75,19 +76,13 @@ impl Session {
         observers: &mut [&mut dyn Observer],
     ) -> Result<End, RunError> {
         let mut stepper = Stepper::new(control, io, clock, self.ts, self.drives);
-        let mut hold_until: Option<usize> = None;
-        for k in 0..self.samples {
-            let done = match hold_until {
-                Some(h) => k >= h,
-                None => stepper.control().finished(),
-            };
-            if (self.until_finished && done) || stepper.io().ended().is_some() {
+        let mut finish = Finish::default();
+        for k in 0..self.samples as u64 {
+            if (self.until_finished && finish.done(k, stepper.control())) || stepper.io().ended().is_some() {
                 break;
             }
             let r = stepper.step()?;
-            if r.out.stop_complete_now {
-                hold_until = Some(k + (HOLD_AFTER_STOP / self.ts).round() as usize);
-            }
+            finish.record(&r, self.ts);
             for o in observers.iter_mut() {
                 o.record(&r);
             }
@@ -107,32 +102,116 @@ impl Session {
         io: &mut dyn CraneIo,
         clock: &mut dyn Clock,
     ) -> Result<RunResult, RunError> {
-        let mut log = LogRecorder::expecting(self.expected_samples.min(self.samples));
-        let mut moves = MoveTracker::new(self.moves.clone(), self.ts);
-        let mut events = EventLog::new(self.injected_at);
-        let mut stats = SampleStats::new(self.command_limit);
-        let mut timing = TimingStats::new();
-        let end = if self.keep_log {
-            self.drive(control, io, clock, &mut [&mut log, &mut moves, &mut events, &mut stats, &mut timing])?
-        } else {
-            self.drive(control, io, clock, &mut [&mut moves, &mut events, &mut stats, &mut timing])?
-        };
+        let mut recorders = Recorders::new(self);
+        let end = self.drive(control, io, clock, &mut [&mut recorders])?;
+        Ok(recorders.into_result(&end))
+    }
+}
+
+/// When a run that ends with its work is done ([`Session::until_finished`]): once the control
+/// stack is finished, or [`HOLD_AFTER_STOP`] after a controlled stop completed, to show the load
+/// held.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Finish {
+    hold_until: Option<u64>,
+}
+
+impl Finish {
+    /// Whether the run is done before sample `k`.
+    pub fn done(&self, k: u64, control: &dyn Control) -> bool {
+        match self.hold_until {
+            Some(h) => k >= h,
+            None => control.finished(),
+        }
+    }
+
+    /// Notes sample `r` of a loop sampled every `ts` \[s\].
+    pub fn record(&mut self, r: &Record, ts: f64) {
+        if r.out.stop_complete_now {
+            self.hold_until = Some(r.k + (HOLD_AFTER_STOP / ts).round() as u64);
+        }
+    }
+}
+
+/// The observers of [`Session::run`] as one: the log (where kept), the moves, the events, the
+/// sample statistics and the timing, and from them the [`RunResult`]. A loop that is not
+/// [`Session::drive`] (one stepped sample by sample from another language, say) records the same
+/// result by showing each record to it and calling [`Recorders::finish_into_result`] at the end.
+#[derive(Clone)]
+pub struct Recorders {
+    session: Session,
+    log: Option<LogRecorder>,
+    moves: MoveTracker,
+    events: EventLog,
+    stats: SampleStats,
+    timing: TimingStats,
+}
+
+impl Recorders {
+    /// The observers of a run of `session`.
+    pub fn new(session: &Session) -> Self {
+        Recorders {
+            session: session.clone(),
+            log: session
+                .keep_log
+                .then(|| LogRecorder::expecting(session.expected_samples.min(session.samples))),
+            moves: MoveTracker::new(session.moves.clone(), session.ts),
+            events: EventLog::new(session.injected_at),
+            stats: SampleStats::new(session.command_limit),
+            timing: TimingStats::new(),
+        }
+    }
+
+    /// Ends the run at `end` ([`Observer::finish`]) and gives everything it produced: what a loop
+    /// of its own calls after its last sample.
+    pub fn finish_into_result(mut self, end: &End) -> RunResult {
+        self.finish(end);
+        self.into_result(end)
+    }
+
+    /// Everything the run produced, after [`Observer::finish`] has been called with `end` (as
+    /// [`Session::drive`] does).
+    pub fn into_result(self, end: &End) -> RunResult {
+        let s = &self.session;
         let load_final = end.truth.map_or([f64::NAN; 3], |s| s.load_position());
-        let moves = moves.into_moves();
-        let (events, fault) = events.into_parts();
+        let moves = self.moves.into_moves();
+        let (events, fault) = self.events.into_parts();
         let metrics = Metrics::from_parts(&Parts {
-            experiment: &self.experiment,
-            method: &self.method,
-            ts: self.ts,
-            stats: &stats,
-            moves: &MoveFigures::of(&moves, self.ts),
-            planned: self.moves.len(),
-            drives: self.drives,
+            experiment: &s.experiment,
+            method: &s.method,
+            ts: s.ts,
+            stats: &self.stats,
+            moves: &MoveFigures::of(&moves, s.ts),
+            planned: s.moves.len(),
+            drives: s.drives,
             end_stops: events.iter().filter(|e| matches!(e.kind, EventKind::EndStop { .. })).count(),
             fault: fault.as_ref(),
             load_final,
-            timing: timing.metrics(),
+            timing: self.timing.metrics(),
         });
-        Ok(RunResult { log: log.into_log(), moves, events, fault, metrics, load_final })
+        let log = self.log.map(LogRecorder::into_log).unwrap_or_default();
+        RunResult { log, moves, events, fault, metrics, load_final }
+    }
+}
+
+impl Observer for Recorders {
+    fn record(&mut self, r: &Record) {
+        if let Some(log) = &mut self.log {
+            log.record(r);
+        }
+        self.moves.record(r);
+        self.events.record(r);
+        self.stats.record(r);
+        self.timing.record(r);
+    }
+
+    fn finish(&mut self, end: &End) {
+        if let Some(log) = &mut self.log {
+            log.finish(end);
+        }
+        self.moves.finish(end);
+        self.events.finish(end);
+        self.stats.finish(end);
+        self.timing.finish(end);
     }
 }

@@ -43,6 +43,13 @@ impl<'a> Stepper<'a> {
         Stepper { control, io, clock, ts, k: 0, events: Vec::new(), drives }
     }
 
+    /// The same loop resumed at sample `k`: a loop stepped one sample at a time from outside (from
+    /// another language, say) makes a stepper per sample, each resumed where the last left off.
+    pub fn resumed_at(mut self, k: u64) -> Self {
+        self.k = k;
+        self
+    }
+
     /// The control stack.
     pub fn control(&self) -> &dyn Control {
         self.control

@@ -68,6 +68,47 @@ impl Default for Spec {
     }
 }
 
+impl Spec {
+    /// The options of a design as a user gave them, checked: `poles` two negative poles \[rad/s\]
+    /// (they win over `lqr`), `lqr` three weights (finite, >= 0, the command's > 0), `observer`
+    /// two negative poles, `swing_damping` in (0, 2]. `name` spells an option as the caller's
+    /// users write it (`--poles` on the command line, `poles=` in Python) in the message.
+    pub fn checked(
+        poles: Option<&[f64]>,
+        lqr: Option<&[f64]>,
+        observer: Option<&[f64]>,
+        swing_damping: f64,
+        name: &dyn Fn(&str) -> String,
+    ) -> Result<Spec, String> {
+        for (what, v, n) in [("poles", poles, 2), ("observer_poles", observer, 2), ("lqr", lqr, 3)] {
+            if let Some(v) = v.filter(|v| v.len() != n) {
+                return Err(format!("{} {v:?}: give {n} comma-separated numbers", name(what)));
+            }
+        }
+        let negative = |p: &[f64]| p.iter().all(|v| v.is_finite() && *v < 0.0);
+        for (what, v) in [("poles", poles), ("observer_poles", observer)] {
+            if let Some(p) = v.filter(|p| !negative(p)) {
+                return Err(format!("{} {p:?}: every value must be finite and negative [rad/s]", name(what)));
+            }
+        }
+        if let Some(w) = lqr.filter(|w| w.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || w[2] <= 0.0) {
+            return Err(format!(
+                "{} {w:?}: the weights must be finite and >= 0, the command's > 0",
+                name("lqr")
+            ));
+        }
+        if !(swing_damping.is_finite() && swing_damping > 0.0 && swing_damping <= 2.0) {
+            return Err(format!("{} {swing_damping}: must be in (0, 2]", name("swing_damping")));
+        }
+        let feedback = match (poles, lqr) {
+            (Some(p), _) => Feedback::Poles([p[0], p[1]]),
+            (None, Some(w)) => Feedback::Lqr([w[0], w[1], w[2]]),
+            (None, None) => Feedback::Default,
+        };
+        Ok(Spec { feedback, observer: observer.map(|p| [p[0], p[1]]), swing_damping })
+    }
+}
+
 /// A design and its checks.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Design {
