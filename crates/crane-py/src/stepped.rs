@@ -89,6 +89,21 @@ impl PyController {
         })
     }
 
+    /// One sample of the runtime's loop over the mailbox, shown to the records.
+    fn advance(&mut self) -> Result<(), RunError> {
+        let ts = self.session.ts;
+        let mut clock = VirtualClock;
+        let mut stepper =
+            Stepper::new(self.control.as_mut(), &mut self.io, &mut clock, ts, self.session.drives)
+                .resumed_at(self.k);
+        let r = stepper.step()?;
+        self.finish.record(&r, ts);
+        self.recorders.record(&r);
+        self.last = r.out;
+        self.k += 1;
+        Ok(())
+    }
+
     fn end(&self, truth: Option<&Bound<'_, PyAny>>) -> PyResult<End> {
         let truth = match truth {
             None => None,
@@ -140,16 +155,7 @@ impl PyController {
                 Err(_) => self.io.truth = Some(values::state(t)?),
             }
         }
-        let ts = self.session.ts;
-        let mut clock = VirtualClock;
-        let mut stepper =
-            Stepper::new(self.control.as_mut(), &mut self.io, &mut clock, ts, self.session.drives)
-                .resumed_at(self.k);
-        let r = stepper.step().map_err(|e| SimulationError::new_err(e.0))?;
-        self.finish.record(&r, ts);
-        self.recorders.record(&r);
-        self.last = r.out;
-        self.k += 1;
+        self.advance().map_err(|e| SimulationError::new_err(e.0))?;
         Ok(PyCommand(self.last.command))
     }
 
@@ -321,6 +327,23 @@ impl PyController {
         let end = self.end(truth)?;
         let r = self.recorders.clone().finish_into_result(&end);
         result_dict(py, &self.exp.exp, &r)
+    }
+
+    /// Steps the stack over `measurements` (rows of five numbers) in Rust alone, with the same
+    /// records as [`PyController::step`] and no Python between samples; the seconds it took.
+    /// For the benchmark of the Python call's overhead (`crates/crane-py/bench`).
+    fn _step_rust(&mut self, py: Python<'_>, measurements: Vec<[f64; 5]>) -> PyResult<f64> {
+        let this = &mut *self;
+        py.detach(|| {
+            let started = std::time::Instant::now();
+            for m in &measurements {
+                this.io.measurement = Measurement::from_array(*m);
+                this.io.truth = None;
+                this.advance()?;
+            }
+            Ok(started.elapsed().as_secs_f64())
+        })
+        .map_err(|e: RunError| SimulationError::new_err(e.0))
     }
 
     fn __repr__(&self) -> String {

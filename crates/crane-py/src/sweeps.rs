@@ -44,14 +44,14 @@ pub struct PySweepJob {
 }
 
 /// Starts a sweep of `runs` runs with `seed` (run `i` draws its crane from `(seed, i)` alone),
-/// only the runs `indices` when given (a shard's slice).
+/// only the slice of shard `(K, N)` when given.
 #[pyfunction]
-#[pyo3(signature = (experiment, runs, seed, indices=None))]
+#[pyo3(signature = (experiment, runs, seed, shard=None))]
 pub fn start_sweep(
     experiment: PyExperiment,
     runs: u64,
     seed: u64,
-    indices: Option<(u64, u64)>,
+    shard: Option<(u64, u64)>,
 ) -> PyResult<PySweepJob> {
     if runs == 0 || runs > MAX_RUNS {
         return Err(PyValueError::new_err(format!("runs = {runs}: must be in [1, {MAX_RUNS}]")));
@@ -62,9 +62,9 @@ pub fn start_sweep(
         e.key = Some(k);
         file_error(&e, None)
     })?;
-    let indices = match indices {
-        Some((a, b)) if a <= b && b <= runs => a..b,
-        Some((a, b)) => return Err(PyValueError::new_err(format!("indices {a}..{b}: not within 0..{runs}"))),
+    let indices = match shard {
+        Some((k, n)) if 1 <= k && k <= n => (k - 1) * runs / n..k * runs / n,
+        Some((k, n)) => return Err(PyValueError::new_err(format!("shard {k}/{n}: K must be in [1, N]"))),
         None => 0..runs,
     };
     let progress = Arc::new(Progress::default());
