@@ -26,6 +26,7 @@ use crane_methods::MethodSpec;
 use crane_runtime::output::{events_csv, write_atomic, LOG_FORMATS};
 use crane_runtime::{Metrics, RunResult};
 use crane_sim::experiment::{parse_scenario, Drive, Experiment, Purpose};
+use crane_sim::shard::Shard;
 
 #[derive(Parser)]
 #[command(
@@ -70,9 +71,13 @@ enum Command {
         progress: progress::Choice,
     },
     /// Run the experiment on many cranes drawn from the [sweep] ranges (the controller stays nominal).
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
     Sweep {
+        #[command(subcommand)]
+        merge: Option<SweepCommand>,
         /// Experiment file (TOML).
-        file: PathBuf,
+        #[arg(required = true)]
+        file: Option<PathBuf>,
         /// Number of runs.
         #[arg(long, default_value_t = 1000, value_parser = args::runs, allow_hyphen_values = true)]
         runs: u64,
@@ -90,6 +95,10 @@ enum Command {
         /// Re-run one run of the sweep alone, with its full log and figures.
         #[arg(long, value_name = "INDEX", value_parser = args::replay, allow_hyphen_values = true)]
         replay: Option<u64>,
+        /// Run only shard K of N (1-based) of the runs, a contiguous slice of their indices: writes
+        /// `shard.json` (for `crane sweep merge`) and the slice's runs.csv and runs.json.
+        #[arg(long, value_name = "K/N", value_parser = Shard::parse, conflicts_with = "replay")]
+        shard: Option<Shard>,
         #[command(flatten)]
         progress: progress::Choice,
     },
@@ -127,6 +136,25 @@ enum Command {
         /// Write the `[controller]` section to this file (atomically) instead of standard output.
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+}
+
+/// `crane sweep`'s subcommands.
+#[derive(Subcommand)]
+enum SweepCommand {
+    /// Merge the directories of every shard of a sweep (`crane sweep FILE --shard K/N`) into the
+    /// outputs the unsharded sweep writes; refuses shards of different files, ranges, methods,
+    /// seeds, run counts or versions, and a set missing a shard or holding one twice.
+    Merge {
+        /// The shards' output directories, each with its `shard.json`, in any order.
+        #[arg(required = true, value_name = "DIR")]
+        dirs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Print the summary as JSON on stdout (and nothing else).
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -233,13 +261,32 @@ fn main() -> ExitCode {
         Some(Command::Design { file, poles, lqr, observer_poles, swing_damping, out }) => {
             design(&file, poles, lqr, observer_poles, swing_damping, out)
         }
-        Some(Command::Sweep { file, runs, seed, method, out, json, replay, progress }) => {
+        Some(Command::Sweep { merge: Some(SweepCommand::Merge { dirs, out, json }), .. }) => {
+            sweep::merge(&dirs, &out, json)
+        }
+        Some(Command::Sweep {
+            merge: None,
+            file,
+            runs,
+            seed,
+            method,
+            out,
+            json,
+            replay,
+            shard,
+            progress,
+        }) => {
+            // clap requires FILE without a subcommand.
+            let file = file.unwrap_or_default();
             load_file(&file, Purpose::Run).and_then(|loaded| {
                 let cfg = loaded.sweep.unwrap_or_default();
                 let e = with_method(loaded.experiment, method.chosen())?;
                 match replay {
                     Some(i) => replay::replay(&e, &cfg, seed, i, out, json),
-                    None => sweep::sweep(&e, &cfg, runs, seed, out, json, progress.mode()),
+                    None => {
+                        let runs = sweep::Runs { total: runs, seed, shard };
+                        sweep::sweep(&e, &cfg, runs, out, json, progress.mode())
+                    }
                 }
             })
         }

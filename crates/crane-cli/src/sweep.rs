@@ -1,10 +1,14 @@
 //! `crane sweep`: many runs in parallel on all cores, their progress on stderr
-//! ([`crate::progress`]), Ctrl-C keeps what is done.
+//! ([`crate::progress`]), Ctrl-C keeps what is done. `--shard K/N` runs only a slice of the runs
+//! into a `shard.json` ([`crane_sim::shard::Partial`]); `crane sweep merge` merges the shards into
+//! the outputs of the unsharded sweep, to the last bit (`summary.json`'s `elapsed_s` aside: the
+//! sum of the shards' wall times).
 
 use std::path::{Path, PathBuf};
 
 use crane_runtime::output::{csv, schema, write_atomic, Cell, Rows, Table as _};
 use crane_sim::experiment::{Experiment, SweepConfig};
+use crane_sim::shard::{Partial, Shard};
 use crane_sim::sweep::{run_one, runs_table, summarize, Summary, SweepRow};
 use rayon::prelude::*;
 
@@ -14,47 +18,150 @@ use crate::{outln, plots, Failure};
 /// Largest sweep: its results are kept in memory until written.
 pub(crate) const MAX_RUNS: u64 = 1_000_000;
 
+/// Which runs of a sweep to run: `0..total` with `seed`, or only the slice of `shard`.
+pub struct Runs {
+    /// Runs of the whole sweep.
+    pub total: u64,
+    /// Its seed.
+    pub seed: u64,
+    /// The slice to run (`None`: all of them).
+    pub shard: Option<Shard>,
+}
+
 pub fn sweep(
     exp: &Experiment,
     cfg: &SweepConfig,
-    runs: u64,
-    seed: u64,
+    runs: Runs,
     out: Option<PathBuf>,
     json: bool,
     progress: progress::Mode,
 ) -> Result<(), Failure> {
-    if runs == 0 || runs > MAX_RUNS {
-        return Err(Failure::BadInput(format!("--runs {runs}: must be in [1, {MAX_RUNS}]")));
+    let Runs { total, seed, shard } = runs;
+    if total == 0 || total > MAX_RUNS {
+        return Err(Failure::BadInput(format!("--runs {total}: must be in [1, {MAX_RUNS}]")));
     }
     cfg.validate(&exp.drive).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
     let scenario = exp.method.name;
-    let target = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-sweep-{}", exp.name, scenario)));
+    let target = out.unwrap_or_else(|| {
+        let shard = shard.map_or(String::new(), |s| format!("-shard-{}-of-{}", s.k, s.n));
+        PathBuf::from("out").join(format!("{}-sweep-{}{shard}", exp.name, scenario))
+    });
     // Locked before the runs: a second sweep into the same directory is refused at once.
     let set = crate::outdir::OutputSet::begin(&target)?;
+    let slice = shard.unwrap_or(Shard::WHOLE).indices(total);
     let started = std::time::Instant::now();
-    let rows = run_all(exp, cfg, runs, seed, progress);
+    let rows = run_all(exp, cfg, slice.clone(), seed, progress);
     let elapsed = started.elapsed().as_secs_f64();
-    let interrupted = crate::interrupted() && (rows.len() as u64) < runs;
-    let summary = summarize(&rows, runs, seed, scenario);
+    let interrupted = crate::interrupted() && (rows.len() as u64) < slice.end - slice.start;
+    match shard {
+        Some(shard) => {
+            let mut partial = Partial::new(exp, cfg, seed, total, shard, rows);
+            partial.elapsed_s = elapsed;
+            write_shard(set, &target, &partial, json)
+        }
+        None => {
+            let whole = Whole {
+                experiment: &exp.name,
+                method: scenario,
+                runs: total,
+                seed,
+                unit: crane_sim::sweep::command_unit(exp),
+                table: runs_table(exp, &rows),
+                rows: &rows,
+                elapsed,
+                interrupted,
+                shards: None,
+            };
+            write_whole(set, &target, &whole, json)
+        }
+    }
+}
+
+/// `crane sweep merge DIR... --out DIR`: the shards' `shard.json`, merged, written as the
+/// unsharded sweep writes its outputs (`summary.json`'s `elapsed_s` the sum of the shards').
+pub fn merge(dirs: &[PathBuf], out: &Path, json: bool) -> Result<(), Failure> {
+    let mut parts = Vec::with_capacity(dirs.len());
+    for d in dirs {
+        let file = d.join("shard.json");
+        let name = file.display().to_string();
+        let text = match std::fs::read_to_string(&file) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Err(Failure::BadInput(format!(
+                    "{name}: no such file; is {} the output of `crane sweep FILE --shard K/N`?",
+                    d.display()
+                )))
+            }
+            Err(e) => return Err(Failure::BadInput(format!("{name}: {e}"))),
+        };
+        parts.push(Partial::from_json(&text, &name).map_err(Failure::BadInput)?);
+    }
+    let n = parts.len();
+    let merged = crane_sim::shard::merge(parts).map_err(Failure::BadInput)?;
+    let set = crate::outdir::OutputSet::begin(out)?;
+    let whole = Whole {
+        experiment: &merged.experiment,
+        method: &merged.method,
+        runs: merged.runs,
+        seed: merged.seed,
+        unit: crane_runtime::nullable::command_unit(&merged.command_unit).unwrap_or("-"),
+        table: merged.runs_table(),
+        rows: &merged.rows,
+        elapsed: merged.elapsed_s,
+        interrupted: false,
+        shards: Some(n),
+    };
+    write_whole(set, out, &whole, json)
+}
+
+/// A whole sweep's rows, run here or merged from shards, and what its outputs name.
+struct Whole<'a> {
+    experiment: &'a str,
+    method: &'a str,
+    runs: u64,
+    seed: u64,
+    unit: &'static str,
+    table: Rows,
+    rows: &'a [SweepRow],
+    /// Wall time \[s\] (merged: the sum of the shards').
+    elapsed: f64,
+    interrupted: bool,
+    /// Merged from this many shards.
+    shards: Option<usize>,
+}
+
+/// Writes a whole sweep's outputs into `set` (to become `dir`), reports it, and says how it
+/// ended.
+fn write_whole(set: crate::outdir::OutputSet, dir: &Path, w: &Whole, json: bool) -> Result<(), Failure> {
+    let summary = summarize(w.rows, w.runs, w.seed, w.method);
     let mut value = serde_json::to_value(&summary).map_err(|e| Failure::Other(e.to_string()))?;
-    value["elapsed_s"] = serde_json::json!(elapsed);
-    value["interrupted"] = serde_json::json!(interrupted);
+    value["elapsed_s"] = serde_json::json!(w.elapsed);
+    value["interrupted"] = serde_json::json!(w.interrupted);
     let text = serde_json::to_string_pretty(&value).map_err(|e| Failure::Other(e.to_string()))?;
-    write_outputs(set.path(), exp, &rows, &text)?;
+    write_outputs(set.path(), w, &text)?;
     set.commit()?;
-    let dir = target;
     if json {
         outln!("{text}");
     } else {
-        outln!(
-            "{}: {} of {} runs in {:.1} s ({} runs/s), seed {seed}, method {scenario}",
-            exp.name,
-            summary.runs_done,
-            runs,
-            elapsed,
-            progress::rate(summary.runs_done as f64 / elapsed.max(1e-9))
-        );
-        print_summary(exp, &summary)?;
+        let (seed, method) = (w.seed, w.method);
+        match w.shards {
+            None => outln!(
+                "{}: {} of {} runs in {:.1} s ({} runs/s), seed {seed}, method {method}",
+                w.experiment,
+                summary.runs_done,
+                w.runs,
+                w.elapsed,
+                progress::rate(summary.runs_done as f64 / w.elapsed.max(1e-9))
+            ),
+            Some(n) => outln!(
+                "{}: {} of {} runs merged from {n} shards ({:.1} s of their wall time), seed {seed}, method {method}",
+                w.experiment,
+                summary.runs_done,
+                w.runs,
+                w.elapsed
+            ),
+        }
+        print_summary(w.unit, &summary)?;
         outln!("outputs in {}: runs.csv, runs.json, summary.json, hist_max_swing.png, hist_residual_swing.png, hist_final_error.png", dir.display());
     }
     if summary.runs_done > 0 && summary.runs_failed == summary.runs_done {
@@ -64,17 +171,22 @@ pub fn sweep(
             dir.join("runs.csv").display()
         )));
     }
-    if interrupted {
+    if w.interrupted {
         return Err(Failure::Other(format!(
-            "interrupted: {} of {runs} runs done; their results are in {}",
-            rows.len(),
+            "interrupted: {} of {} runs done; their results are in {}",
+            w.rows.len(),
+            w.runs,
             dir.display()
         )));
     }
+    incomplete(w.experiment, &summary, dir)
+}
+
+/// Exit 3 when some run did not complete the plan or failed to simulate.
+fn incomplete(experiment: &str, summary: &Summary, dir: &Path) -> Result<(), Failure> {
     if summary.runs_incomplete > 0 || summary.runs_failed > 0 {
         return Err(Failure::Incomplete(format!(
-            "{}: {} of {} runs did not complete the plan and {} failed to simulate; runs.csv's `outcome`, `fault` and `error` columns say which, in {}",
-            exp.name,
+            "{experiment}: {} of {} runs did not complete the plan and {} failed to simulate; runs.csv's `outcome`, `fault` and `error` columns say which, in {}",
             summary.runs_incomplete,
             summary.runs_done,
             summary.runs_failed,
@@ -84,10 +196,89 @@ pub fn sweep(
     Ok(())
 }
 
-/// Runs `0..runs` on all cores with their progress on stderr, until done or interrupted.
-fn run_all(exp: &Experiment, cfg: &SweepConfig, runs: u64, seed: u64, mode: progress::Mode) -> Vec<SweepRow> {
-    let bar = Progress::start("sweep", "runs", mode, runs);
-    let rows: Vec<SweepRow> = (0..runs)
+/// Writes a shard's outputs (`shard.json`, and its slice's `runs.csv` and `runs.json`; no
+/// summary or histograms, which are the merged sweep's) into `set`, to become `dir`.
+fn write_shard(set: crate::outdir::OutputSet, dir: &Path, p: &Partial, json: bool) -> Result<(), Failure> {
+    let table = p.runs_table();
+    let io = |p: &Path, e: std::io::Error| Failure::Other(format!("{}: {e}", p.display()));
+    for (name, bytes) in [
+        ("shard.json", Ok(p.to_json().into_bytes())),
+        ("runs.csv", csv::render(&table)),
+        ("runs.json", schema::render(&table, "runs.csv")),
+    ] {
+        let f = set.path().join(name);
+        write_atomic(&f, &bytes.map_err(Failure::Other)?).map_err(|e| io(&f, e))?;
+    }
+    set.commit()?;
+    let slice = p.shard.indices(p.runs);
+    let summary = p.summary();
+    if json {
+        let v = serde_json::json!({
+            "experiment": p.experiment,
+            "method": p.method,
+            "seed": p.seed,
+            "runs": p.runs,
+            "shard": p.shard.to_string(),
+            "first": slice.start,
+            "end": slice.end,
+            "runs_done": summary.runs_done,
+            "runs_failed": summary.runs_failed,
+            "runs_incomplete": summary.runs_incomplete,
+            "interrupted": p.interrupted,
+            "elapsed_s": p.elapsed_s,
+            "fingerprint": p.fingerprint,
+        });
+        outln!("{}", serde_json::to_string_pretty(&v).map_err(|e| Failure::Other(e.to_string()))?);
+    } else {
+        outln!(
+            "{}: shard {} (runs {}..{} of {}): {} of {} runs in {:.1} s ({} runs/s), seed {}, method {}",
+            p.experiment,
+            p.shard,
+            slice.start,
+            slice.end,
+            p.runs,
+            summary.runs_done,
+            slice.end - slice.start,
+            p.elapsed_s,
+            progress::rate(summary.runs_done as f64 / p.elapsed_s.max(1e-9)),
+            p.seed,
+            p.method
+        );
+        outln!(
+            "outputs in {}: shard.json, runs.csv, runs.json (`crane sweep merge` the shards' directories for the summary)",
+            dir.display()
+        );
+    }
+    if summary.runs_done > 0 && summary.runs_failed == summary.runs_done {
+        return Err(Failure::Other(format!(
+            "every one of the {} runs failed to simulate; see {}",
+            summary.runs_done,
+            dir.join("runs.csv").display()
+        )));
+    }
+    if p.interrupted {
+        return Err(Failure::Other(format!(
+            "interrupted: {} of the shard's {} runs done; their results are in {} (a merge refuses it: run \
+             the shard again)",
+            p.rows.len(),
+            slice.end - slice.start,
+            dir.display()
+        )));
+    }
+    incomplete(&p.experiment, &summary, dir)
+}
+
+/// Runs `indices` on all cores with their progress on stderr, until done or interrupted.
+fn run_all(
+    exp: &Experiment,
+    cfg: &SweepConfig,
+    indices: std::ops::Range<u64>,
+    seed: u64,
+    mode: progress::Mode,
+) -> Vec<SweepRow> {
+    let want = indices.end - indices.start;
+    let bar = Progress::start("sweep", "runs", mode, want);
+    let rows: Vec<SweepRow> = indices
         .into_par_iter()
         .filter_map(|i| {
             if crate::interrupted() {
@@ -99,18 +290,19 @@ fn run_all(exp: &Experiment, cfg: &SweepConfig, runs: u64, seed: u64, mode: prog
             Some(r)
         })
         .collect();
-    bar.finish((rows.len() as u64) < runs);
+    bar.finish((rows.len() as u64) < want);
     rows
 }
 
 /// `runs.csv`, its schema `runs.json`, `summary.json` (the text `summary`) and the histograms,
 /// into `dir`.
-fn write_outputs(dir: &Path, exp: &Experiment, rows: &[SweepRow], summary: &str) -> Result<(), Failure> {
-    let table = runs_table(exp, rows);
+fn write_outputs(dir: &Path, w: &Whole, summary: &str) -> Result<(), Failure> {
+    let table = &w.table;
+    let rows = w.rows;
     let io = |p: &Path, e: std::io::Error| Failure::Other(format!("{}: {e}", p.display()));
     for (name, bytes) in [
-        ("runs.csv", csv::render(&table)),
-        ("runs.json", schema::render(&table, "runs.csv")),
+        ("runs.csv", csv::render(table)),
+        ("runs.json", schema::render(table, "runs.csv")),
         ("summary.json", Ok(summary.as_bytes().to_vec())),
     ] {
         let p = dir.join(name);
@@ -121,8 +313,8 @@ fn write_outputs(dir: &Path, exp: &Experiment, rows: &[SweepRow], summary: &str)
         ("hist_residual_swing.png", "residual_swing_deg", "residual swing per run (dwells)"),
         ("hist_final_error.png", "final_error_mm", "final positioning error per run (x, y)"),
     ] {
-        let (label, v) = histogram_values(&table, rows, name);
-        let t = format!("{}: {title}, {} runs, method {}", exp.name, v.len(), exp.method.name);
+        let (label, v) = histogram_values(table, rows, name);
+        let t = format!("{}: {title}, {} runs, method {}", w.experiment, v.len(), w.method);
         plots::histogram(&dir.join(file), &t, &label, &v, 40).map_err(Failure::Other)?;
     }
     Ok(())
@@ -144,9 +336,8 @@ fn histogram_values(table: &Rows, rows: &[SweepRow], name: &str) -> (String, Vec
 }
 
 /// The summary's table on standard output.
-fn print_summary(exp: &Experiment, summary: &Summary) -> Result<(), Failure> {
+fn print_summary(unit: &str, summary: &Summary) -> Result<(), Failure> {
     outln!("{:<28}{:>10}{:>10}{:>10}{:>10}", "", "median", "p95", "p99", "worst");
-    let unit = crane_sim::sweep::command_unit(exp);
     for (label, name) in [
         ("max swing [deg]".to_string(), "max_swing_deg"),
         ("residual swing [deg]".to_string(), "residual_swing_deg"),

@@ -17,12 +17,14 @@
 //!   as it goes, in rotated segments, the metrics in fixed memory, a stop on request.
 //! - [`replay`]: an I/O that replays a recorded log's measurements.
 //! - [`events`], [`files`]: typed events; input files and their errors.
+//! - [`nullable`]: reading back the floats JSON wrote as `null` (NaN).
 #![deny(missing_docs)]
 
 pub mod events;
 pub mod files;
 pub mod io;
 pub mod metrics;
+pub mod nullable;
 pub mod observe;
 pub mod output;
 pub mod realtime;

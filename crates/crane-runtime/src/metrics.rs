@@ -8,8 +8,9 @@
 
 use crane_control::fault::FaultKind;
 use crane_control::Zone;
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 
+use crate::nullable::real;
 use crate::observe::{FaultRecord, MoveFigures, Observer};
 pub use crate::observe::{MoveTime, Replans};
 use crate::record::Record;
@@ -17,11 +18,13 @@ use crate::timing::Histogram;
 pub use crate::timing::{Quantiles, TimingMetrics};
 
 /// A value per trolley axis.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Xy {
     /// Travelling (x).
+    #[serde(deserialize_with = "real")]
     pub x: f64,
     /// Traversing (y).
+    #[serde(deserialize_with = "real")]
     pub y: f64,
 }
 
@@ -34,6 +37,40 @@ pub struct Xyl<T = f64> {
     pub y: T,
     /// Hoisting (l).
     pub l: T,
+}
+
+/// `Xyl<f64>` as JSON has it, `null` read as NaN.
+#[derive(Deserialize)]
+struct XylReals {
+    #[serde(deserialize_with = "real")]
+    x: f64,
+    #[serde(deserialize_with = "real")]
+    y: f64,
+    #[serde(deserialize_with = "real")]
+    l: f64,
+}
+
+impl<'de> Deserialize<'de> for Xyl {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let r = XylReals::deserialize(d)?;
+        Ok(Xyl { x: r.x, y: r.y, l: r.l })
+    }
+}
+
+/// The command units, each one of the drives' (`V`, `N`, `m/s`).
+fn command_units<'de, D: Deserializer<'de>>(d: D) -> Result<Xyl<&'static str>, D::Error> {
+    #[derive(Deserialize)]
+    struct Names {
+        x: String,
+        y: String,
+        l: String,
+    }
+    let n = Names::deserialize(d)?;
+    let unit = |s: &str| {
+        crate::nullable::command_unit(s)
+            .ok_or_else(|| serde::de::Error::custom(format!("command unit `{s}`: must be V, N or m/s")))
+    };
+    Ok(Xyl { x: unit(&n.x)?, y: unit(&n.y)?, l: unit(&n.l)? })
 }
 
 impl Xyl {
@@ -50,7 +87,7 @@ impl<T: Copy> Xyl<T> {
 }
 
 /// What the fault handling did, in the metrics.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FaultMetrics {
     /// Kind of the latched fault (`non_finite`, `jump`, `frozen`, ...).
     pub kind: String,
@@ -59,23 +96,28 @@ pub struct FaultMetrics {
     /// When the first injected fault started \[s\] (`null` if none was injected).
     pub injected_at_s: Option<f64>,
     /// When it was detected \[s\].
+    #[serde(deserialize_with = "real")]
     pub detected_at_s: f64,
     /// Detection delay after the injection \[s\].
     pub detection_delay_s: Option<f64>,
     /// When the references were at rest \[s\].
     pub stopped_at_s: Option<f64>,
     /// Largest swing after the detection \[deg\].
+    #[serde(deserialize_with = "real")]
     pub max_swing_after_deg: f64,
 }
 
 /// Wall-clock solve times per control step \[µs\], measured on the machine that ran.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SolveTimes {
     /// Median.
+    #[serde(deserialize_with = "real")]
     pub median: f64,
     /// 99th percentile.
+    #[serde(deserialize_with = "real")]
     pub p99: f64,
     /// Worst.
+    #[serde(deserialize_with = "real")]
     pub max: f64,
     /// Steps over the 10 ms sample of the paper's rig.
     pub over_10ms: usize,
@@ -83,8 +125,9 @@ pub struct SolveTimes {
     pub fallback_steps: usize,
 }
 
-/// The metrics of one run.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+/// The metrics of one run. As JSON (`metrics.json`) a figure a run does not have (NaN) is
+/// `null`; it reads back as NaN, and an `Option` that held NaN as `None`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// Experiment name.
     pub experiment: String,
@@ -93,6 +136,7 @@ pub struct Metrics {
     /// The same as `method` (the name files written before methods had).
     pub scenario: String,
     /// Simulated time \[s\].
+    #[serde(deserialize_with = "real")]
     pub duration_s: f64,
     /// Largest `|θ|` over the run \[deg\].
     pub max_swing_deg: Xy,
@@ -128,6 +172,7 @@ pub struct Metrics {
     pub rms_tracking_error_mm: Xyl,
     /// The unit of each drive's command: `V` (voltage drive, the paper's rig), `N` (force) or
     /// `m/s` (speed).
+    #[serde(deserialize_with = "command_units")]
     pub command_unit: Xyl<&'static str>,
     /// Largest `|u|` \[`command_unit`\].
     pub max_command: Xyl,
@@ -161,9 +206,10 @@ pub struct Metrics {
     /// Fault handling (`null` when no fault was detected).
     pub fault: Option<FaultMetrics>,
     /// Load position at the end \[m\], rails' frame (z up, 0 at the trolley).
+    #[serde(deserialize_with = "crate::nullable::reals")]
     pub load_final_m: [f64; 3],
     /// Per-sample timing of a real-time run (absent from `metrics.json` for a simulated run).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timing: Option<TimingMetrics>,
 }
 

@@ -6,7 +6,7 @@ use crane_control::signals::{Signal, Value};
 use crane_control::supervisor::Fault;
 use crane_model::State;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::events::{Event, EventKind};
 use crate::record::Record;
@@ -395,22 +395,24 @@ impl Observer for EventLog {
 }
 
 /// Planned and actual duration of a move.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MoveTime {
     /// `t_f` as planned \[s\].
+    #[serde(deserialize_with = "crate::nullable::real")]
     pub planned: f64,
     /// As re-planned (`null` if the run ended first) \[s\].
     pub actual: Option<f64>,
 }
 
 /// Re-planning summary.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Replans {
     /// Re-plans made (one per move that reached its decelerating zone).
     pub count: usize,
     /// Of those, how many lengthened the zone.
     pub extended: usize,
     /// Largest lengthening \[s\].
+    #[serde(deserialize_with = "crate::nullable::real")]
     pub largest_extension_s: f64,
     /// Most flowchart cycles one re-plan took.
     pub max_cycles: u32,

@@ -19,7 +19,7 @@
 //! most the largest value seen), so it is at most one bin width above the exact one and never
 //! below it.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::observe::Observer;
 use crate::record::Record;
@@ -132,19 +132,22 @@ impl Histogram {
 }
 
 /// A duration's median, 99th percentile and maximum \[µs\].
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Quantiles {
     /// Median \[µs\] (within a bin: 1 µs below 64 µs, 3.1 % above).
+    #[serde(deserialize_with = "crate::nullable::real")]
     pub p50: f64,
     /// 99th percentile \[µs\] (same resolution).
+    #[serde(deserialize_with = "crate::nullable::real")]
     pub p99: f64,
     /// Largest \[µs\] (exact).
+    #[serde(deserialize_with = "crate::nullable::real")]
     pub max: f64,
 }
 
 /// The timing of a real-time run in the metrics (`timing` in `metrics.json`, absent for a
 /// simulated run).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TimingMetrics {
     /// Samples timed.
     pub samples: u64,

@@ -10,7 +10,7 @@
 //!   injected faults ([`faults`]), as a [`crane_runtime::CraneIo`].
 //! - [`run`](mod@run): a whole run of an experiment on the simulated crane.
 //! - [`sweep`]: robustness sweeps over randomly drawn cranes (depends on experiments, not the
-//!   reverse).
+//!   reverse); [`shard`]: a sweep cut into shards run anywhere, and merged back exactly.
 //! - [`design`]: gains for the crane of a file; [`plausible`]: what its drives can do.
 //! - [`fuzz`]: the fuzz targets' bodies, callable from stable tests.
 #![deny(missing_docs)]
@@ -22,6 +22,7 @@ pub mod faults;
 pub mod fuzz;
 pub mod plausible;
 pub mod run;
+pub mod shard;
 pub mod sim_crane;
 pub mod sweep;
 

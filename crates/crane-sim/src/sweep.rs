@@ -14,40 +14,51 @@ use crane_model::rng::Rng;
 use crane_model::Gust;
 use crane_runtime::output::{Cell, Rows};
 use crane_runtime::Metrics;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::experiment::{Drive, Experiment, Span, SweepConfig};
 use crate::run::run_metrics;
 
-/// One drawn crane.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+/// One drawn crane. As JSON, a quantity not drawn (NaN) is `null` and reads back as NaN.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Draw {
     /// Run index.
     pub index: u64,
     /// Load mass \[kg\].
+    #[serde(deserialize_with = "crane_runtime::nullable::real")]
     pub load_mass: f64,
     /// Rope offset \[m\].
+    #[serde(deserialize_with = "crane_runtime::nullable::real")]
     pub rope_offset: f64,
     /// Friction scales `[x, y, l]`.
+    #[serde(deserialize_with = "crane_runtime::nullable::reals")]
     pub friction_scale: [f64; 3],
     /// Damping scale.
+    #[serde(deserialize_with = "crane_runtime::nullable::real")]
     pub damping_scale: f64,
     /// Gust force `[F_x, F_y]` \[N\].
+    #[serde(deserialize_with = "crane_runtime::nullable::reals")]
     pub gust_force: [f64; 2],
     /// Gust start \[s\].
+    #[serde(deserialize_with = "crane_runtime::nullable::real")]
     pub gust_start: f64,
     /// Gust duration \[s\].
+    #[serde(deserialize_with = "crane_runtime::nullable::real")]
     pub gust_duration: f64,
     /// Position noise \[m\].
+    #[serde(deserialize_with = "crane_runtime::nullable::real")]
     pub position_noise: f64,
     /// Angle noise \[rad\].
+    #[serde(deserialize_with = "crane_runtime::nullable::real")]
     pub angle_noise: f64,
     /// Initial swing `[θx, θy]` \[rad\].
+    #[serde(deserialize_with = "crane_runtime::nullable::reals")]
     pub initial_swing: [f64; 2],
 }
 
-/// One run of a sweep: what was drawn and what came out.
-#[derive(Clone, Debug, PartialEq)]
+/// One run of a sweep: what was drawn and what came out (as JSON `{"draw": …, "result": {"Ok":
+/// METRICS}}` or `{"Err": "why"}`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SweepRow {
     /// The crane.
     pub draw: Draw,
@@ -292,8 +303,12 @@ pub fn visit_run(
 
 /// The runs table of a sweep of `exp`.
 pub fn runs_table(exp: &Experiment, rows: &[SweepRow]) -> Rows {
-    let mass = exp.plant.params.load_mass;
-    let unit = command_unit(exp);
+    runs_table_of(exp.plant.params.load_mass, command_unit(exp), rows)
+}
+
+/// The runs table of a sweep whose simulated crane's nominal load is `mass` \[kg\] (the value
+/// of a run that drew none) and whose drives command in `unit` ([`command_unit`]).
+pub fn runs_table_of(mass: f64, unit: &'static str, rows: &[SweepRow]) -> Rows {
     let mut columns = Vec::new();
     let template = SweepRow { draw: Draw::default(), result: Err(String::new()) };
     visit_run(rows.first().unwrap_or(&template), mass, unit, &mut |s, _| columns.push(*s));
