@@ -45,6 +45,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(runs::compared_methods, m)?)?;
     m.add_function(wrap_pyfunction!(runs::default_method, m)?)?;
     m.add_function(wrap_pyfunction!(sweeps::start_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweeps::merge_sweeps, m)?)?;
     m.add_function(wrap_pyfunction!(tools::design, m)?)?;
     m.add_function(wrap_pyfunction!(tools::identify, m)?)?;
     Ok(())

@@ -9,8 +9,10 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use crane_runtime::output::Rows;
 use crane_sim::experiment::SweepConfig;
-use crane_sim::sweep::{run_one, runs_table, summarize, SweepRow};
+use crane_sim::shard::{Partial, Shard};
+use crane_sim::sweep::{run_one, runs_table, summarize, Summary, SweepRow};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -34,6 +36,8 @@ struct Progress {
 #[pyclass(module = "cranestack._native", name = "SweepJob", frozen)]
 pub struct PySweepJob {
     exp: crane_sim::Experiment,
+    cfg: SweepConfig,
+    shard: Option<Shard>,
     runs: u64,
     seed: u64,
     indices: Range<u64>,
@@ -62,11 +66,11 @@ pub fn start_sweep(
         e.key = Some(k);
         file_error(&e, None)
     })?;
-    let indices = match shard {
-        Some((k, n)) if 1 <= k && k <= n => (k - 1) * runs / n..k * runs / n,
-        Some((k, n)) => return Err(PyValueError::new_err(format!("shard {k}/{n}: K must be in [1, N]"))),
-        None => 0..runs,
+    let shard = match shard {
+        Some((k, n)) => Some(Shard::parse(&format!("{k}/{n}")).map_err(PyValueError::new_err)?),
+        None => None,
     };
+    let indices = shard.unwrap_or(Shard::WHOLE).indices(runs);
     let progress = Arc::new(Progress::default());
     let (exp, p, range) = (experiment.exp.clone(), progress.clone(), indices.clone());
     let handle = std::thread::Builder::new()
@@ -92,6 +96,8 @@ pub fn start_sweep(
         .map_err(|e| PyRuntimeError::new_err(format!("cannot start the sweep's thread: {e}")))?;
     Ok(PySweepJob {
         exp: experiment.exp,
+        cfg: experiment.sweep.unwrap_or_default(),
+        shard,
         runs,
         seed,
         indices,
@@ -163,20 +169,61 @@ impl PySweepJob {
             guard.as_ref().ok_or_else(|| PyRuntimeError::new_err("the sweep has no result"))?;
         let wanted = self.indices.end - self.indices.start;
         let interrupted = (rows.len() as u64) < wanted;
-        let method = self.exp.method.name;
-        let summary = summarize(rows, self.runs, self.seed, method);
-        let mut v = serde_json::to_value(&summary).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        v["elapsed_s"] = serde_json::json!(elapsed);
-        v["interrupted"] = serde_json::json!(interrupted);
-        let d = PyDict::new(py);
-        d.set_item(
-            "summary_json",
-            serde_json::to_string(&v).map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
-        )?;
-        d.set_item("columns", tables::columns(py, &runs_table(&self.exp, rows))?)?;
-        d.set_item("indices", rows.iter().map(|r| r.draw.index).collect::<Vec<_>>())?;
-        d.set_item("interrupted", interrupted)?;
-        d.set_item("elapsed_s", *elapsed)?;
-        Ok(d)
+        let summary = summarize(rows, self.runs, self.seed, self.exp.method.name);
+        let partial = self.shard.map(|sh| {
+            let mut p = Partial::new(&self.exp, &self.cfg, self.seed, self.runs, sh, rows.clone());
+            p.elapsed_s = *elapsed;
+            p.to_json()
+        });
+        outcome(py, &summary, &runs_table(&self.exp, rows), rows, interrupted, *elapsed, partial)
     }
+}
+
+/// The dict the Python layer makes a `SweepResult` of.
+fn outcome<'py>(
+    py: Python<'py>,
+    summary: &Summary,
+    table: &Rows,
+    rows: &[SweepRow],
+    interrupted: bool,
+    elapsed: f64,
+    partial: Option<String>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mut v = serde_json::to_value(summary).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    v["elapsed_s"] = serde_json::json!(elapsed);
+    v["interrupted"] = serde_json::json!(interrupted);
+    let d = PyDict::new(py);
+    d.set_item(
+        "summary_json",
+        serde_json::to_string(&v).map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
+    )?;
+    d.set_item("columns", tables::columns(py, table)?)?;
+    d.set_item("indices", rows.iter().map(|r| r.draw.index).collect::<Vec<_>>())?;
+    d.set_item("interrupted", interrupted)?;
+    d.set_item("elapsed_s", elapsed)?;
+    d.set_item("partial_json", partial)?;
+    Ok(d)
+}
+
+/// Merges the shards of one sweep (each a shard's `partial_json`) into exactly the sweep run
+/// whole ([`crane_sim::shard::merge`]): the same rows, summary and runs table; refuses shards
+/// that do not belong together, naming which and why.
+#[pyfunction]
+pub fn merge_sweeps<'py>(py: Python<'py>, partials: Vec<String>) -> PyResult<Bound<'py, PyDict>> {
+    let parts = partials
+        .iter()
+        .enumerate()
+        .map(|(i, text)| Partial::from_json(text, &format!("shard {} given", i + 1)))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(PyValueError::new_err)?;
+    let merged = py.detach(|| crane_sim::shard::merge(parts)).map_err(PyValueError::new_err)?;
+    outcome(
+        py,
+        &merged.summary(),
+        &merged.runs_table(),
+        &merged.rows,
+        merged.interrupted,
+        merged.elapsed_s,
+        None,
+    )
 }
