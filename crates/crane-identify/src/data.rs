@@ -77,6 +77,14 @@ impl LogData {
         }
         Ok(LogData { file: file.to_string(), t, u, q, theta, sources })
     }
+    /// The same signals, named as read from the columns `sources` (`x_meas` or `x`, …, then the
+    /// angles' when the log has them), for the report; names beyond the signals are ignored.
+    pub fn read_from(mut self, sources: &[&str]) -> Self {
+        for (s, n) in self.sources.iter_mut().zip(sources) {
+            *s = n.to_string();
+        }
+        self
+    }
     /// The file as given.
     pub fn file(&self) -> &str {
         &self.file

@@ -139,7 +139,7 @@ impl PyController {
         &mut self,
         measurement: &Bound<'_, PyAny>,
         truth: Option<&Bound<'_, PyAny>>,
-        stale: Option<u8>,
+        stale: Option<i64>,
     ) -> PyResult<PyCommand> {
         self.io.measurement = values::measurement(measurement, stale)?;
         self.io.truth = None;
@@ -286,8 +286,9 @@ impl PyController {
     /// measurement, or the experiment's start before any). The plan is checked against the
     /// workspace and the limits as a file's is; the records start again with it.
     #[pyo3(signature = (moves, start=None))]
-    fn plan(&mut self, moves: &Bound<'_, PyList>, start: Option<[f64; 3]>) -> PyResult<()> {
+    fn plan(&mut self, moves: &Bound<'_, PyAny>, start: Option<[f64; 3]>) -> PyResult<()> {
         let py = moves.py();
+        let moves = PyList::new(py, moves.try_iter()?.collect::<PyResult<Vec<_>>>()?)?;
         let start = start.or_else(|| {
             (self.k > 0).then_some([self.io.measurement.x, self.io.measurement.y, self.io.measurement.l])
         });
@@ -303,7 +304,7 @@ impl PyController {
                 traj.set_item("start", s)?;
             }
         }
-        traj.set_item("moves", moves)?;
+        traj.set_item("moves", &moves)?;
         let mut base = self.exp.clone();
         base.table.remove("trajectory");
         base.table.remove("open_loop");
@@ -380,10 +381,16 @@ impl PyPlant {
 
 #[pymethods]
 impl PyPlant {
+    /// `method` is accepted and has no effect (the simulated crane is the same under every
+    /// method), so that the keywords that build a `Controller` build its `Plant` too.
     #[new]
-    #[pyo3(signature = (experiment=None, **overrides))]
-    fn new(experiment: Option<&Bound<'_, PyAny>>, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Self::build(resolve(experiment, None, overrides)?)
+    #[pyo3(signature = (experiment=None, *, method=None, **overrides))]
+    fn new(
+        experiment: Option<&Bound<'_, PyAny>>,
+        method: Option<&str>,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        Self::build(resolve(experiment, method, overrides)?)
     }
 
     /// Holds `command` (a `Command` or three numbers, each in its drive's unit) over the next

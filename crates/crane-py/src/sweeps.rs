@@ -213,7 +213,7 @@ pub fn merge_sweeps<'py>(py: Python<'py>, partials: Vec<String>) -> PyResult<Bou
     let parts = partials
         .iter()
         .enumerate()
-        .map(|(i, text)| Partial::from_json(text, &format!("shard {} given", i + 1)))
+        .map(|(i, text)| Partial::from_json(text, &format!("part {} of the list", i + 1)))
         .collect::<Result<Vec<_>, _>>()
         .map_err(PyValueError::new_err)?;
     let merged = py.detach(|| crane_sim::shard::merge(parts)).map_err(PyValueError::new_err)?;

@@ -43,13 +43,14 @@ pub fn design<'py>(
     Ok(out)
 }
 
-fn column(log: &Bound<'_, PyDict>, names: &[&str]) -> PyResult<Option<Vec<f64>>> {
+/// The first of the columns `names` the log has, with its name.
+fn column<'a>(log: &Bound<'_, PyDict>, names: &[&'a str]) -> PyResult<Option<(Vec<f64>, &'a str)>> {
     for n in names {
         if let Some(v) = log.get_item(n)? {
             let v = if v.hasattr("tolist")? { v.call_method0("tolist")? } else { v };
             return v
                 .extract::<Vec<f64>>()
-                .map(Some)
+                .map(|x| Some((x, *n)))
                 .map_err(|_| PyValueError::new_err(format!("log column `{n}`: not a sequence of numbers")));
         }
     }
@@ -72,7 +73,7 @@ pub fn identify<'py>(
     partial: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let data = if let Ok(d) = log.cast::<PyDict>() {
-        let need = |names: &[&str]| -> PyResult<Vec<f64>> {
+        let need = |names: &[&'static str]| -> PyResult<(Vec<f64>, &'static str)> {
             column(d, names)?.ok_or_else(|| {
                 PyValueError::new_err(format!(
                     "log: no column `{}` (identification needs t, u_x, u_y, u_l, x, y, l)",
@@ -80,15 +81,23 @@ pub fn identify<'py>(
                 ))
             })
         };
-        let t = need(&["t"])?;
-        let u = [need(&["u_x"])?, need(&["u_y"])?, need(&["u_l"])?];
-        let q = [need(&["x_meas", "x"])?, need(&["y_meas", "y"])?, need(&["l_meas", "l"])?];
+        let t = need(&["t"])?.0;
+        let u = [need(&["u_x"])?.0, need(&["u_y"])?.0, need(&["u_l"])?.0];
+        let (qx, nx) = need(&["x_meas", "x"])?;
+        let (qy, ny) = need(&["y_meas", "y"])?;
+        let (ql, nl) = need(&["l_meas", "l"])?;
+        let mut names = vec![nx, ny, nl];
         let theta = match (column(d, &["theta_x_meas", "theta_x"])?, column(d, &["theta_y_meas", "theta_y"])?)
         {
-            (Some(a), Some(b)) => Some([a, b]),
+            (Some((a, na)), Some((b, nb))) => {
+                names.extend([na, nb]);
+                Some([a, b])
+            }
             _ => None,
         };
-        crane_identify::LogData::new("<log>", t, u, q, theta).map_err(|e| file_error(&e, None))?
+        crane_identify::LogData::new("<log>", t, u, [qx, qy, ql], theta)
+            .map_err(|e| file_error(&e, None))?
+            .read_from(&names)
     } else {
         let p: PathBuf = log.extract().map_err(|_| {
             PyValueError::new_err("log: give a CSV path or a mapping of columns (a dict, a run's log)")

@@ -23,6 +23,14 @@ fn array<'py>(
 }
 
 fn sequence<const N: usize>(v: &Bound<'_, PyAny>, what: &str, names: &str) -> PyResult<[f64; N]> {
+    // A NumPy array gives its numbers fastest as a list of floats.
+    let listed;
+    let v = if !v.is_instance_of::<pyo3::types::PyList>() && v.hasattr(pyo3::intern!(v.py(), "tolist"))? {
+        listed = v.call_method0(pyo3::intern!(v.py(), "tolist"))?;
+        &listed
+    } else {
+        v
+    };
     let items: Vec<f64> = v.extract().map_err(|_| {
         PyValueError::new_err(format!(
             "{what}: give {N} numbers ({names}) as a sequence or NumPy array, not a {}",
@@ -34,10 +42,19 @@ fn sequence<const N: usize>(v: &Bound<'_, PyAny>, what: &str, names: &str) -> Py
     })
 }
 
+/// A hash of values compared by their bits (FNV-1a).
+fn hash_bits(values: &[f64], extra: u64) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in values.iter().map(|v| v.to_bits()).chain([extra]) {
+        h = (h ^ b).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
 /// What the encoders read at a sample: trolley `x`, `y` and rope `l` [m], swing `theta_x`,
 /// `theta_y` [rad], and `stale`, a bit per channel (`x, y, l, θx, θy`) whose reading was lost and
 /// repeats the last one.
-#[pyclass(module = "cranestack._native", name = "Measurement", from_py_object)]
+#[pyclass(module = "cranestack._native", name = "Measurement", frozen, from_py_object)]
 #[derive(Clone, Copy)]
 pub struct PyMeasurement(pub Measurement);
 
@@ -109,27 +126,32 @@ impl PyMeasurement {
             m.x, m.y, m.l, m.theta_x, m.theta_y, m.stale
         )
     }
+    fn __hash__(&self) -> u64 {
+        hash_bits(&self.0.to_array(), self.0.stale as u64)
+    }
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
         other.cast::<PyMeasurement>().is_ok_and(|o| {
-            let o = o.borrow().0;
+            let o = o.get().0;
             o.to_array().map(f64::to_bits) == self.0.to_array().map(f64::to_bits) && o.stale == self.0.stale
         })
     }
 }
 
 /// A measurement from what Python gave: a [`PyMeasurement`] or five numbers.
-pub fn measurement(v: &Bound<'_, PyAny>, stale: Option<u8>) -> PyResult<Measurement> {
+pub fn measurement(v: &Bound<'_, PyAny>, stale: Option<i64>) -> PyResult<Measurement> {
     let mut m = match v.cast::<PyMeasurement>() {
-        Ok(m) => m.borrow().0,
+        Ok(m) => m.get().0,
         Err(_) => {
             Measurement::from_array(sequence::<5>(v, "measurement", "x, y, l [m], theta_x, theta_y [rad]")?)
         }
     };
     if let Some(s) = stale {
-        if s >= 1 << 5 {
-            return Err(PyValueError::new_err(format!("stale = {s}: a bit per channel, below 32")));
+        if !(0..32).contains(&s) {
+            return Err(PyValueError::new_err(format!(
+                "stale = {s}: a bit per channel (x, y, l, θx, θy), in [0, 31]"
+            )));
         }
-        m.stale = s;
+        m.stale = s as u8;
     }
     Ok(m)
 }
@@ -187,6 +209,9 @@ impl PyCommand {
     }
     fn __repr__(&self) -> String {
         format!("Command(x={}, y={}, l={})", self.0[0], self.0[1], self.0[2])
+    }
+    fn __hash__(&self) -> u64 {
+        hash_bits(&self.0, 0)
     }
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
         other.cast::<PyCommand>().is_ok_and(|o| o.get().0.map(f64::to_bits) == self.0.map(f64::to_bits))

@@ -166,6 +166,17 @@ pub(crate) fn gains(ctx: &Ctx, c: &ControllerSection, desc: &mut Description) ->
             ));
         }
         desc.command_limit = v;
+    } else if let Some(axis) = desc.crane.drives().iter().position(|d| *d != crane_model::DriveKind::Voltage)
+    {
+        // The default, ±24 V, is the lab rig's voltage: a force or speed drive has no default.
+        return Err(ctx.error(
+            "controller.command_limit",
+            format!(
+                "missing: the {} axis has a {} drive, whose limit has no default (give one per axis, in N or m/s)",
+                ["x", "y", "l"][axis],
+                desc.crane.drives()[axis].name()
+            ),
+        ));
     }
     Ok(())
 }
