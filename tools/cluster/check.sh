@@ -47,7 +47,7 @@ manifests=(tools/cluster/k8s-pvc.yaml tools/cluster/k8s-sweep-job.yaml tools/clu
 validate "${manifests[@]}" || fail "the manifests do not validate against the Kubernetes schema (above)"
 # 3. What the schema does not check.
 "$tmp/venv/bin/python" tools/cluster/k8s_check.py tools/cluster >/dev/null || fail "the manifests disagree (above)"
-echo "check.sh: ${manifests[*]} valid (Kubernetes $("$tmp/venv/bin/kubernetes-validate" --version | awk '{print $NF}') schema, strict) and consistent"
+echo "check.sh: ${manifests[*]} valid (kubernetes-validate $("$tmp/venv/bin/kubernetes-validate" --version | awk '{print $NF}'), strict) and consistent"
 
 # 4. Broken copies must be refused.
 broken() { # broken FILE SED-EXPRESSION WHAT: the copy of FILE edited so must fail 2 or 3

@@ -50,8 +50,8 @@ n=${SWEEP_SHARDS:-${SLURM_ARRAY_TASK_COUNT:-}}
 whole "$k" || die "SLURM_ARRAY_TASK_ID='$k' is not a whole number >= 1"
 whole "$n" || die "the shard count '$n' (SWEEP_SHARDS or SLURM_ARRAY_TASK_COUNT) is not a whole number >= 1"
 ((k >= 1 && k <= n)) || die "task $k is not in 1..$n: the array must be --array=1-N with N = $n shards"
-# A task above the count (an array 1-10 with SLURM_ARRAY_TASK_COUNT from a resubmission) is
-# caught above; an array not starting at 1 would leave shards out, which the merge refuses.
+# An array reaching past N (--array=1-10 with SWEEP_SHARDS=8) is refused in every task, not only
+# in those past N; an array that leaves shards out is the merge's to refuse.
 if [[ -n ${SLURM_ARRAY_TASK_MAX:-} ]] && ((SLURM_ARRAY_TASK_MAX > n)); then
   die "the array goes up to ${SLURM_ARRAY_TASK_MAX} but N = $n; submit --array=1-$n"
 fi
