@@ -380,10 +380,7 @@ pub(crate) fn control(a: ControlArgs) -> Result<(), Failure> {
     if figures {
         let title = format!("{} / method {} over the link", exp.name, exp.method_name());
         let d = &exp.description;
-        files.extend(
-            crate::plots::run_figures(out.path(), &title, &r, d.command_limit, d.crane.command_units())
-                .map_err(Failure::Other)?,
-        );
+        files.extend(crate::plots::run_figures(out.path(), &title, &r, d).map_err(Failure::Other)?);
     }
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&m).map_err(|e| Failure::Other(e.to_string()))?);

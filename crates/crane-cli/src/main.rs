@@ -17,6 +17,7 @@ mod progress;
 mod replay;
 mod report;
 mod sweep;
+mod view;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -53,6 +54,9 @@ enum Command {
         /// Print the metrics as JSON on stdout (and nothing else).
         #[arg(long)]
         json: bool,
+        /// Write view.html too (as `crane view` does).
+        #[arg(long)]
+        view: bool,
     },
     /// Run an experiment under several methods side by side.
     Compare {
@@ -67,8 +71,21 @@ enum Command {
         /// Print the metrics as JSON on stdout, an object keyed by method.
         #[arg(long)]
         json: bool,
+        /// Write view.html too, the methods side by side (as `crane view` does).
+        #[arg(long)]
+        view: bool,
         #[command(flatten)]
         progress: progress::Choice,
+    },
+    /// Write a self-contained HTML page of a run's (or a comparison's) directory: the crane in
+    /// 3D animated from the log, a time slider and linked plots; works offline.
+    View {
+        /// The directory `crane run` or `crane compare` wrote.
+        #[arg(value_name = "RUN_DIR")]
+        dir: PathBuf,
+        /// The page [default: RUN_DIR/view.html].
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Run the experiment on many cranes drawn from the [sweep] ranges (the controller stays nominal).
     #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
@@ -248,12 +265,13 @@ fn main() -> ExitCode {
     let cli = parse_args();
     let result = match cli.command {
         None => default_job(),
-        Some(Command::Run { file, method, out, json }) => load(&file)
+        Some(Command::Run { file, method, out, json, view }) => load(&file)
             .and_then(|e| with_method(e, method.chosen()))
-            .and_then(|e| run_one(&e, out, json, &Frame::default())),
-        Some(Command::Compare { file, methods, out, json, progress }) => {
-            load(&file).and_then(|e| compare(&e, &methods, out, json, progress.mode()))
+            .and_then(|e| run_one(&e, out, json, &Frame { view, ..Frame::default() })),
+        Some(Command::Compare { file, methods, out, json, view, progress }) => {
+            load(&file).and_then(|e| compare(&e, &methods, out, json, view, progress.mode()))
         }
+        Some(Command::View { dir, out }) => view::command(&dir, out),
         Some(Command::Check { file }) => load(&file).and_then(|e| check(&e)),
         Some(Command::ServePlant(args)) => link::serve(args),
         Some(Command::Control(args)) => link::control(args),
@@ -345,7 +363,14 @@ fn default_job() -> Result<(), Failure> {
             crane_methods::find(n).ok_or_else(|| Failure::Other(format!("method {n} is not registered")))
         })
         .collect::<Result<_, _>>()?;
-    compare(&exp, &chosen, Some(PathBuf::from("out").join("fast")), false, progress::Mode::Auto.resolved())
+    compare(
+        &exp,
+        &chosen,
+        Some(PathBuf::from("out").join("fast")),
+        false,
+        false,
+        progress::Mode::Auto.resolved(),
+    )
 }
 
 fn simulate(exp: &Experiment) -> Result<(RunResult, Metrics), Failure> {
@@ -367,6 +392,7 @@ pub(crate) fn write_run(
     }
     outputs.push(("events.csv", events_csv(&r.events).map_err(other)?));
     outputs.push(("metrics.json", serde_json::to_vec_pretty(m).map_err(|e| Failure::Other(e.to_string()))?));
+    outputs.push(("scene.json", view::scene_json(exp, r)?));
     let mut files = Vec::new();
     for (name, bytes) in outputs {
         let p = dir.join(name);
@@ -376,10 +402,7 @@ pub(crate) fn write_run(
     // An open-loop run too: the figures of what it measured and commanded.
     let title = format!("{} / method {}", exp.name, exp.method_name());
     let d = &exp.description;
-    files.extend(
-        plots::run_figures(dir, &title, r, d.command_limit, d.crane.command_units())
-            .map_err(Failure::Other)?,
-    );
+    files.extend(plots::run_figures(dir, &title, r, d).map_err(Failure::Other)?);
     Ok(files)
 }
 
@@ -389,6 +412,8 @@ pub(crate) fn write_run(
 struct Frame {
     text: String,
     json: Option<serde_json::Value>,
+    /// Write view.html too.
+    view: bool,
 }
 
 fn run_one(exp: &Experiment, out: Option<PathBuf>, json: bool, frame: &Frame) -> Result<(), Failure> {
@@ -397,7 +422,12 @@ fn run_one(exp: &Experiment, out: Option<PathBuf>, json: bool, frame: &Frame) ->
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", exp.name, exp.method_name())));
     let set = outdir::OutputSet::begin(&dir)?;
     let (r, m) = simulate(exp)?;
-    let files = write_run(set.path(), exp, &r, &m)?;
+    let mut files = write_run(set.path(), exp, &r, &m)?;
+    if frame.view {
+        let p = set.path().join(view::FILE);
+        view::write(set.path(), &p, &exp.name)?;
+        files.push(p);
+    }
     set.unless_interrupted()?.commit()?;
     if json {
         let text = match frame.json.clone() {
@@ -445,6 +475,7 @@ fn compare(
     chosen: &[&'static MethodSpec],
     out: Option<PathBuf>,
     json: bool,
+    view: bool,
     progress: progress::Mode,
 ) -> Result<(), Failure> {
     if let Drive::OpenLoop(_) = exp.drive {
@@ -509,6 +540,12 @@ fn compare(
     let table = report::comparison(exp, &metrics);
     let p = dir.join("comparison.txt");
     write_atomic(&p, table.as_bytes()).map_err(|e| Failure::Other(format!("{}: {e}", p.display())))?;
+    let mut figs = figs;
+    if view {
+        let p = dir.join(view::FILE);
+        view::write(&dir, &p, &exp.name)?;
+        figs.push(p);
+    }
     set.unless_interrupted()?.commit()?;
     let dir = target;
     if json {

@@ -52,6 +52,7 @@ pub fn replay(
             "index": index,
             "draw": draw_json,
         })),
+        view: false,
     };
     crate::run_one(&e, out, json, &frame)
 }
