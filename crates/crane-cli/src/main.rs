@@ -26,6 +26,8 @@ use crane_methods::MethodSpec;
 use crane_runtime::output::{events_csv, write_atomic, LOG_FORMATS};
 use crane_runtime::{Metrics, RunResult};
 use crane_sim::experiment::{parse_scenario, Drive, Experiment, Purpose};
+use crane_sim::paired::Targets;
+use crane_sim::sampling::DesignKind;
 use crane_sim::shard::Shard;
 
 #[derive(Parser)]
@@ -86,6 +88,20 @@ enum Command {
         seed: u64,
         #[command(flatten)]
         method: MethodChoice,
+        /// Run every one of these methods on the same cranes, comma separated, the first the
+        /// baseline: DIR/METHOD/ each (a sweep's outputs), paired.json, paired.csv and
+        /// paired_differences.png [default out: out/EXPERIMENT-paired-A-B-...].
+        #[arg(long, value_delimiter = ',', value_parser = args::method_arg(),
+              conflicts_with_all = ["method", "scenario", "replay"])]
+        methods: Vec<&'static MethodSpec>,
+        /// How the runs spread over the `[sweep]` ranges: uniform (independent draws per run),
+        /// lhs (a Latin hypercube over the N runs) or sobol (a digitally shifted Sobol sequence).
+        #[arg(long, default_value = "uniform", value_parser = DesignKind::parse)]
+        design: DesignKind,
+        /// With --methods: the targets whose runs are counted, e.g. swing_deg=0.3,error_mm=0.3
+        /// (arrival swing in degrees and final error in millimetres; default both 0.3).
+        #[arg(long, value_parser = Targets::parse, requires = "methods")]
+        targets: Option<Targets>,
         /// Output directory [default: out/EXPERIMENT-sweep-METHOD].
         #[arg(long)]
         out: Option<PathBuf>,
@@ -270,6 +286,9 @@ fn main() -> ExitCode {
             runs,
             seed,
             method,
+            methods,
+            design,
+            targets,
             out,
             json,
             replay,
@@ -280,13 +299,26 @@ fn main() -> ExitCode {
             let file = file.unwrap_or_default();
             load_file(&file, Purpose::Run).and_then(|loaded| {
                 let cfg = loaded.sweep.unwrap_or_default();
+                let runs = sweep::Runs { total: runs, seed, shard, design };
+                if !methods.is_empty() {
+                    let exps = methods
+                        .iter()
+                        .map(|m| with_method(loaded.experiment.clone(), Some(m)))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    let targets = targets.unwrap_or_default();
+                    return sweep::paired(&exps, &cfg, runs, targets, out, json, progress.mode());
+                }
                 let e = with_method(loaded.experiment, method.chosen())?;
                 match replay {
-                    Some(i) => replay::replay(&e, &cfg, seed, i, out, json),
-                    None => {
-                        let runs = sweep::Runs { total: runs, seed, shard };
-                        sweep::sweep(&e, &cfg, runs, out, json, progress.mode())
-                    }
+                    Some(i) => replay::replay(
+                        &e,
+                        &cfg,
+                        &crane_sim::sampling::Design { kind: design, seed, runs: runs.total },
+                        i,
+                        out,
+                        json,
+                    ),
+                    None => sweep::sweep(&e, &cfg, runs, out, json, progress.mode()),
                 }
             })
         }

@@ -546,3 +546,121 @@ fn draw_histogram(
     root.present().map_err(|x| e(&x))?;
     Ok(())
 }
+
+/// One panel of [`paired_differences`]: a figure's axis label and, per method against the
+/// baseline, its name, its paired differences, their mean and the mean's 95 % interval.
+pub struct DiffPanel {
+    pub label: String,
+    pub methods: Vec<(String, Vec<f64>, f64, [f64; 2])>,
+}
+
+const PAIRED_SIZE: (u32, u32) = (1200, 900);
+
+/// The paired differences, a panel per figure (two by two): per method, its differences as a
+/// strip of points (jittered sideways), their box (quartiles, median), and the mean with its
+/// 95 % interval as a bar beside it; a dashed line at 0, no difference.
+pub fn paired_differences(path: &Path, title: &str, panels: &[DiffPanel]) -> Result<(), String> {
+    png_atomic(path, PAIRED_SIZE, |buf| draw_paired(path, buf, title, panels))
+}
+
+fn draw_paired(path: &Path, buf: &mut [u8], title: &str, panels: &[DiffPanel]) -> Result<(), String> {
+    let e = |x: &dyn std::fmt::Display| format!("{}: {x}", path.display());
+    let root = BitMapBackend::with_buffer(buf, PAIRED_SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(|x| e(&x))?;
+    let areas = root.split_evenly((2, 2));
+    for (area, p) in areas.iter().zip(panels) {
+        let k = p.methods.len().max(1);
+        let mut lo = 0.0f64;
+        let mut hi = 0.0f64;
+        for (_, v, m, ci) in &p.methods {
+            for x in v.iter().chain([m, &ci[0], &ci[1]]).filter(|x| x.is_finite()) {
+                lo = lo.min(*x);
+                hi = hi.max(*x);
+            }
+        }
+        let pad = ((hi - lo) * 0.08).max(1e-9);
+        let (lo, hi) = (lo - pad, hi + pad);
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .x_label_area_size(30)
+            .y_label_area_size(75)
+            .build_cartesian_2d(-0.5..(k as f64 - 0.5), lo..hi)
+            .map_err(|x| e(&x))?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(0)
+            .y_desc(p.label.as_str())
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 15))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|x| e(&x))?;
+        let dash = |x: f64| [(x - 0.5, 0.0), (x + 0.5, 0.0)];
+        for j in 0..k {
+            chart
+                .draw_series(DashedLineSeries::new(dash(j as f64), 6, 4, BLACK.stroke_width(1)))
+                .map_err(|x| e(&x))?;
+        }
+        for (j, (name, v, mean, ci)) in p.methods.iter().enumerate() {
+            let x0 = j as f64;
+            let color = COLORS[(j + 1) % COLORS.len()];
+            // A fixed jitter by rank, so the figure is the same for the same runs.
+            let jitter =
+                |i: usize| (crane_model::rng::splitmix64(i as u64) >> 11) as f64 / (1u64 << 53) as f64;
+            chart
+                .draw_series(
+                    v.iter().enumerate().filter(|(_, y)| y.is_finite()).map(|(i, y)| {
+                        Circle::new((x0 - 0.35 + 0.3 * jitter(i), *y), 3, color.mix(0.5).filled())
+                    }),
+                )
+                .map_err(|x| e(&x))?;
+            let mut s: Vec<f64> = v.iter().copied().filter(|y| y.is_finite()).collect();
+            s.sort_by(|a, b| a.total_cmp(b));
+            if !s.is_empty() {
+                let q = |p: f64| s[((p * (s.len() - 1) as f64).round() as usize).min(s.len() - 1)];
+                let (q1, q2, q3) = (q(0.25), q(0.5), q(0.75));
+                chart
+                    .draw_series([
+                        Rectangle::new([(x0 - 0.05, q1), (x0 + 0.1, q3)], BLACK.stroke_width(2)),
+                        Rectangle::new([(x0 - 0.05, q2), (x0 + 0.1, q2)], BLACK.stroke_width(3)),
+                    ])
+                    .map_err(|x| e(&x))?;
+            }
+            let red = RGBColor(200, 30, 30);
+            let xc = x0 + 0.3;
+            if ci[0].is_finite() && ci[1].is_finite() {
+                chart
+                    .draw_series([
+                        PathElement::new(vec![(xc, ci[0]), (xc, ci[1])], red.stroke_width(4)),
+                        PathElement::new(vec![(xc - 0.05, ci[0]), (xc + 0.05, ci[0])], red.stroke_width(2)),
+                        PathElement::new(vec![(xc - 0.05, ci[1]), (xc + 0.05, ci[1])], red.stroke_width(2)),
+                    ])
+                    .map_err(|x| e(&x))?;
+            }
+            if mean.is_finite() {
+                chart.draw_series([Circle::new((xc, *mean), 5, red.filled())]).map_err(|x| e(&x))?;
+            }
+            let label = format!("{name}: mean {} [{}, {}]", short(*mean), short(ci[0]), short(ci[1]));
+            chart
+                .draw_series([Text::new(
+                    label,
+                    (x0 - 0.45, hi - (hi - lo) * 0.02),
+                    ("sans-serif", 14).into_font().color(&BLACK),
+                )])
+                .map_err(|x| e(&x))?;
+        }
+    }
+    root.present().map_err(|x| e(&x))?;
+    Ok(())
+}
+
+/// A number in four significant digits.
+fn short(x: f64) -> String {
+    if !x.is_finite() {
+        return "-".into();
+    }
+    let digits = (3 - x.abs().max(1e-12).log10().floor() as i32).clamp(0, 6) as usize;
+    format!("{x:.digits$}")
+}

@@ -9,17 +9,19 @@ use crane_sim::experiment::{Experiment, SweepConfig};
 
 use crate::{Failure, Frame};
 
-/// Replays run `index` of the sweep of `exp` with seed `seed`.
+/// Replays run `index` of the sweep of `exp` of `design` (its seed; a Latin hypercube's run
+/// count too).
 pub fn replay(
     exp: &Experiment,
     cfg: &SweepConfig,
-    seed: u64,
+    design: &crane_sim::sampling::Design,
     index: u64,
     out: Option<PathBuf>,
     json: bool,
 ) -> Result<(), Failure> {
     cfg.validate(&exp.drive).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", exp.name)))?;
-    let draw = cfg.draw(seed, index);
+    let seed = design.seed;
+    let draw = cfg.draw_in(design, index);
     let mut e = cfg.apply(exp, &draw, seed).map_err(Failure::Other)?;
     // Named for the run it is: its default directory is out/NAME-run-INDEX-seed-SEED-METHOD.
     e.name = format!("{}-run-{index}-seed-{seed}", exp.name);

@@ -8,8 +8,10 @@ use std::path::{Path, PathBuf};
 
 use crane_runtime::output::{csv, schema, write_atomic, Cell, Rows, Table as _};
 use crane_sim::experiment::{Experiment, SweepConfig};
+use crane_sim::paired::Targets;
+use crane_sim::sampling::{Design, DesignKind};
 use crane_sim::shard::{Partial, Shard};
-use crane_sim::sweep::{run_one, runs_table, summarize, Summary, SweepRow};
+use crane_sim::sweep::{run_one_in, runs_table, summarize, Summary, SweepRow};
 use rayon::prelude::*;
 
 use crate::progress::{self, Progress};
@@ -26,6 +28,15 @@ pub struct Runs {
     pub seed: u64,
     /// The slice to run (`None`: all of them).
     pub shard: Option<Shard>,
+    /// How the runs spread over the ranges.
+    pub design: DesignKind,
+}
+
+impl Runs {
+    /// The design of these runs.
+    fn design(&self) -> Design {
+        Design { kind: self.design, seed: self.seed, runs: self.total }
+    }
 }
 
 pub fn sweep(
@@ -36,7 +47,8 @@ pub fn sweep(
     json: bool,
     progress: progress::Mode,
 ) -> Result<(), Failure> {
-    let Runs { total, seed, shard } = runs;
+    let design = runs.design();
+    let Runs { total, seed, shard, design: kind } = runs;
     if total == 0 || total > MAX_RUNS {
         return Err(Failure::BadInput(format!("--runs {total}: must be in [1, {MAX_RUNS}]")));
     }
@@ -50,12 +62,12 @@ pub fn sweep(
     let set = crate::outdir::OutputSet::begin(&target)?;
     let slice = shard.unwrap_or(Shard::WHOLE).indices(total);
     let started = std::time::Instant::now();
-    let rows = run_all(exp, cfg, slice.clone(), seed, progress);
+    let rows = run_all(exp, cfg, slice.clone(), &design, progress);
     let elapsed = started.elapsed().as_secs_f64();
     let interrupted = crate::interrupted() && (rows.len() as u64) < slice.end - slice.start;
     match shard {
         Some(shard) => {
-            let mut partial = Partial::new(exp, cfg, seed, total, shard, rows);
+            let mut partial = Partial::new(exp, cfg, seed, total, shard, rows).with_design(kind);
             partial.elapsed_s = elapsed;
             write_shard(set, &target, &partial, json)
         }
@@ -65,6 +77,7 @@ pub fn sweep(
                 method: scenario,
                 runs: total,
                 seed,
+                design: kind,
                 unit: crane_sim::sweep::command_unit(exp),
                 table: runs_table(exp, &rows),
                 rows: &rows,
@@ -104,6 +117,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, json: bool) -> Result<(), Failure> {
         method: &merged.method,
         runs: merged.runs,
         seed: merged.seed,
+        design: merged.design,
         unit: crane_runtime::nullable::command_unit(&merged.command_unit).unwrap_or("-"),
         table: merged.runs_table(),
         rows: &merged.rows,
@@ -120,6 +134,7 @@ struct Whole<'a> {
     method: &'a str,
     runs: u64,
     seed: u64,
+    design: DesignKind,
     unit: &'static str,
     table: Rows,
     rows: &'a [SweepRow],
@@ -133,11 +148,7 @@ struct Whole<'a> {
 /// Writes a whole sweep's outputs into `set` (to become `dir`), reports it, and says how it
 /// ended.
 fn write_whole(set: crate::outdir::OutputSet, dir: &Path, w: &Whole, json: bool) -> Result<(), Failure> {
-    let summary = summarize(w.rows, w.runs, w.seed, w.method);
-    let mut value = serde_json::to_value(&summary).map_err(|e| Failure::Other(e.to_string()))?;
-    value["elapsed_s"] = serde_json::json!(w.elapsed);
-    value["interrupted"] = serde_json::json!(w.interrupted);
-    let text = serde_json::to_string_pretty(&value).map_err(|e| Failure::Other(e.to_string()))?;
+    let (summary, text) = summary_json(w)?;
     write_outputs(set.path(), w, &text)?;
     set.commit()?;
     if json {
@@ -180,6 +191,20 @@ fn write_whole(set: crate::outdir::OutputSet, dir: &Path, w: &Whole, json: bool)
         )));
     }
     incomplete(w.experiment, &summary, dir)
+}
+
+/// The summary of a whole sweep and its `summary.json` text (`design` only where it is not
+/// uniform, so that uniform sweeps write what they wrote before designs).
+fn summary_json(w: &Whole) -> Result<(Summary, String), Failure> {
+    let summary = summarize(w.rows, w.runs, w.seed, w.method);
+    let mut value = serde_json::to_value(&summary).map_err(|e| Failure::Other(e.to_string()))?;
+    value["elapsed_s"] = serde_json::json!(w.elapsed);
+    value["interrupted"] = serde_json::json!(w.interrupted);
+    if !w.design.is_uniform() {
+        value["design"] = serde_json::json!(w.design.name());
+    }
+    let text = serde_json::to_string_pretty(&value).map_err(|e| Failure::Other(e.to_string()))?;
+    Ok((summary, text))
 }
 
 /// Exit 3 when some run did not complete the plan or failed to simulate.
@@ -273,7 +298,7 @@ fn run_all(
     exp: &Experiment,
     cfg: &SweepConfig,
     indices: std::ops::Range<u64>,
-    seed: u64,
+    design: &Design,
     mode: progress::Mode,
 ) -> Vec<SweepRow> {
     let want = indices.end - indices.start;
@@ -284,7 +309,7 @@ fn run_all(
             if crate::interrupted() {
                 return None;
             }
-            let r = run_one(exp, cfg, seed, i);
+            let r = run_one_in(exp, cfg, design, i);
             let incomplete = r.result.as_ref().is_ok_and(|m| !m.completed());
             bar.finished(r.result.is_err(), incomplete);
             Some(r)
@@ -355,6 +380,228 @@ fn print_summary(unit: &str, summary: &Summary) -> Result<(), Failure> {
     outln!(
         "limits violated: final error > 1 mm (or a move not arrived) in {}, command saturation in {}, a fault in {}, incomplete {}, failed runs {}",
         summary.violations_final_error, summary.violations_saturation, summary.violations_fault, summary.runs_incomplete, summary.runs_failed
+    );
+    Ok(())
+}
+
+/// `crane sweep FILE --methods A,B,...`: every method of `exps` (the experiment under each,
+/// the baseline first) on the same cranes of one design; each method's outputs in `DIR/METHOD/`,
+/// exactly what a one-method sweep writes, and the comparison in `DIR/paired.json`,
+/// `DIR/paired.csv` and `DIR/paired_differences.png`.
+pub fn paired(
+    exps: &[Experiment],
+    cfg: &SweepConfig,
+    runs: Runs,
+    targets: Targets,
+    out: Option<PathBuf>,
+    json: bool,
+    progress: progress::Mode,
+) -> Result<(), Failure> {
+    let design = runs.design();
+    let Runs { total, seed, shard, design: kind } = runs;
+    if shard.is_some() {
+        return Err(Failure::BadInput(
+            "--shard with --methods: a paired sweep is not sharded; shard each method's sweep \
+             (`--method NAME --shard K/N`, the same --seed, --runs and --design: the same cranes) \
+             and merge each"
+                .into(),
+        ));
+    }
+    if total == 0 || total > MAX_RUNS {
+        return Err(Failure::BadInput(format!("--runs {total}: must be in [1, {MAX_RUNS}]")));
+    }
+    let Some(first) = exps.first() else {
+        return Err(Failure::BadInput("--methods: name at least one method".into()));
+    };
+    let names: Vec<&str> = exps.iter().map(|e| e.method.name).collect();
+    if let Some(n) = names.iter().enumerate().find_map(|(i, n)| names[..i].contains(n).then_some(n)) {
+        return Err(Failure::BadInput(format!("--methods: `{n}` given twice")));
+    }
+    cfg.validate(&first.drive).map_err(|(k, m)| Failure::BadInput(format!("{}: `{k}`: {m}", first.name)))?;
+    let target = out
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-paired-{}", first.name, names.join("-"))));
+    let set = crate::outdir::OutputSet::begin(&target)?;
+    let mut done: Vec<(Vec<SweepRow>, f64)> = Vec::new();
+    for e in exps {
+        if crate::interrupted() {
+            break;
+        }
+        let started = std::time::Instant::now();
+        let rows = run_all(e, cfg, 0..total, &design, progress);
+        done.push((rows, started.elapsed().as_secs_f64()));
+    }
+    let interrupted = crate::interrupted()
+        && done.iter().map(|(r, _)| r.len() as u64).sum::<u64>() < total * exps.len() as u64;
+    let unit = crane_sim::sweep::command_unit(first);
+    let mut summaries = Vec::new();
+    for (e, (rows, elapsed)) in exps.iter().zip(&done) {
+        let whole = Whole {
+            experiment: &e.name,
+            method: e.method.name,
+            runs: total,
+            seed,
+            design: kind,
+            unit,
+            table: runs_table(e, rows),
+            rows,
+            elapsed: *elapsed,
+            interrupted,
+            shards: None,
+        };
+        let (summary, text) = summary_json(&whole)?;
+        let dir = set.path().join(e.method.name);
+        std::fs::create_dir(&dir).map_err(|x| Failure::Other(format!("{}: {x}", dir.display())))?;
+        write_outputs(&dir, &whole, &text)?;
+        summaries.push(summary);
+    }
+    let sweep = crane_sim::paired::Sweep {
+        experiment: &first.name,
+        design: kind,
+        seed,
+        runs: total,
+        command_unit: unit,
+        targets,
+    };
+    let methods: Vec<(&str, &[SweepRow])> =
+        exps.iter().zip(&done).map(|(e, (rows, _))| (e.method.name, rows.as_slice())).collect();
+    let p = crane_sim::paired::compare(&sweep, &methods);
+    let text = serde_json::to_string_pretty(&p).map_err(|e| Failure::Other(e.to_string()))?;
+    let io = |p: &Path, e: std::io::Error| Failure::Other(format!("{}: {e}", p.display()));
+    for (name, bytes) in [
+        ("paired.json", Ok(text.as_bytes().to_vec())),
+        ("paired.csv", csv::render(&crane_sim::paired::table(&p))),
+    ] {
+        let f = set.path().join(name);
+        write_atomic(&f, &bytes.map_err(Failure::Other)?).map_err(|e| io(&f, e))?;
+    }
+    let panels: Vec<plots::DiffPanel> = crane_sim::paired::FIGURES
+        .iter()
+        .enumerate()
+        .map(|(f, (name, _, _))| plots::DiffPanel {
+            label: p.pairs.first().map_or(name.to_string(), |q| {
+                let d = &q.differences[f];
+                format!("{} difference [{}]", figure_words(name), d.unit)
+            }),
+            methods: p
+                .pairs
+                .iter()
+                .map(|q| {
+                    let d = &q.differences[f];
+                    (format!("{} − {}", q.method, q.baseline), d.values.clone(), d.mean, d.ci95)
+                })
+                .collect(),
+        })
+        .collect();
+    let title = format!(
+        "{}: paired differences against {}, {} runs, design {kind}, seed {seed} (red: mean, bootstrap 95 % CI)",
+        first.name, names[0], total
+    );
+    plots::paired_differences(&set.path().join("paired_differences.png"), &title, &panels)
+        .map_err(Failure::Other)?;
+    set.commit()?;
+    if json {
+        outln!("{text}");
+    } else {
+        print_paired(&p, &names, &target, kind)?;
+    }
+    for (e, s) in exps.iter().zip(&summaries) {
+        if s.runs_done > 0 && s.runs_failed == s.runs_done {
+            return Err(Failure::Other(format!(
+                "every one of the {} runs of {} failed to simulate; see {}",
+                s.runs_done,
+                e.method.name,
+                target.join(e.method.name).join("runs.csv").display()
+            )));
+        }
+    }
+    if interrupted {
+        return Err(Failure::Other(format!(
+            "interrupted: the runs done so far are in {} (paired on the runs both methods have)",
+            target.display()
+        )));
+    }
+    let (incomplete_runs, failed): (u64, u64) =
+        summaries.iter().fold((0, 0), |(a, b), s| (a + s.runs_incomplete, b + s.runs_failed));
+    if incomplete_runs > 0 || failed > 0 {
+        return Err(Failure::Incomplete(format!(
+            "{}: {incomplete_runs} runs did not complete the plan and {failed} failed to simulate, over the methods; \
+             each method's runs.csv says which (`outcome`, `fault`, `error`), in {}",
+            first.name,
+            target.display()
+        )));
+    }
+    Ok(())
+}
+
+/// A figure's name in words: `arrival_swing_deg` → `arrival swing`.
+fn figure_words(name: &str) -> String {
+    let stem = match name.rsplit_once('_') {
+        Some((s, "deg" | "mm")) => s,
+        _ => name,
+    };
+    stem.replace('_', " ")
+}
+
+/// The paired comparison's table on standard output.
+fn print_paired(
+    p: &crane_sim::paired::Paired,
+    names: &[&str],
+    dir: &Path,
+    kind: DesignKind,
+) -> Result<(), Failure> {
+    outln!(
+        "{}: {} on the same {} cranes (design {kind}, seed {}), against {}",
+        p.experiment,
+        names.join(", "),
+        p.runs,
+        p.seed,
+        names[0]
+    );
+    let num = |x: f64| if x.is_finite() { format!("{x:.4}") } else { "-".into() };
+    outln!(
+        "{:<24}{:<14}{:>7}{:>12}{:>12}{:>24}{:>12}",
+        "difference (B − A)",
+        "method B",
+        "runs",
+        "mean",
+        "median",
+        "bootstrap 95 % CI",
+        "Wilcoxon p"
+    );
+    for q in &p.pairs {
+        for d in &q.differences {
+            let label = format!("{} [{}]", figure_words(d.figure), d.unit);
+            let ci = format!("[{}, {}]", num(d.ci95[0]), num(d.ci95[1]));
+            let pv = if d.wilcoxon.p.is_finite() { format!("{:.3e}", d.wilcoxon.p) } else { "-".into() };
+            outln!(
+                "{label:<24}{:<14}{:>7}{:>12}{:>12}{ci:>24}{pv:>12}",
+                q.method,
+                d.runs,
+                num(d.mean),
+                num(d.median)
+            );
+        }
+    }
+    outln!(
+        "runs meeting arrival swing <= {}° and final error <= {} mm (Wilson 95 % interval):",
+        p.targets.swing_deg,
+        p.targets.error_mm
+    );
+    for m in &p.meeting {
+        outln!(
+            "  {:<14}{:>7} of {:<7} {:>6.1} % [{:.1}, {:.1}] %",
+            m.method,
+            m.met,
+            m.runs,
+            100.0 * m.fraction,
+            100.0 * m.wilson95[0],
+            100.0 * m.wilson95[1]
+        );
+    }
+    outln!(
+        "outputs in {}: {}/ (each a sweep's outputs), paired.json, paired.csv, paired_differences.png",
+        dir.display(),
+        names.join("/, ")
     );
     Ok(())
 }

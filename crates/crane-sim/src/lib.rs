@@ -20,10 +20,13 @@ pub(crate) mod exact;
 pub mod experiment;
 pub mod faults;
 pub mod fuzz;
+pub mod paired;
 pub mod plausible;
 pub mod run;
+pub mod sampling;
 pub mod shard;
 pub mod sim_crane;
+pub mod stats;
 pub mod sweep;
 
 pub use experiment::{Drive, Experiment, Loaded, Purpose};

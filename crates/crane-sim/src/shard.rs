@@ -5,8 +5,9 @@
 //!
 //! Exact because run `i` depends on `(seed, i)` alone (see [`crate::sweep`]), and because a
 //! partial's floats are written as the shortest text that reads back to the same bits (`null`
-//! for NaN, read back as NaN). Partials of different experiments, sweep ranges, methods, seeds,
-//! run counts or versions are refused: the [`fingerprint`] is a hash of the validated experiment
+//! for NaN, read back as NaN); with a space-filling design ([`crate::sampling`]) run `i` depends
+//! on `(seed, runs, i)`. Partials of different experiments, sweep ranges, methods, seeds,
+//! designs, run counts or versions are refused: the [`fingerprint`] is a hash of the validated experiment
 //! and its `[sweep]` ranges, not of the file's name or path.
 //!
 //! ```
@@ -37,6 +38,7 @@ use crane_runtime::output::Rows;
 use serde::{Deserialize, Serialize};
 
 use crate::experiment::{Experiment, SweepConfig};
+use crate::sampling::DesignKind;
 use crate::sweep::{command_unit, runs_table_of, summarize, Summary, SweepRow};
 
 /// Most shards a sweep is cut into.
@@ -126,6 +128,9 @@ pub struct Partial {
     pub method: String,
     /// The sweep's seed.
     pub seed: u64,
+    /// The design of its draws (absent: uniform, as before designs existed).
+    #[serde(default, skip_serializing_if = "DesignKind::is_uniform")]
+    pub design: DesignKind,
     /// Runs of the whole sweep (all shards).
     pub runs: u64,
     /// Which slice of them.
@@ -167,6 +172,7 @@ impl Partial {
             experiment: exp.name.clone(),
             method: exp.method.name.into(),
             seed,
+            design: DesignKind::Uniform,
             runs,
             shard,
             load_mass: exp.plant.params.load_mass,
@@ -176,6 +182,12 @@ impl Partial {
             rows,
             source: String::new(),
         }
+    }
+
+    /// The same partial of a sweep of `design` (whose rows the caller ran with it,
+    /// [`crate::sweep::run_one_in`]).
+    pub fn with_design(self, design: DesignKind) -> Partial {
+        Partial { design, ..self }
     }
 
     /// As JSON: every float the shortest text that reads back to it, NaN as `null`.
@@ -230,7 +242,7 @@ impl Partial {
 /// The partials of every shard `1/N ..= N/N` of one sweep, combined into the whole sweep (shard
 /// `1/1`, rows by index). Refuses, naming the partials and what differs: partials of different
 /// versions (or of another version than this crate's), experiments or ranges (the fingerprint),
-/// methods, seeds or run counts; a set that is not every shard exactly once (a duplicate, a
+/// methods, seeds, designs or run counts; a set that is not every shard exactly once (a duplicate, a
 /// missing one, different `N`); a shard whose rows are not exactly its slice's runs (one cut
 /// short is incomplete).
 pub fn merge(parts: Vec<Partial>) -> Result<Partial, String> {
@@ -267,6 +279,9 @@ pub fn merge(parts: Vec<Partial>) -> Result<Partial, String> {
         }
         if p.seed != first.seed {
             return Err(differs("seed", &p.seed, &first.seed));
+        }
+        if p.design != first.design {
+            return Err(differs("design", &p.design, &first.design));
         }
         if p.runs != first.runs {
             return Err(differs("runs", &p.runs, &first.runs));
@@ -441,6 +456,8 @@ mod tests {
             err(vec![part(1, 2, 1), part(2, 2, 9)]).contains("shard 2/2: seed 9, but shard 1/2 has seed 1")
         );
         assert!(err(vec![part(1, 2, 1)]).contains("1 of the 2 shards missing: 2/2"));
+        assert!(err(vec![part(1, 2, 1), part(2, 2, 1).with_design(DesignKind::Lhs)])
+            .contains("shard 2/2: design lhs, but shard 1/2 has design uniform"));
         assert!(err(vec![part(1, 2, 1), part(1, 2, 1)]).contains("shard 1/2 given twice"));
         assert!(err(vec![part(1, 2, 1), part(2, 3, 1)]).contains("one of 3 shards"));
         let mut other = part(2, 2, 1);

@@ -2,7 +2,8 @@
 //! `[sweep]` ranges ([`SweepConfig`]), while the controller keeps the nominal model.
 //!
 //! Run `i` of a sweep with seed `s` draws its crane from `Rng::for_stream(s, i)` alone, so it can
-//! be reproduced by itself whatever the number of threads or runs. What a run drew and what came
+//! be reproduced by itself whatever the number of threads or runs; with a space-filling design
+//! ([`crate::sampling`]) it takes it from point `i` of the design, a function of `(s, N, i)`. What a run drew and what came
 //! out of it is one row of the runs table (`runs.csv`, its schema `runs.json`), described by the
 //! signal schema as a log is ([`visit_run`]); the summary's statistics are those of the table's
 //! figures, by the same names ([`visit_figures`]).
@@ -18,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::experiment::{Drive, Experiment, Span, SweepConfig};
 use crate::run::run_metrics;
+use crate::sampling::Design;
 
 /// One drawn crane. As JSON, a quantity not drawn (NaN) is `null` and reads back as NaN.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -67,30 +69,47 @@ pub struct SweepRow {
 }
 
 impl SweepConfig {
-    /// The crane of run `index`.
+    /// The crane of run `index` of the uniform design: its quantities drawn in turn from
+    /// `Rng::for_stream(seed, index)`.
     pub fn draw(&self, seed: u64, index: u64) -> Draw {
         let mut rng = Rng::for_stream(seed, index);
-        let mut u = |s: Option<Span>, nominal: f64| match s {
-            Some([a, b]) => rng.uniform(a, b),
+        self.draw_by(index, &mut |_, [a, b]| rng.uniform(a, b))
+    }
+
+    /// The crane of run `index` of `design`: [`SweepConfig::draw`] for the uniform design, else
+    /// each quantity `a + (b − a)·u` from dimension `d` of the design's point (the same map).
+    pub fn draw_in(&self, design: &Design, index: u64) -> Draw {
+        match design.point(index) {
+            None => self.draw(design.seed, index),
+            Some(p) => self.draw_by(index, &mut |d, [a, b]| a + (b - a) * p[d]),
+        }
+    }
+
+    /// The crane of run `index`, `value(d, span)` giving the quantity of dimension `d` (of
+    /// [`crate::sampling::DIMS`]) drawn in `span`, called only for the quantities drawn, in
+    /// dimension order.
+    fn draw_by(&self, index: u64, value: &mut dyn FnMut(usize, Span) -> f64) -> Draw {
+        let mut u = |d: usize, s: Option<Span>, nominal: f64| match s {
+            Some(span) => value(d, span),
             None => nominal,
         };
-        let load_mass = u(self.load_mass, f64::NAN);
-        let rope_offset = u(self.rope_offset, 0.0);
+        let load_mass = u(0, self.load_mass, f64::NAN);
+        let rope_offset = u(1, self.rope_offset, 0.0);
         let fs = self.friction_scale.map(|f| f.map(Some));
         let friction_scale = [
-            u(fs.map(|f| f[0]).unwrap_or(None), 1.0),
-            u(fs.map(|f| f[1]).unwrap_or(None), 1.0),
-            u(fs.map(|f| f[2]).unwrap_or(None), 1.0),
+            u(2, fs.map(|f| f[0]).unwrap_or(None), 1.0),
+            u(3, fs.map(|f| f[1]).unwrap_or(None), 1.0),
+            u(4, fs.map(|f| f[2]).unwrap_or(None), 1.0),
         ];
-        let damping_scale = u(self.damping_scale, 1.0);
-        let force = u(self.gust_force, 0.0);
-        let direction = u(Some([0.0, core::f64::consts::TAU]), 0.0);
-        let gust_start = u(self.gust_start, 0.0);
-        let gust_duration = u(self.gust_duration, 0.0);
-        let position_noise = u(self.position_noise, f64::NAN);
-        let angle_noise = u(self.angle_noise, f64::NAN);
-        let swing = u(self.initial_swing, 0.0);
-        let swing_direction = u(Some([0.0, core::f64::consts::TAU]), 0.0);
+        let damping_scale = u(5, self.damping_scale, 1.0);
+        let force = u(6, self.gust_force, 0.0);
+        let direction = u(7, Some([0.0, core::f64::consts::TAU]), 0.0);
+        let gust_start = u(8, self.gust_start, 0.0);
+        let gust_duration = u(9, self.gust_duration, 0.0);
+        let position_noise = u(10, self.position_noise, f64::NAN);
+        let angle_noise = u(11, self.angle_noise, f64::NAN);
+        let swing = u(12, self.initial_swing, 0.0);
+        let swing_direction = u(13, Some([0.0, core::f64::consts::TAU]), 0.0);
         Draw {
             index,
             load_mass,
@@ -147,10 +166,16 @@ impl SweepConfig {
     }
 }
 
-/// Runs sweep run `index` (metrics only, no log).
+/// Runs sweep run `index` of the uniform design (metrics only, no log).
 pub fn run_one(exp: &Experiment, cfg: &SweepConfig, seed: u64, index: u64) -> SweepRow {
-    let draw = cfg.draw(seed, index);
-    let result = cfg.apply(exp, &draw, seed).and_then(|e| run_metrics(&e).map_err(|x| x.to_string()));
+    run_one_in(exp, cfg, &Design::uniform(seed), index)
+}
+
+/// Runs sweep run `index` of `design` (metrics only, no log): the same crane whatever the
+/// method, so that runs of two methods with the same design and index are paired.
+pub fn run_one_in(exp: &Experiment, cfg: &SweepConfig, design: &Design, index: u64) -> SweepRow {
+    let draw = cfg.draw_in(design, index);
+    let result = cfg.apply(exp, &draw, design.seed).and_then(|e| run_metrics(&e).map_err(|x| x.to_string()));
     SweepRow { draw, result }
 }
 
