@@ -483,12 +483,15 @@ fn the_fast_experiment_over_the_link_under_the_recommended_method() {
     let off = read_json(&dir.join("offline/metrics.json"));
     let link = read_json(&dir.join("ctl/link.json"));
     let lost = link["frames"]["samples_lost"].as_u64().unwrap();
+    // A command that came after its sample's wait is held from the next sample on (README, Known
+    // gaps of the real-time side): the run is then the offline one only approximately.
+    let late = read_json(&dir.join("plant/serve.json"))["frames"]["commands_late"].as_u64().unwrap();
     for axis in ["x", "y"] {
         let (a, b) = (num(&m["max_swing_deg"][axis]), num(&off["max_swing_deg"][axis]));
-        eprintln!("max swing {axis}: {a} deg over the link, {b} deg offline ({lost} samples lost)");
+        eprintln!("max swing {axis}: {a} deg over the link, {b} deg offline ({lost} samples lost, {late} commands late)");
         assert!((a - b).abs() < 0.05, "{axis}: {a} vs {b}");
     }
-    if lost == 0 {
+    if lost == 0 && late == 0 {
         assert_eq!(m["max_swing_deg"], off["max_swing_deg"]);
         assert_eq!(m["final_error_mm"], off["final_error_mm"]);
     }
