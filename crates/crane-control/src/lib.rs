@@ -35,6 +35,7 @@ pub mod design;
 pub mod disturbance;
 pub mod fault;
 pub mod friction;
+pub mod jog;
 pub mod linalg;
 pub mod lqr;
 pub mod measurement;

@@ -70,4 +70,8 @@ pub trait Control {
     /// link): the stack brakes its references and holds the crane at rest. A stack without a
     /// supervisor (an open-loop schedule) has nothing to brake; its default ignores the request.
     fn request_stop(&mut self) {}
+    /// An operator's stick (`[x, y, l]`, each in `[−1, 1]` of its axis' speed limit, `l`
+    /// positive lowering) and whether sway suppression acts on it; a stack whose reference source
+    /// takes no stick ([`crate::reference::ReferenceSource::set_stick`]) ignores it.
+    fn set_stick(&mut self, _stick: [f64; 3], _suppression: bool) {}
 }

@@ -111,6 +111,10 @@ pub trait ReferenceSource: crate::signals::Signals {
     fn next(&mut self, reference: &Reference, measurement: &crate::Measurement) -> ReferenceOutput;
     /// True once the source has nothing more to do.
     fn finished(&self) -> bool;
+    /// An operator's stick (`[x, y, l]`, fractions of the speed limits) and whether sway
+    /// suppression acts on it, for a source that takes one ([`crate::jog::Jog`]); the others
+    /// ignore it.
+    fn set_stick(&mut self, _stick: [f64; 3], _suppression: bool) {}
 }
 
 /// The reference model (24)–(25): a plain state and its law.

@@ -919,4 +919,7 @@ impl<M: ControlMethod, R: ReferenceSource> Control for Supervisor<M, R> {
     fn request_stop(&mut self) {
         Supervisor::request_stop(self)
     }
+    fn set_stick(&mut self, stick: [f64; 3], suppression: bool) {
+        self.source.set_stick(stick, suppression)
+    }
 }

@@ -121,6 +121,9 @@ impl ReferenceSource for BoxedSource {
     fn finished(&self) -> bool {
         (**self).finished()
     }
+    fn set_stick(&mut self, stick: [f64; 3], suppression: bool) {
+        (**self).set_stick(stick, suppression)
+    }
 }
 
 impl crane_control::Signals for BoxedSource {
