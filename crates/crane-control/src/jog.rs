@@ -124,7 +124,9 @@ pub struct Jog {
     workspace: Workspace,
     ts: f64,
     gravity: f64,
-    shaper: Shaper,
+    /// The shaper of sway suppression; `None` for a method whose anti-sway is feedback alone
+    /// (swing control (39), a regulator): its path is the unshaped one either way.
+    shaper: Option<Shaper>,
     script: Option<StickScript>,
     // state
     k: u64,
@@ -150,17 +152,18 @@ pub struct Jog {
 impl Jog {
     /// A jog at rest at `start = [x, y, l]` \[m\] inside `workspace` (the usable one: the
     /// reference never leaves it), with the planner's `limits`, sampling time `ts` \[s\],
-    /// gravity \[m/s²\] and the `shaper` sway suppression applies. Refuses a workspace whose
-    /// longest rope has a pendulum longer than [`HISTORY`] samples.
+    /// gravity \[m/s²\] and the `shaper` sway suppression applies (`None`: the method's own
+    /// feedback is its anti-sway, and suppression switches only load-swing control (39)).
+    /// Refuses a workspace whose longest rope has a pendulum longer than [`HISTORY`] samples.
     pub fn new(
         start: [f64; 3],
         workspace: Workspace,
         limits: Limits,
         ts: f64,
         gravity: f64,
-        shaper: Shaper,
+        shaper: Option<Shaper>,
     ) -> Result<Self, ParamError> {
-        let longest = shaper.fractions[..shaper.len].iter().fold(0.0, |a: f64, c| a.max(*c));
+        let longest = shaper.map_or(0.0, |s| s.fractions[..s.len].iter().fold(0.0, |a: f64, c| a.max(*c)));
         let period = pendulum_period(workspace.l.max, gravity);
         if !(ts > 0.0 && longest * period <= (HISTORY - 2) as f64 * ts) {
             return Err(ParamError {
@@ -219,12 +222,14 @@ impl Jog {
         self.suppression
     }
 
-    /// The braking distance of the shaped reference after a release at speed `v` \[m/s\] on a
-    /// trolley axis with rope `l` \[m\] (module documentation).
+    /// The braking distance of the reference after a release at speed `v` \[m/s\] on a trolley
+    /// axis with rope `l` \[m\], shaped while suppression is on (module documentation).
     pub fn braking_distance(&self, v: f64, rope: f64) -> f64 {
         let v = v.abs();
-        let lag: f64 =
-            (0..self.shaper.len).map(|n| self.shaper.amplitudes[n] * self.shaper.fractions[n]).sum();
+        let lag: f64 = match (&self.shaper, self.suppression) {
+            (Some(s), true) => (0..s.len).map(|n| s.amplitudes[n] * s.fractions[n]).sum(),
+            _ => 0.0,
+        };
         v * v / (2.0 * self.limits.a_max) + v * lag * pendulum_period(rope, self.gravity)
     }
 
@@ -254,12 +259,15 @@ impl Jog {
         };
         target = target.min(reach(range.max - p)).max(-reach(p - range.min));
         let dv = (target - v).clamp(-a_max * ts, a_max * ts);
-        let v_next = v + dv;
+        let mut v_next = v + dv;
         let mut p_next = p + ts * v;
-        let mut v_next = v_next;
-        if p_next >= range.max || p_next <= range.min {
-            p_next = p_next.clamp(range.min, range.max);
-            v_next = 0.0;
+        // On an edge: held there, free to leave it.
+        if p_next > range.max {
+            p_next = range.max;
+            v_next = v_next.min(0.0);
+        } else if p_next < range.min {
+            p_next = range.min;
+            v_next = v_next.max(0.0);
         }
         self.unshaped[i] = [p_next, v_next];
     }
@@ -311,6 +319,7 @@ impl ReferenceSource for Jog {
         self.advance(0, lim.v_max, lim.a_max, ws.x);
         self.advance(1, lim.v_max, lim.a_max, ws.y);
         self.advance(2, lim.v_hoist_max, lim.a_hoist_max, ws.l);
+        let mut reset = None;
         if self.wanted != self.suppression {
             // At rest when the unshaped reference and every delayed copy of it agree.
             let here = [self.unshaped[0][0], self.unshaped[1][0]];
@@ -321,6 +330,12 @@ impl ReferenceSource for Jog {
             });
             if still && converged {
                 self.suppression = self.wanted;
+                if !self.suppression {
+                    // Off: the method's corrections stop, so its reference is put on the path
+                    // once (its offset there, a few mm of damping at most), and then follows it
+                    // exactly, with no rate of its own left to drift at.
+                    reset = Some(self.own);
+                }
             }
         }
         self.head = (self.head + 1) % HISTORY;
@@ -328,17 +343,18 @@ impl ReferenceSource for Jog {
         self.filled = (self.filled + 1).min(HISTORY);
         // The path at the next sample: shaped on the rope the reference has now.
         self.period = pendulum_period(self.own[2][0], self.gravity);
-        self.path = if self.suppression {
-            let mut p = [0.0; 2];
-            for n in 0..self.shaper.len {
-                let d = self.delayed(self.shaper.fractions[n] * self.period / ts);
-                for i in 0..2 {
-                    p[i] += self.shaper.amplitudes[n] * d[i];
+        self.path = match (self.shaper, self.suppression) {
+            (Some(shaper), true) => {
+                let mut p = [0.0; 2];
+                for n in 0..shaper.len {
+                    let d = self.delayed(shaper.fractions[n] * self.period / ts);
+                    for i in 0..2 {
+                        p[i] += shaper.amplitudes[n] * d[i];
+                    }
                 }
+                p
             }
-            p
-        } else {
-            [self.unshaped[0][0], self.unshaped[1][0]]
+            _ => [self.unshaped[0][0], self.unshaped[1][0]],
         };
         // Accelerations that put the own model's position on the path one sample after the
         // next: x[k+2] = x[k+1] + Ts·v[k+1] with x[k+1] = x[k] + Ts·v[k].
@@ -353,8 +369,9 @@ impl ReferenceSource for Jog {
             accel,
             zone: Zone::Idle,
             swing_control: [self.suppression; 2],
-            reset: None,
+            reset,
             arrival_in: None,
+            unsuppressed: !self.suppression,
         };
         self.own = ReferenceModel::predict(&self.own, &command, ts);
         let moving =

@@ -75,6 +75,11 @@ pub struct ReferenceCommand {
     pub swing_control: [bool; 2],
     /// Step 3 of section 5: reset the reference model to this state before this sample.
     pub reset: Option<Reference>,
+    /// The operator has turned sway suppression off ([`crate::jog`]): the method adds no swing
+    /// correction of its own (load-swing control (39), damping at rest, the swing regulator) and
+    /// tracks the source's path alone, as a crane without anti-sway would. `false` from every
+    /// planner.
+    pub unsuppressed: bool,
     /// Time until the current move's path arrives on its target \[s\], where the source knows
     /// it in advance (the shaped planner); 0 while the move waits past its path's end to arrive
     /// in position ([`crate::shaper::InPosition`]); `None` otherwise and once arrived.
@@ -200,6 +205,7 @@ pub fn brake(reference: &Reference, accel_limit: [f64; 3], ts: f64) -> (Referenc
             swing_control: [false; 2],
             reset: None,
             arrival_in: None,
+            unsuppressed: false,
         },
         !moving,
     )

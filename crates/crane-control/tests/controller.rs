@@ -34,6 +34,7 @@ fn command(k: usize) -> ReferenceCommand {
         swing_control: [false; 2],
         reset: None,
         arrival_in: None,
+        unsuppressed: false,
     }
 }
 
@@ -386,6 +387,7 @@ fn absurd_measurements_on(config: ControllerConfig) -> Controller {
             swing_control: [true; 2],
             reset: if k % 97 == 0 { Some([[pick(&mut rng), 1e300], [0.0, 0.0], [0.2, 0.0]]) } else { None },
             arrival_in: None,
+            unsuppressed: false,
         };
         let out = c.step(&m, &cmd);
         for v in out.command {

@@ -51,7 +51,7 @@ proptest! {
         let mut c = Controller::new(ControllerConfig::default(), [0.1, 0.1, 0.2]).unwrap();
         for (k, m) in ms.iter().enumerate() {
             let a = accels[k % accels.len()];
-            let cmd = ReferenceCommand { accel: [a.0, a.1, a.2], zone: Zone::Accelerating, swing_control: [swing; 2], reset: None, arrival_in: None };
+            let cmd = ReferenceCommand { accel: [a.0, a.1, a.2], zone: Zone::Accelerating, swing_control: [swing; 2], reset: None, arrival_in: None, unsuppressed: false };
             let out = c.step(m, &cmd);
             for v in out.command {
                 prop_assert!(v.is_finite() && v.abs() <= 24.0, "{v}");

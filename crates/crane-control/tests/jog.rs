@@ -17,13 +17,13 @@ fn workspace() -> Workspace {
 }
 
 fn jog(kind: ShaperKind, rope: f64) -> Jog {
-    Jog::new([0.1, 0.1, rope], workspace(), Limits::default(), TS, G, Shaper::of(kind)).unwrap()
+    Jog::new([0.1, 0.1, rope], workspace(), Limits::default(), TS, G, Some(Shaper::of(kind))).unwrap()
 }
 
 /// A long runway, for a release at full speed far from the edges.
 fn runway(kind: ShaperKind, rope: f64) -> Jog {
     let ws = Workspace { x: Range::new(0.0, 5.0), ..workspace() };
-    Jog::new([0.1, 0.1, rope], ws, Limits::default(), TS, G, Shaper::of(kind)).unwrap()
+    Jog::new([0.1, 0.1, rope], ws, Limits::default(), TS, G, Some(Shaper::of(kind))).unwrap()
 }
 
 /// The reference the jog's accelerations build, and the nominal pendulum `l·θ̈ = −g·θ − ẍ` it
@@ -227,6 +227,6 @@ fn a_scripted_operator_drives_the_jog_and_bad_scripts_are_refused() {
 fn a_rope_whose_period_outlasts_the_history_is_refused() {
     let mut ws = workspace();
     ws.l = Range::new(1.0, 200.0);
-    let r = Jog::new([0.1, 0.1, 1.0], ws, Limits::default(), TS, G, Shaper::of(ShaperKind::Zvd));
+    let r = Jog::new([0.1, 0.1, 1.0], ws, Limits::default(), TS, G, Some(Shaper::of(ShaperKind::Zvd)));
     assert!(r.is_err());
 }

@@ -283,3 +283,64 @@ pub fn supervised(
     let sup = Supervisor::new(supervisor, desc.ts, (method.source)(desc, plan), m)?;
     Ok(Box::new(sup))
 }
+
+/// How a method takes an operator's stick ([`manual`]): the shaper its sway suppression puts on
+/// the operator's path (`Some`: a shaped method's own), none (`None`: its anti-sway is feedback —
+/// load-swing control (39), a regulator, an LQR — or it has none, and the path is the stick's
+/// unshaped one), or a reason it has no manual mode.
+pub fn manual_shaping(method: &MethodSpec) -> Result<Option<ShaperKind>, String> {
+    match method.name {
+        "zv" => Ok(Some(ShaperKind::Zv)),
+        "zvd" | "zvd-damped" => Ok(Some(ShaperKind::Zvd)),
+        "ei" => Ok(Some(ShaperKind::Ei)),
+        "mpc" | "zvd-mpc" => Err(format!(
+            "method {}: it predicts over the planned path, which an operator's stick does not give; no manual mode",
+            method.name
+        )),
+        _ => Ok(None),
+    }
+}
+
+/// `method` driven by an operator's stick from `start = [x, y, l]` \[m\] (manual operation,
+/// [`crane_control::jog`]): its supervised stack with the jog as its reference source, built
+/// from the plan that spans what the operator may do ([`Plan::envelope`]); the stick from
+/// `script` (a scripted operator), else from [`Control::set_stick`].
+pub fn manual(
+    method: &MethodSpec,
+    desc: &Description,
+    start: [f64; 3],
+    script: Option<crane_control::jog::StickScript>,
+    supervisor: SupervisorConfig,
+) -> Result<BoxedControl, String> {
+    let shaping = manual_shaping(method)?;
+    let room = manual_room(desc);
+    if ![room.x, room.y, room.l].iter().zip(start).all(|(r, p)| r.contains(p)) {
+        return Err(format!("start {start:?} is outside the operator's room {room:?} (manual_room)"));
+    }
+    // Built in the room, so that a method's own bounds (damping at rest) keep inside it too.
+    let plan = Plan::envelope(start, desc.limits, &room, desc.ts).map_err(|e| e.to_string())?;
+    let m = (method.build)(desc, &plan).map_err(|e| format!("method {}: {e}", method.name))?;
+    let shaper = shaping.map(crane_control::shaper::Shaper::of);
+    let mut jog = crane_control::jog::Jog::new(start, room, desc.limits, desc.ts, desc.crane.gravity, shaper)
+        .map_err(|e| e.to_string())?;
+    if let Some(s) = script {
+        jog = jog.scripted(s);
+    }
+    let source: BoxedSource = Box::new(jog);
+    let sup = Supervisor::new(supervisor, desc.ts, source, m).map_err(|e| e.to_string())?;
+    Ok(Box::new(sup))
+}
+
+/// Where an operator's jog keeps the trolleys' reference: the usable workspace (the crane's less
+/// the supervisor's margin) less twice the margin more on x and y — the room the trolley needs
+/// when load-swing control (39) or damping moves its reference off the jog's path while braking
+/// at an edge (11 mm past the path on the lab rig under `damped`, found by
+/// `crates/crane-sim/tests/manual.rs`) and still stay out of the supervisor's band — and less the
+/// margin once more on the hoist, whose reference the band checks too.
+pub fn manual_room(desc: &Description) -> crane_model::Workspace {
+    let w = desc.usable_workspace();
+    let m = desc.margin;
+    let shrink =
+        |r: crane_model::params::Range, k: f64| crane_model::params::Range::new(r.min + k * m, r.max - k * m);
+    crane_model::Workspace { x: shrink(w.x, 2.0), y: shrink(w.y, 2.0), l: shrink(w.l, 1.0) }
+}

@@ -23,6 +23,7 @@
 pub mod events;
 pub mod files;
 pub mod io;
+pub mod manual;
 pub mod metrics;
 pub mod nullable;
 pub mod observe;

@@ -211,6 +211,10 @@ pub struct Metrics {
     /// Per-sample timing of a real-time run (absent from `metrics.json` for a simulated run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timing: Option<TimingMetrics>,
+    /// An operator's run ([`crate::manual`]): releases of the stick and the time from each to
+    /// the load still (absent from `metrics.json` for a run of planned moves).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub manual: Option<crate::manual::ManualMetrics>,
 }
 
 /// Per-sample figures of a run, accumulated as the records stream by.
@@ -448,6 +452,8 @@ pub(crate) struct Parts<'a> {
     pub load_final: [f64; 3],
     /// The timing of a real-time run.
     pub timing: Option<TimingMetrics>,
+    /// An operator's run's figures.
+    pub manual: Option<crate::manual::ManualMetrics>,
 }
 
 impl Metrics {
@@ -514,7 +520,7 @@ impl Metrics {
             "fault_stop"
         } else if m.end_stops > 0 {
             "end_stop"
-        } else if !all_arrived && m.method != "open_loop" {
+        } else if !all_arrived && m.method != "open_loop" && m.moves_planned > 0 {
             "incomplete"
         } else {
             "completed"
@@ -522,6 +528,7 @@ impl Metrics {
         .into();
         m.load_final_m = p.load_final;
         m.timing = p.timing;
+        m.manual = p.manual.clone();
         m.fault = p.fault.map(|f| FaultMetrics {
             kind: f.fault.kind.name().into(),
             channel: match f.fault.kind {

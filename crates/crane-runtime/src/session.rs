@@ -7,6 +7,7 @@ use crane_control::method::Control;
 
 use crate::events::{Event, EventKind};
 use crate::io::{Clock, CraneIo, RunError};
+use crate::manual::ReleaseTracker;
 use crate::metrics::{Metrics, Parts, SampleStats};
 use crate::observe::{
     End, EventLog, FaultRecord, Log, LogRecorder, MoveFigures, MoveRecord, MoveTracker, Observer, PlannedMove,
@@ -145,6 +146,7 @@ pub struct Recorders {
     events: EventLog,
     stats: SampleStats,
     timing: TimingStats,
+    releases: ReleaseTracker,
 }
 
 impl Recorders {
@@ -159,6 +161,7 @@ impl Recorders {
             events: EventLog::new(session.injected_at),
             stats: SampleStats::new(session.command_limit),
             timing: TimingStats::new(),
+            releases: ReleaseTracker::new(session.ts),
         }
     }
 
@@ -188,6 +191,7 @@ impl Recorders {
             fault: fault.as_ref(),
             load_final,
             timing: self.timing.metrics(),
+            manual: self.releases.metrics(),
         });
         let log = self.log.map(LogRecorder::into_log).unwrap_or_default();
         RunResult { log, moves, events, fault, metrics, load_final }
@@ -203,6 +207,7 @@ impl Observer for Recorders {
         self.events.record(r);
         self.stats.record(r);
         self.timing.record(r);
+        self.releases.record(r);
     }
 
     fn finish(&mut self, end: &End) {
@@ -213,5 +218,6 @@ impl Observer for Recorders {
         self.events.finish(end);
         self.stats.finish(end);
         self.timing.finish(end);
+        self.releases.finish(end);
     }
 }

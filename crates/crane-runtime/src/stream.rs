@@ -590,6 +590,8 @@ impl Session {
             fault: fault.as_ref(),
             load_final,
             timing: timing.metrics(),
+            // A streamed run of an operator is not scored by its releases yet.
+            manual: None,
         });
         let file = cfg.dir.join("metrics.json");
         let bytes = serde_json::to_vec_pretty(&metrics).map_err(|e| RunError(e.to_string()))?;

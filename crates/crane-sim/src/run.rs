@@ -24,8 +24,19 @@ pub fn control_of(exp: &Experiment) -> Result<(BoxedControl, usize), RunError> {
             (Box::new(Schedule::new(schedule.clone(), ts)), (end / ts).round() as usize)
         }
         Drive::ClosedLoop(plan) => {
-            let control = crane_methods::supervised(exp.method, &exp.description, plan, exp.supervisor)
-                .map_err(|e| RunError(e.to_string()))?;
+            let control = match exp.operator {
+                None => crane_methods::supervised(exp.method, &exp.description, plan, exp.supervisor)
+                    .map_err(|e| RunError(e.to_string()))?,
+                // A scripted operator: the jog from the envelope plan's start.
+                Some(script) => crane_methods::manual(
+                    exp.method,
+                    &exp.description,
+                    plan.start(),
+                    Some(script),
+                    exp.supervisor,
+                )
+                .map_err(RunError)?,
+            };
             let n = match exp.duration {
                 Some(d) => (d / ts).round() as usize,
                 None => ((plan.nominal_duration() + OVERRUN) / ts).round() as usize,
@@ -41,6 +52,8 @@ pub fn control_of(exp: &Experiment) -> Result<(BoxedControl, usize), RunError> {
 /// most; the log kept when `keep_log`).
 pub fn session_of(exp: &Experiment, samples: usize, keep_log: bool) -> Session {
     let moves = match &exp.drive {
+        // An operator's envelope plan is built from, never run: no planned moves.
+        Drive::ClosedLoop(_) if exp.operator.is_some() => Vec::new(),
         Drive::ClosedLoop(plan) => plan
             .moves()
             .iter()

@@ -619,6 +619,11 @@ impl<P: CorrectionPlanner> Controller<P> {
             let r = self.state.reference.state();
             accel_corr = reg.step(&mut self.state.regulator, &r, &mut self.state.path, &input);
         }
+        if command.unsuppressed {
+            // The operator turned sway suppression off: the blocks above keep their estimates
+            // up to date, and nothing of theirs reaches the reference.
+            return [0.0; 2];
+        }
         accel_corr
     }
 

@@ -339,6 +339,41 @@ impl Plan {
         Ok(Plan { moves: all, starts, len: moves.len(), ts, limits, workspace: *workspace })
     }
 
+    /// The plan that spans what an operator may do from `start = [x, y, l]` \[m\] (manual
+    /// operation, [`crate::jog`]): one move that stays on `start` with the trolleys and takes
+    /// the rope from `start`'s length to the workspace's longest and then its shortest at the
+    /// hoist's full speed. A method builds its gains and schedules from a plan (the rope lengths
+    /// it may meet, the hoisting speed condition (43) must hold for); under an operator's jog
+    /// this plan is never run, only built from.
+    pub fn envelope(
+        start: [f64; 3],
+        limits: Limits,
+        workspace: &Workspace,
+        ts: f64,
+    ) -> Result<Plan, PlanError> {
+        validate_limits(&limits)?;
+        if !(ts.is_finite() && ts > 0.0) {
+            return Err(err(None, "ts", ts, "must be > 0"));
+        }
+        let (lo, hi) = (workspace.l.min, workspace.l.max);
+        let hb = limits.v_hoist_max / limits.a_hoist_max;
+        let span = (hi - start[2]).abs().max(hi - lo);
+        // The blend time on whole samples, the hoist at (just under) its full speed over the span.
+        let t_b = libm::ceil((span / limits.v_hoist_max + hb).max(2.0 * hb) / ts - 1e-9) * ts;
+        let m = Move {
+            from: [start[0], start[1]],
+            to: [start[0], start[1]],
+            rope_start: start[2],
+            rope_lift: hi,
+            rope_end: lo,
+            t_b,
+            t_f: 2.0 * t_b,
+            hoist_blend: hb,
+            dwell: 0.0,
+        };
+        Plan::new(&[m], limits, workspace, ts)
+    }
+
     /// The moves.
     pub fn moves(&self) -> &[Move] {
         &self.moves[..self.len]

@@ -11,6 +11,7 @@ pub const COMMAND: ReferenceCommand = ReferenceCommand {
     swing_control: [true; 2],
     reset: None,
     arrival_in: None,
+    unsuppressed: false,
 };
 
 /// The measurement of step `k` (1 ms apart: the trolley creeping, θx oscillating).

@@ -38,6 +38,7 @@ mod world;
 
 use std::path::Path;
 
+use crane_control::jog::StickScript;
 use crane_control::planner::Plan;
 use crane_control::supervisor::SupervisorConfig;
 use crane_control::{ControllerConfig, Description};
@@ -83,6 +84,7 @@ struct ExperimentFile {
     faults: Option<FaultsSection>,
     supervisor: Option<world::SupervisorSection>,
     sweep: Option<SweepConfig>,
+    operator: Option<Vec<motion::OperatorEntry>>,
 }
 
 /// What drives the crane.
@@ -119,6 +121,10 @@ pub struct Experiment {
     pub faults: Faults,
     /// Fault detection thresholds.
     pub supervisor: SupervisorConfig,
+    /// A scripted operator (`[[operator]]`): the crane in manual operation, its stick from the
+    /// script ([`crane_control::jog`]); the plan is then the envelope the operator may use
+    /// ([`crane_control::planner::Plan::envelope`]), built from, never run.
+    pub operator: Option<StickScript>,
     /// What the file asks that works but is doubtful (a plan near the drives' limits, a simulated
     /// crane its hoist cannot lift), each naming its key: the command prints them on stderr.
     pub warnings: Vec<String>,
@@ -261,7 +267,15 @@ fn build(
     // Targets keep the supervisor's margin from the ends, where it would stop the crane.
     description.margin =
         f.supervisor.as_ref().and_then(|s| s.margin).unwrap_or(SupervisorConfig::DEFAULT_MARGIN);
+    let operator = f.operator.take();
     let drive = match (f.trajectory.take(), f.open_loop.take()) {
+        (t, None) if operator.is_some() => Drive::ClosedLoop(Box::new(motion::envelope(
+            ctx,
+            t.as_ref(),
+            &description.limits,
+            &crane_methods::manual_room(&description),
+            ts,
+        )?)),
         (Some(_), Some(_)) => {
             return Err(ctx.error("open_loop", "give [trajectory] or [open_loop], not both".into()))
         }
@@ -302,8 +316,12 @@ fn build(
         duration,
         faults,
         supervisor,
+        operator: None,
         warnings: Vec::new(),
     };
+    if let Some(entries) = operator {
+        exp.operator = Some(motion::script(ctx, &entries, exp.duration, exp.method)?);
+    }
     exp.warnings = checks::plausibility(ctx, &exp)?;
     let gains_given = f.controller.as_ref().is_some_and(|c| c.gains_given());
     let lab = CraneParams::default();
@@ -315,9 +333,16 @@ fn build(
             ctx.file, ctx.file
         ));
     }
-    if let (Drive::ClosedLoop(plan), true) = (&exp.drive, check_gains) {
-        crane_methods::supervised(method, &exp.description, plan, exp.supervisor)
-            .map_err(|e| checks::controller_error(ctx, e))?;
+    match (&exp.drive, check_gains, &exp.operator) {
+        (Drive::ClosedLoop(plan), true, None) => {
+            crane_methods::supervised(method, &exp.description, plan, exp.supervisor)
+                .map_err(|e| checks::controller_error(ctx, e))?;
+        }
+        (Drive::ClosedLoop(plan), true, Some(script)) => {
+            crane_methods::manual(method, &exp.description, plan.start(), Some(*script), exp.supervisor)
+                .map_err(|e| ctx.error("operator", e))?;
+        }
+        _ => {}
     }
     samples_fit(ctx, &exp)?;
     Ok(exp)

@@ -206,3 +206,82 @@ pub(crate) fn schedule(ctx: &Ctx, o: &OpenLoopSection, limit: &[f64; 3]) -> Resu
     }
     Ok(o.schedule.clone())
 }
+
+/// `[[operator]]`: from `t` on, the stick at `stick` (`[x, y, l]`, each in `[−1, 1]` of its
+/// axis' speed limit, `l` positive lowering), sway suppression on unless `suppression = false`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct OperatorEntry {
+    t: f64,
+    #[serde(deserialize_with = "exact::arr")]
+    stick: [f64; 3],
+    suppression: Option<bool>,
+}
+
+/// The plan of a scripted operator's run: the envelope from `[trajectory] start` (the only key
+/// it takes then; default `[0.05, 0.05, 0.2]`).
+pub(crate) fn envelope(
+    ctx: &Ctx,
+    t: Option<&TrajectorySection>,
+    limits: &Limits,
+    room: &Workspace,
+    ts: f64,
+) -> Result<Plan, FileError> {
+    if let Some(t) = t {
+        let other = [
+            ("trajectory.preset", t.preset.is_some()),
+            ("trajectory.moves", t.moves.is_some()),
+            ("trajectory.repetitions", t.repetitions.is_some()),
+            ("trajectory.dwell", t.dwell.is_some()),
+        ];
+        if let Some((key, _)) = other.iter().find(|(_, given)| *given) {
+            return Err(
+                ctx.error(key, "an [[operator]] drives the crane: [trajectory] takes only `start`".into())
+            );
+        }
+    }
+    let start = t.and_then(|t| t.start).unwrap_or([0.05, 0.05, 0.2]);
+    for (k, (v, r)) in start.iter().zip([room.x, room.y, room.l]).enumerate() {
+        finite(ctx, "trajectory.start", *v)?;
+        if !r.contains(*v) {
+            return Err(ctx.error(
+                "trajectory.start",
+                format!(
+                    "{} on {} is outside the operator's room [{}, {}] (the workspace less twice supervisor.margin)",
+                    Num(*v),
+                    ["x", "y", "l"][k],
+                    Num(r.min),
+                    Num(r.max)
+                ),
+            ));
+        }
+    }
+    Plan::envelope(start, *limits, room, ts).map_err(|e| ctx.plan(e, false))
+}
+
+/// The scripted operator of `[[operator]]`; a run of it needs `[simulation] duration`, and a
+/// method with a manual mode.
+pub(crate) fn script(
+    ctx: &Ctx,
+    entries: &[OperatorEntry],
+    duration: Option<f64>,
+    method: &crane_methods::MethodSpec,
+) -> Result<crane_control::jog::StickScript, FileError> {
+    if duration.is_none() {
+        return Err(ctx.error(
+            "simulation.duration",
+            "missing: an [[operator]]'s run has no end of its own; give its length [s]".into(),
+        ));
+    }
+    crane_methods::manual_shaping(method).map_err(|m| ctx.error("controller.method", m))?;
+    let e: Vec<crane_control::jog::StickEntry> = entries
+        .iter()
+        .map(|e| crane_control::jog::StickEntry {
+            t: e.t,
+            stick: e.stick,
+            suppression: e.suppression.unwrap_or(true),
+        })
+        .collect();
+    crane_control::jog::StickScript::new(&e)
+        .map_err(|p| ctx.error(p.key, format!("{} is invalid: {}", Num(p.value), p.allowed)))
+}
