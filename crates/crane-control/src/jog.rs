@@ -244,6 +244,24 @@ impl Jog {
         [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
     }
 
+    /// Whether the trolleys' path is at rest: the unshaped reference still, and every delayed
+    /// copy of it within the shaper's length where it is.
+    fn path_at_rest(&self) -> bool {
+        self.still_over(self.period)
+    }
+
+    /// Whether the unshaped trolley reference has been still over the last `period` \[s\] (and a
+    /// sample), on the path.
+    fn still_over(&self, period: f64) -> bool {
+        let here = [self.unshaped[0][0], self.unshaped[1][0]];
+        let oldest = self.delayed(period / self.ts + 1.0);
+        self.unshaped[0][1] == 0.0
+            && self.unshaped[1][1] == 0.0
+            && (0..2).all(|i| {
+                libm::fabs(oldest[i] - here[i]) < 1e-12 && libm::fabs(self.path[i] - here[i]) < 1e-12
+            })
+    }
+
     /// One step of the unshaped reference of axis `i` toward the stick, braked to stay inside
     /// `[min, max]`.
     fn advance(&mut self, i: usize, v_max: f64, a_max: f64, range: crane_model::params::Range) {
@@ -320,29 +338,30 @@ impl ReferenceSource for Jog {
         self.advance(1, lim.v_max, lim.a_max, ws.y);
         self.advance(2, lim.v_hoist_max, lim.a_hoist_max, ws.l);
         let mut reset = None;
-        if self.wanted != self.suppression {
-            // At rest when the unshaped reference and every delayed copy of it agree.
-            let here = [self.unshaped[0][0], self.unshaped[1][0]];
-            let oldest = self.delayed(self.period / ts + 1.0);
-            let still = self.unshaped[0][1] == 0.0 && self.unshaped[1][1] == 0.0;
-            let converged = (0..2).all(|i| {
-                libm::fabs(oldest[i] - here[i]) < 1e-12 && libm::fabs(self.path[i] - here[i]) < 1e-12
-            });
-            if still && converged {
-                self.suppression = self.wanted;
-                if !self.suppression {
-                    // Off: the method's corrections stop, so its reference is put on the path
-                    // once (its offset there, a few mm of damping at most), and then follows it
-                    // exactly, with no rate of its own left to drift at.
-                    reset = Some(self.own);
-                }
+        if self.wanted != self.suppression && self.path_at_rest() {
+            self.suppression = self.wanted;
+            if !self.suppression {
+                // Off: the method's corrections stop, so its reference is put on the path once
+                // (its offset there, a few mm of damping at most), and then follows it exactly,
+                // with no rate of its own left to drift at.
+                reset = Some(self.own);
             }
         }
         self.head = (self.head + 1) % HISTORY;
         self.history[self.head] = [self.unshaped[0][0], self.unshaped[1][0]];
         self.filled = (self.filled + 1).min(HISTORY);
-        // The path at the next sample: shaped on the rope the reference has now.
-        self.period = pendulum_period(self.own[2][0], self.gravity);
+        // The shaper's period follows the rope while the trolleys' path is at rest and holds
+        // while it moves: with constant delays the shaped path is a convex combination of the
+        // unshaped one's past samples, so its speed and acceleration stay within the limits and
+        // a brake at a_max from it (the supervisor's check) never reaches past where it stops.
+        // Hoisting during a move detunes the shaper by the period's change (ZVD and EI tolerate
+        // ±20 % with little residual swing).
+        let period = pendulum_period(self.own[2][0], self.gravity);
+        // The new delays must read a history as still as the old ones did: a longer period
+        // reaches further back, where the reference may still have been moving.
+        if self.path_at_rest() && self.still_over(period) {
+            self.period = period;
+        }
         self.path = match (self.shaper, self.suppression) {
             (Some(shaper), true) => {
                 let mut p = [0.0; 2];

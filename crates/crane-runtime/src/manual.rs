@@ -134,7 +134,8 @@ impl Observer for ReleaseTracker {
         self.deflected = deflected;
         if let Some(rel) = &mut self.current {
             rel.travel = rel.travel.max(libm_hypot(trolley[0] - rel.from[0], trolley[1] - rel.from[1]));
-            if !(swing <= STILL_SWING) {
+            // A NaN reading counts as moving.
+            if swing.is_nan() || swing > STILL_SWING {
                 rel.last_moving = Some(r.t);
             }
         }

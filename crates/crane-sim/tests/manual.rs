@@ -88,12 +88,14 @@ fn a_release_at_full_speed_is_still_after_the_shaped_brake_with_suppression_and_
 #[test]
 fn any_operator_keeps_every_manual_method_inside_the_workspace_without_a_fault() {
     let ws = crane_model::Workspace::default();
-    for (seed, method) in ["III", "damped", "zv", "zvd", "ei", "zvd-damped", "lqr", "I"].iter().enumerate() {
+    let methods = ["III", "damped", "zv", "zvd", "ei", "zvd-damped", "lqr", "I"];
+    for (seed, method) in (0..6).flat_map(|round| methods.iter().map(move |m| (round, m))).enumerate() {
+        let (seed, method) = (seed, method.1);
         let mut rng = Rng::for_stream(11, seed as u64);
         let mut script = String::new();
         let mut t = 0.2;
         for _ in 0..8 {
-            let s = [0, 1, 2].map(|_| (rng.uniform(-1.3, 1.3) as f64).clamp(-1.0, 1.0));
+            let s = [0, 1, 2].map(|_| rng.uniform(-1.3, 1.3).clamp(-1.0, 1.0));
             script += &entry((t * 100.0f64).round() / 100.0, s, rng.uniform(0.0, 1.0) < 0.7);
             t += rng.uniform(0.3, 2.5);
         }
