@@ -100,14 +100,48 @@ pub fn comparison(exp: &Experiment, m: &[&Metrics]) -> String {
 pub fn single(exp: &Experiment, m: &Metrics, r: &RunResult) -> String {
     let mut s = String::new();
     let u = exp.description.crane.command_units();
+    // A move that did not arrive has no error, a run that never dwelt no residual swing (NaN
+    // inside, null in JSON): "-", never a number.
+    let mm = |v: f64| if v.is_finite() { format!("{v:.3}") } else { "-".to_string() };
+    if let Some(op) = &m.manual {
+        // An operator's run has no planned moves: it is judged by its releases of the stick.
+        let _ = writeln!(
+            s,
+            "{} / method {}: {:.2} s simulated, {}; an operator's run, {} releases of the stick",
+            exp.name, m.method, m.duration_s, m.outcome, op.releases
+        );
+        let list =
+            |v: &[f64], f: &dyn Fn(f64) -> String| v.iter().map(|x| f(*x)).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "  release to still   {} s (the load within 0.3 deg for good; - never)",
+            list(&op.release_to_still_s, &|v| if v.is_finite() { format!("{v:.2}") } else { "-".into() })
+        );
+        let _ = writeln!(
+            s,
+            "  release travel     {} mm (the farthest the trolley went from where it was released)",
+            list(&op.release_travel_m, &|v| format!("{:.1}", v * 1e3))
+        );
+        let _ = writeln!(
+            s,
+            "  max swing          x {:.3} deg, y {:.3} deg",
+            m.max_swing_deg.x, m.max_swing_deg.y
+        );
+        let _ = writeln!(
+            s,
+            "  max command        x {:.2} {}, y {:.2} {}, l {:.2} {}",
+            m.max_command.x, u[0], m.max_command.y, u[1], m.max_command.l, u[2]
+        );
+        for e in &r.events {
+            let _ = writeln!(s, "  event t = {:.2} s  {}: {}", e.t, e.kind.name(), e.kind);
+        }
+        return s;
+    }
     let _ = writeln!(
         s,
         "{} / method {}: {:.2} s simulated, {}; {} of {} moves arrived",
         exp.name, m.method, m.duration_s, m.outcome, m.moves_arrived, m.moves_planned
     );
-    // A move that did not arrive has no error, a run that never dwelt no residual swing (NaN
-    // inside, null in JSON): "-", never a number.
-    let mm = |v: f64| if v.is_finite() { format!("{v:.3}") } else { "-".to_string() };
     let _ =
         writeln!(s, "  max swing          x {:.3} deg, y {:.3} deg", m.max_swing_deg.x, m.max_swing_deg.y);
     let _ = writeln!(

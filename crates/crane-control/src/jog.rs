@@ -418,4 +418,8 @@ impl ReferenceSource for Jog {
         // An operator's crane is never done by itself: a run of it ends when its time is up.
         false
     }
+
+    fn set_stick(&mut self, stick: [f64; 3], suppression: bool) {
+        Jog::set_stick(self, stick, suppression)
+    }
 }

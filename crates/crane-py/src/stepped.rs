@@ -63,6 +63,8 @@ pub struct PyController {
     control: BoxedControl,
     samples: usize,
     keep_log: bool,
+    /// Driven by a live stick ([`crane_methods::manual`]).
+    manual: bool,
     session: Session,
     recorders: Recorders,
     finish: Finish,
@@ -73,8 +75,34 @@ pub struct PyController {
 
 impl PyController {
     fn build(exp: PyExperiment, keep_log: bool) -> PyResult<Self> {
-        let (control, samples) = stack(&exp.exp)?;
-        let session = crane_sim::run::session_of(&exp.exp, samples, keep_log);
+        Self::build_with(exp, keep_log, false)
+    }
+
+    /// The stack, or with `manual` the method driven by a live stick ([`Self::set_stick`]) from
+    /// the experiment's start, for as long as the experiment's duration (or a day).
+    fn build_with(exp: PyExperiment, keep_log: bool, manual: bool) -> PyResult<Self> {
+        let (control, samples) = if manual {
+            let e = &exp.exp;
+            let crane_sim::Drive::ClosedLoop(plan) = &e.drive else {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "{}: an [open_loop] experiment has no controller to drive by hand",
+                    e.name
+                )));
+            };
+            let c = crane_methods::manual(e.method, &e.description, plan.start(), e.operator, e.supervisor)
+                .map_err(|m| SimulationError::new_err(format!("{}: {m}", e.name)))?;
+            let n = e.duration.map_or(8_640_000, |d| (d / e.ts()).round() as usize);
+            (c, n)
+        } else {
+            stack(&exp.exp)?
+        };
+        let mut session = crane_sim::run::session_of(&exp.exp, samples, keep_log);
+        if manual {
+            // An operator's run: no planned moves, it lasts its time.
+            session.moves.clear();
+            session.until_finished = false;
+            session.expected_samples = samples.min(1 << 16);
+        }
         Ok(PyController {
             recorders: Recorders::new(&session),
             session,
@@ -82,6 +110,7 @@ impl PyController {
             control,
             samples,
             keep_log,
+            manual,
             finish: Finish::default(),
             io: Mailbox::default(),
             k: 0,
@@ -119,14 +148,44 @@ impl PyController {
 #[pymethods]
 impl PyController {
     #[new]
-    #[pyo3(signature = (experiment=None, *, method=None, log=false, **overrides))]
+    #[pyo3(signature = (experiment=None, *, method=None, log=false, manual=false, **overrides))]
     fn new(
         experiment: Option<&Bound<'_, PyAny>>,
         method: Option<&str>,
         log: bool,
+        manual: bool,
         overrides: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        Self::build(resolve(experiment, method, overrides)?, log)
+        Self::build_with(resolve(experiment, method, overrides)?, log, manual)
+    }
+
+    /// Manual operation (a `Controller` made with `manual=True`): the operator's stick `(x, y,
+    /// l)`, each a fraction in [-1, 1] of its axis' speed limit (`l` positive lowers), and
+    /// whether sway suppression acts on it (the switch takes effect once the trolleys are at
+    /// rest). Held until the next call.
+    #[pyo3(signature = (stick, suppression=true))]
+    fn set_stick(&mut self, stick: &Bound<'_, PyAny>, suppression: bool) -> PyResult<()> {
+        if !self.manual {
+            return Err(pyo3::exceptions::PyValueError::new_err(
+                "set_stick: this Controller follows its plan; make it with manual=True to drive it by a stick",
+            ));
+        }
+        let s: Vec<f64> = stick.extract().map_err(|_| {
+            pyo3::exceptions::PyValueError::new_err("stick: give three numbers (x, y, l), each in [-1, 1]")
+        })?;
+        let s: [f64; 3] = s.try_into().map_err(|v: Vec<f64>| {
+            pyo3::exceptions::PyValueError::new_err(format!(
+                "stick: {} numbers given, 3 needed (x, y, l)",
+                v.len()
+            ))
+        })?;
+        if let Some(bad) = s.iter().find(|v| !(v.is_finite() && v.abs() <= 1.0)) {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "stick: {bad} is out of range: each axis in [-1, 1], a fraction of its speed limit"
+            )));
+        }
+        self.control.set_stick(s, suppression);
+        Ok(())
     }
 
     /// One sample: the measurement in (a `Measurement` or five numbers `x, y, l` [m],
@@ -276,7 +335,7 @@ impl PyController {
 
     /// Starts again from the experiment's beginning: a fresh stack, records and sample count.
     fn reset(&mut self) -> PyResult<()> {
-        *self = Self::build(self.exp.clone(), self.keep_log)?;
+        *self = Self::build_with(self.exp.clone(), self.keep_log, self.manual)?;
         Ok(())
     }
 

@@ -195,6 +195,12 @@ class Controller(_native.Controller):
     ``metrics()`` and ``result()`` give what ``crane run`` would record of the samples so far
     (with ``log=True``, the log too). ``plan(moves)`` gives it new moves; ``request_stop()``
     brakes to rest; ``reset()`` starts again.
+
+    With ``manual=True`` the method is driven by an operator's stick instead of the plan:
+    ``set_stick((x, y, l), suppression=True)``, each a fraction in [-1, 1] of its axis' speed
+    limit, sway suppression acting on it (the method's own anti-sway: a shaper, load-swing
+    control (39), a regulator); ``metrics()["manual"]`` then has the releases and the time from
+    each to the load still.
     """
 
     def metrics(self, truth: Any = None) -> Dict[str, Any]:

@@ -144,8 +144,16 @@ class Controller:
     """A control stack (method, planner, supervisor) as ``crane run`` builds it."""
 
     def __init__(
-        self, experiment: _Source = None, *, method: Optional[str] = None, log: bool = False, **overrides: Any
+        self,
+        experiment: _Source = None,
+        *,
+        method: Optional[str] = None,
+        log: bool = False,
+        manual: bool = False,
+        **overrides: Any,
     ) -> None: ...
+    def set_stick(self, stick: Sequence[float], suppression: bool = True) -> None:
+        """Manual operation: the stick (x, y, l), fractions in [-1, 1] of the speed limits."""
     def step(
         self,
         measurement: Union[Measurement, _Numbers],
