@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# view.html in a real browser (tools/browser_check.py): installs Debian's chromium if missing
+# view.html and crane serve's live page in a real browser (tools/browser_check.py,
+# tools/serve_check.py): installs Debian's chromium if missing
 # (apt-get, as root), sets up a virtual environment with websocket-client, builds the release
 # binary if needed, runs the checks. Screenshots in $CRANE_BROWSER_ARTEFACTS (default
 # target/browser-artefacts). Exits non-zero when a check fails.
@@ -16,5 +17,8 @@ if [ ! -x "$venv/bin/python" ] || ! "$venv/bin/python" -c 'import websocket' 2>/
   "$venv/bin/pip" install --quiet --disable-pip-version-check 'websocket-client>=1.6,<2'
 fi
 cargo build --release --quiet -p crane-cli
-exec "$venv/bin/python" tools/browser_check.py --crane target/release/crane \
-  --artefacts "${CRANE_BROWSER_ARTEFACTS:-target/browser-artefacts}"
+art="${CRANE_BROWSER_ARTEFACTS:-target/browser-artefacts}"
+status=0
+"$venv/bin/python" tools/browser_check.py --crane target/release/crane --artefacts "$art" || status=1
+"$venv/bin/python" tools/serve_check.py --crane target/release/crane --artefacts "$art" || status=1
+exit $status

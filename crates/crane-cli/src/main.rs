@@ -16,6 +16,7 @@ mod plots;
 mod progress;
 mod replay;
 mod report;
+mod serve;
 mod sweep;
 mod view;
 
@@ -141,6 +142,9 @@ enum Command {
     ServePlant(link::ServeArgs),
     /// Run the file's controller in real time against a crane over UDP (docs/protocol.md).
     Control(link::ControlArgs),
+    /// Drive the file's simulated crane live from a browser: manual jog with the method's sway
+    /// suppression, click-to-target moves, live plots; loopback only unless --public.
+    Serve(serve::ServeArgs),
     /// Validate an experiment: design checks (spectral radii, swing-gain condition) and planned moves.
     Check {
         /// Experiment file (TOML).
@@ -291,6 +295,7 @@ fn main() -> ExitCode {
         Some(Command::Check { file }) => load(&file).and_then(|e| check(&e)),
         Some(Command::ServePlant(args)) => link::serve(args),
         Some(Command::Control(args)) => link::control(args),
+        Some(Command::Serve(args)) => serve::serve(args),
         Some(Command::Identify(args)) => identify::run(args),
         Some(Command::Design { file, poles, lqr, observer_poles, swing_damping, out }) => {
             design(&file, poles, lqr, observer_poles, swing_damping, out)

@@ -25,7 +25,7 @@ const CSS: &str = include_str!("../assets/view/view.css");
 const APP: &str = include_str!("../assets/view/view.js");
 const THREE: &str = include_str!("../assets/view/three.module.min.js");
 const UPLOT: &str = include_str!("../assets/view/uPlot.iife.min.js");
-const UPLOT_CSS: &str = include_str!("../assets/view/uPlot.min.css");
+pub(crate) const UPLOT_CSS: &str = include_str!("../assets/view/uPlot.min.css");
 const THREE_LICENSE: &str = include_str!("../assets/view/three-LICENSE.txt");
 const UPLOT_LICENSE: &str = include_str!("../assets/view/uPlot-LICENSE.txt");
 
@@ -220,6 +220,16 @@ fn base64(bytes: &[u8]) -> String {
         }
     }
     s
+}
+
+/// uPlot with its licence header (for `crane serve`'s page).
+pub(crate) fn uplot_script() -> String {
+    format!("/*! uPlot 1.6.32, https://github.com/leeoniya/uPlot\n{UPLOT_LICENSE}*/\n{UPLOT}")
+}
+
+/// three.js as one classic script with its licence header (for `crane serve`'s page).
+pub(crate) fn three_script() -> Result<String, Failure> {
+    Ok(format!("/*! three.js r170, https://threejs.org\n{THREE_LICENSE}*/\n{}", three_classic()?))
 }
 
 /// The page of `dir`.
