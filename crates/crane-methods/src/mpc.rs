@@ -17,9 +17,12 @@
 //! with `Q`, `r` the LQR's weights and `P` the Riccati solution at the prediction step (the
 //! unconstrained problem is the LQR). The first `δu_0` is applied and the problem solved again at
 //! the next sample. Clarabel (an interior-point solver for convex cone programs, pure Rust, the
-//! maintained successor of ECOS; OSQP's Rust crate builds C code) solves it; a solve that does not
-//! converge within its iteration budget (30) falls back to the LQR's own gain for that sample, and says so
-//! in `mpc_fallback`.
+//! maintained successor of ECOS; OSQP's Rust crate builds C code) solves it. A solve that does not
+//! converge within its iteration budget (30) keeps to the last solved program: the move it planned
+//! for the present block (the usual shifted-plan fallback of MPC), and once the unconverged solves
+//! outlast that program's horizon, the LQR's own gain; `mpc_fallback` says so. (Falling back to
+//! the LQR at once made the command jump between two laws, by up to 40 % of the limit within a
+//! sample, where the budget ran out every other sample on the gantry.)
 //!
 //! The method needs `std` and a heap (the solver's): it is for the simulator and a runtime on a
 //! computer, not for the `no_std` controller of a microcontroller.
@@ -109,6 +112,9 @@ pub struct Mpc {
     last_du: [f64; 2],
     /// The voltages `u_ff,j + δu_j` of the last solved program over its horizon \[V\].
     last_plan: [f64; HORIZON],
+    /// Per trolley axis, the moves `δu_j` of its last solved program and the samples since it
+    /// was solved (`None` before the first).
+    solved_plan: [Option<([f64; HORIZON], usize)>; 2],
     // signals of the last step
     solve_us: f64,
     iterations: u32,
@@ -145,6 +151,7 @@ impl Mpc {
             k: 0,
             last_du: [0.0; 2],
             last_plan: [0.0; HORIZON],
+            solved_plan: [None; 2],
             solve_us: 0.0,
             iterations: 0,
             fallbacks: 0,
@@ -258,6 +265,9 @@ impl Mpc {
         let x = x?;
         for (j, v) in self.last_plan.iter_mut().enumerate() {
             *v = horizon.feedforward[j][i] + x[j];
+        }
+        if x[..n].iter().all(|v| v.is_finite()) {
+            self.solved_plan[i] = Some((std::array::from_fn(|j| x[j]), 0));
         }
         (x[0].is_finite() && x[n].is_finite()).then(|| (x[0], x[n].max(0.0)))
     }
@@ -410,6 +420,13 @@ impl ControlMethod for Mpc {
                 _ => {
                     self.fallbacks += 1;
                     self.slack[i] = f64::NAN;
+                    // The last program's move for the present block, while it lasts.
+                    if let Some((plan, since)) = &mut self.solved_plan[i] {
+                        *since += 1;
+                        if let Some(du) = plan.get(*since / N_BLOCK) {
+                            u[i] = input.feedforward[i] + du;
+                        }
+                    }
                 }
             }
             self.last_du[i] = u[i] - input.feedforward[i];
@@ -425,6 +442,7 @@ impl ControlMethod for Mpc {
     fn reset(&mut self, at: [f64; 3]) {
         self.lqr.reset(at);
         self.last_du = [0.0; 2];
+        self.solved_plan = [None; 2];
     }
 }
 
@@ -432,7 +450,11 @@ const SOLVE: Signal =
     Signal::new("mpc_solve_us", "us", "wall-clock time of the step's two solves and the step");
 const ITERATIONS: Signal =
     Signal::new("mpc_iterations", "-", "most interior-point iterations of the step's solves");
-const FALLBACK: Signal = Signal::new("mpc_fallback", "-", "axes that fell back to the LQR gain this step");
+const FALLBACK: Signal = Signal::new(
+    "mpc_fallback",
+    "-",
+    "axes whose solve did not converge this step (the last program's move applied, or the LQR gain once it ran out)",
+);
 const SLACK: [Signal; 2] = [
     Signal::new("mpc_slack_x", "rad", "slack of the soft swing and travel constraints (0: met)"),
     Signal::new("mpc_slack_y", "rad", "slack of the soft swing and travel constraints (0: met)"),

@@ -22,7 +22,7 @@
 //! `ζ_θ = k_θ/(2·√(g·l))`, on the plan's mean rope length `l`; Table 3's 0.17 on the lab's 0.15 m
 //! is `ζ_θ = 0.07`, the default. The second bound is condition (43) with a 10 % margin.
 //!
-//! **Swing observer.** A double pole at ten times the pendulum's frequency on the plan's shortest
+//! **Swing observer.** A double pole at seven times the pendulum's frequency on the plan's shortest
 //! rope, at most Table 3's ([`swing_observer`]).
 //!
 //! **Margins.** With the gains fixed, the true drive gain `b1` scaled by `γ`: the range of `γ`
@@ -189,14 +189,17 @@ pub fn design(exp: &Experiment, spec: &Spec) -> Result<Design, String> {
 }
 
 /// The swing observer (29)–(30) for a crane: a double pole of `A_Oθ − L_Oθ·C_Oθ` at
-/// `z = max(0.5, e^{−10·ω_p·Ts})`, ten times the pendulum's frequency `ω_p = √(g/l)` on the
+/// `z = max(0.5, e^{−7·ω_p·Ts})`, seven times the pendulum's frequency `ω_p = √(g/l)` on the
 /// shortest rope `l` of the plan, or Table 3's `z = 0.5` (69 rad/s at 10 ms) where that is
-/// slower: `L_Oθ = [2·(1 − z), (1 − z)²/Ts]`, Table 3's `[1, 25]` on the lab rig. Ten times keeps
-/// the estimate's lag at the pendulum's frequency near 11°; a faster observer only passes the
-/// angle encoder's counts on: on the 10 m gantry Table 3's turns each 0.088° count into 0.038 rad/s
-/// of swing rate, which `lqr`'s rate gain made 39 kN of a 20 kN limit.
+/// slower: `L_Oθ = [2·(1 − z), (1 − z)²/Ts]`, Table 3's `[1, 25]` on the lab rig (whose 0.1 m
+/// rope gives 69.3 rad/s). Seven times keeps the estimate's lag at the pendulum's frequency near
+/// 16°; a faster observer only passes more of the angle encoder's counts on, each a kick of the
+/// swing-rate estimate that grows with the pole squared: on the 10 m gantry Table 3's turned each
+/// 0.088° count into 0.038 rad/s of swing rate, which `lqr`'s rate gain made 39 kN of a 20 kN
+/// limit, and ten times the pendulum's frequency still left `lqr` 6 % of the limit of chatter in
+/// cruise (issue 22 asks at most 5 %; seven times, under 4 %).
 pub fn swing_observer(ts: f64, gravity: f64, rope: f64) -> [f64; 2] {
-    let z = (-10.0 * (gravity / rope).sqrt() * ts).exp().max(0.5);
+    let z = (-7.0 * (gravity / rope).sqrt() * ts).exp().max(0.5);
     [2.0 * (1.0 - z), (1.0 - z) * (1.0 - z) / ts]
 }
 

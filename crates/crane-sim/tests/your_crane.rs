@@ -366,8 +366,8 @@ fn damped_and_lqr_complete_on_the_gantry_and_on_ten_tonnes() {
 }
 
 /// The designed swing observer (`crane_sim::design::swing_observer`): Table 3's `[1, 25]` on the
-/// lab rig's plans, whose shortest ropes swing faster than a tenth of its 69 rad/s; on the 10 m
-/// gantry a double pole at ten times the pendulum's frequency on its shortest rope, 9 m (the
+/// lab rig's plans, whose shortest ropes swing faster than a seventh of its 69 rad/s; on the 10 m
+/// gantry a double pole at seven times the pendulum's frequency on its shortest rope, 9 m (the
 /// error dynamics' spectral radius is that pole), as `experiments/gantry.toml` carries it.
 #[test]
 fn the_swing_observer_is_designed_for_the_rope() {
@@ -376,9 +376,51 @@ fn the_swing_observer_is_designed_for_the_rope() {
     let gantry = std::fs::read_to_string(gantry_path()).unwrap();
     let d = design_text(&gantry, "gantry");
     let ts = d.controller.ts;
-    let z = (-10.0 * (9.81f64 / 9.0).sqrt() * ts).exp();
+    let z = (-7.0 * (9.81f64 / 9.0).sqrt() * ts).exp();
     let radius = crane_control::design::swing_observer_radius(ts, d.controller.swing_observer);
     assert!((radius - z).abs() < 1e-6, "radius {radius}, pole {z}");
     let file = parse(&gantry, "gantry.toml", "gantry").unwrap();
     assert_eq!(file.description.gains.swing_observer, d.controller.swing_observer);
+}
+
+/// The command's chatter in cruise: the p99 over the constant-velocity samples of the part of
+/// u that changes within five samples (u less its centred five-sample mean), as a fraction of
+/// the drive's limit, for x and y.
+fn cruise_chatter(r: &crane_runtime::RunResult, limit: [f64; 3]) -> [f64; 2] {
+    let log = &r.log;
+    let cruise: Vec<bool> = (0..log.rows())
+        .map(|i| matches!(log.get(i, "zone"), Some(crane_control::Value::Text("constant_velocity"))))
+        .collect();
+    std::array::from_fn(|i| {
+        let u = log.real(["u_x", "u_y"][i]).unwrap();
+        let mut hp: Vec<f64> = (2..u.len().saturating_sub(2))
+            .filter(|&k| cruise[k])
+            .map(|k| (u[k] - u[k - 2..=k + 2].iter().sum::<f64>() / 5.0).abs() / limit[i])
+            .collect();
+        assert!(hp.len() > 500, "{} cruise samples", hp.len());
+        hp.sort_by(f64::total_cmp);
+        hp[(0.99 * (hp.len() - 1) as f64).round() as usize]
+    })
+}
+
+/// Issue 22, item 3: no command chatter above 5 % of the drive's limit in cruise on the gantry
+/// (1 mm encoders, 0.088° angle encoders), for every compared method that runs in a test's time
+/// (`mpc` solves two programs a sample, 25 s here: `python3 tools/chatter.py` checks it with the
+/// others, in `.ci/run`). The swing observer's double pole at seven times the pendulum's
+/// frequency keeps `lqr` under 4 %; at ten times it chattered at 6.1 % on y.
+#[test]
+fn no_method_chatters_in_cruise_on_the_gantry() {
+    let gantry = std::fs::read_to_string(gantry_path()).unwrap();
+    for method in ["III", "damped", "zvd", "zvd-damped", "lqr"] {
+        let exp = parse(&gantry, "g.toml", "g").unwrap().with_method(method).unwrap();
+        let r = run(&exp).unwrap();
+        assert!(r.fault.is_none(), "{method}: {:?}", r.fault);
+        let c = cruise_chatter(&r, exp.description.command_limit);
+        assert!(
+            c.iter().all(|v| *v <= 0.05),
+            "{method}: chatter x {:.1} %, y {:.1} % of the limit",
+            c[0] * 100.0,
+            c[1] * 100.0
+        );
+    }
 }
