@@ -191,10 +191,12 @@ pub struct InPosition {
 impl Default for InPosition {
     /// `[0.15 mm, 1 mm/s]` on the reference, 0.25 mm on the measured trolley (four counts of the
     /// rig's 0.058 mm encoder; the final-error target is 0.3 mm), for 0.05 s, at most
-    /// 2 s (a 4 s dwell keeps at least 1.6 s in which the arrival swing is measured). A longer
-    /// settle delays arrivals that need no wait.
+    /// 3 s: a gust in a move's last second leaves a swing whose damping carries the trolley off
+    /// its target for longer than 2 s (with 2 s, the final error's p99 of the harsher crane of
+    /// `experiments/robust.toml` was 0.34 mm; with 3 s, 0.28 mm). A longer settle delays
+    /// arrivals that need no wait.
     fn default() -> Self {
-        InPosition { reference: [1.5e-4, 1e-3], measured: 2.5e-4, settle: 0.05, max: 2.0 }
+        InPosition { reference: [1.5e-4, 1e-3], measured: 2.5e-4, settle: 0.05, max: 3.0 }
     }
 }
 
