@@ -563,6 +563,39 @@ mod tests {
         assert_eq!(l.t(), 0.0);
     }
 
+    /// A crane of tonnes on force drives serves as the lab rig does: its stick moves it, a
+    /// release stops it, a target is reached.
+    #[test]
+    fn the_gantry_is_served_too() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../experiments/gantry.toml");
+        let Ok(loaded) = crane_sim::experiment::load(std::path::Path::new(path), crane_sim::experiment::Purpose::Run)
+        else {
+            panic!("{path} does not load")
+        };
+        let mut l = Live::new(loaded.experiment).unwrap_or_else(|e| panic!("{e}"));
+        let v = l.experiment().description.limits.v_max;
+        let x0 = l.truth().q[0];
+        run(&mut l, 5.0, Some([1.0, 0.0, 0.0]));
+        assert!(l.truth().q[0] - x0 > v, "5 s of full stick moved the bridge {:.2} m", l.truth().q[0] - x0);
+        let states = run(&mut l, 25.0, Some([0.0; 3]));
+        let end = states[states.len() - 1];
+        assert!(end.v[0].abs() < 1e-2, "the bridge still moves at {:.3} m/s", end.v[0]);
+        assert!(l.fault().is_none(), "{:?}", l.fault());
+        let to = [end.q[0] - 2.0, end.q[1] + 1.0];
+        let r = l.request(Request::Target(to));
+        assert!(r.is_ok(), "{r:?}");
+        let mut t = 0.0;
+        while l.mode() != Mode::Manual {
+            run(&mut l, 0.5, None);
+            t += 0.5;
+            assert!(t < 60.0, "the automatic move did not end");
+        }
+        let s = l.truth();
+        let off = (s.q[0] - to[0]).abs().max((s.q[1] - to[1]).abs());
+        assert!(off < 0.01, "ended {off:.4} m off the target");
+        assert!(l.fault().is_none(), "{:?}", l.fault());
+    }
+
     #[test]
     fn a_method_without_a_manual_mode_is_refused_with_its_reason() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../experiments/operator.toml");
