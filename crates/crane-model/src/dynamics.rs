@@ -280,7 +280,13 @@ pub(crate) fn solve_locked(
 /// diagonal swing block `D = diag(m·l²·cos²θy, m·l²)`, so the Schur complement
 /// `S = A − B·D⁻¹·Bᵀ` (3×3) gives `S·q̈_a = f_a − B·D⁻¹·f_θ` and `θ̈ = D⁻¹·(f_θ − Bᵀ·q̈_a)`; and
 /// `S` itself is diagonal plus rank one. A locked actuated coordinate drops out.
-/// [`accelerations_full`] solves the full 5×5 system and is the reference this is tested against.
+///
+/// The load's force `F = F_wind − m·(J̇q̇) − m·g·ẑ` enters through its components in the swing
+/// frame: `P = cosθx·F_x + sinθx·F_z`, `Q = sinθx·F_x − cosθx·F_z` and `F_y`, with the rope's
+/// component `R = cosθy·Q + sinθy·F_y`. Then `f_θx = l·cosθy·P`, `f_θy = l·(cosθy·F_y − sinθy·Q)`
+/// and the right-hand side of the Schur system is the actuation plus `R·w`, `w` the rope
+/// direction. [`accelerations_full`] solves the full 5×5 system from `J` and is the reference this
+/// is tested against.
 pub fn accelerations(
     c: &Coefficients,
     s: &State,
@@ -288,17 +294,27 @@ pub fn accelerations(
     damping: bool,
     locked: [bool; 5],
 ) -> ([f64; 5], [f64; 5]) {
-    let t = Trig::of(&s.q);
+    let Trig { sx, cx, sy, cy } = Trig::of(&s.q);
     let l = s.q[L];
-    let j = jacobian(l, &t);
-    let f = generalized_forces_with(c, s, u, damping, &t, &j);
     let m = c.load_mass;
-    let Trig { sx, cx, sy, cy } = t;
+    let (dl, wx, wy) = (s.v[L], s.v[TX], s.v[TY]);
+    // J̇q̇ in the swing frame (its x and z components rotated by θx).
+    let h_p = 2.0 * wx * (dl * cy - l * sy * wy);
+    let h_q = -2.0 * dl * sy * wy - l * cy * (wx * wx + wy * wy);
+    let h_y = wy * (2.0 * dl * cy - l * sy * wy);
+    let fz = u.wind[2] - m * c.gravity;
+    let p = cx * u.wind[0] + sx * fz - m * h_p;
+    let q = sx * u.wind[0] - cx * fz - m * h_q;
+    let fy = u.wind[1] - m * h_y;
+    let r = cy * q + sy * fy;
+    // Actuation: drive, viscous damping and Coulomb friction on x, y, l.
+    let act: [f64; 3] = core::array::from_fn(|i| {
+        let d = if damping { c.damping[i] * s.v[i] } else { 0.0 };
+        c.force_per_volt[i] * u.volts[i] - d + u.friction[i]
+    });
     // The Schur complement is diagonal plus rank one: S = diag(Mx, My, Ml) + m·w·wᵀ with
     // w = (sinθx·cosθy, sinθy, 1), the rope direction seen by the actuated axes. Sherman–Morrison
     // solves it; a locked coordinate has its w and g entries removed.
-    let il = 1.0 / l;
-    let g = [f[0] - cx / cy * il * f[TX] + sx * sy * il * f[TY], f[1] - cy * il * f[TY], f[2]];
     let mut w = [sx * cy, sy, 1.0];
     let mut dg = [0.0; 3];
     let mut dw = [0.0; 3];
@@ -306,21 +322,21 @@ pub fn accelerations(
         if locked[i] {
             w[i] = 0.0;
         } else {
-            dg[i] = g[i] / c.mass[i];
-            dw[i] = w[i] / c.mass[i];
+            let inv = 1.0 / c.mass[i];
+            dg[i] = (act[i] + r * w[i]) * inv;
+            dw[i] = w[i] * inv;
         }
     }
     let k = m * (w[0] * dg[0] + w[1] * dg[1] + w[2] * dg[2])
         / (1.0 + m * (w[0] * dw[0] + w[1] * dw[1] + w[2] * dw[2]));
     let qa = [dg[0] - k * dw[0], dg[1] - k * dw[1], dg[2] - k * dw[2]];
-    let th = [
-        (f[TX] * il - m * cx * cy * qa[0]) / (m * l * cy * cy),
-        (f[TY] * il + m * sx * sy * qa[0] - m * cy * qa[1]) / (m * l),
-    ];
+    let iml = 1.0 / (m * l);
+    let th = [(p - m * cx * qa[0]) * iml / cy, (cy * fy - sy * q + m * (sx * sy * qa[0] - cy * qa[1])) * iml];
     let acc = [qa[0], qa[1], qa[2], th[0], th[1]];
     let mut reaction = [0.0; 5];
     if locked[0] || locked[1] || locked[2] {
         // Rows of the full mass matrix (1)–(3) times q̈, minus f.
+        let f = [cx * p + sx * q + act[0], fy + act[1], r + act[2]];
         let mx = m * l * cx * cy;
         let rows = [
             (c.mass[0] + m) * qa[0] + m * sx * cy * qa[2] + mx * th[0] - m * l * sx * sy * th[1] - f[0],

@@ -2,8 +2,9 @@
 //! end stops, wind on the load, and a fixed-step RK4 integrator held over one sample.
 //!
 //! Friction and end stops make the plant hybrid. Each actuated axis is in one of three modes
-//! ([`AxisMode`]); modes change only between substeps, so every RK4 step integrates a smooth
-//! system:
+//! ([`AxisMode`]). A mode change inside a substep is located (to 1e-6 of the substep) and the
+//! substep split there, so every RK4 step integrates a smooth system and the substep length sets
+//! only the smooth integration's error:
 //!
 //! - `Sliding(dir)`: the axis moves; Coulomb friction `α1` (dir > 0) or `−α2` (dir < 0) of (15)
 //!   opposes it. When its velocity reaches zero it sticks.
@@ -74,12 +75,19 @@ pub struct Wind {
 impl Wind {
     /// Force of the wind on the load at time `t` \[N\].
     pub fn force(&self, t: f64) -> [f64; 3] {
+        self.force_on(t, t)
+    }
+
+    /// The force at time `t` with the gusts that blow at time `gusts` \[N\]: within an interval
+    /// without a gust's start or end, any time inside it gives the gusts of the whole interval,
+    /// its ends included.
+    fn force_on(&self, t: f64, gusts: f64) -> [f64; 3] {
         let mut f = self.constant;
         if self.random.is_none() && self.gusts.iter().all(Option::is_none) {
             return f;
         }
         for g in self.gusts.iter().flatten() {
-            if t >= g.start && t < g.start + g.duration {
+            if gusts >= g.start && gusts < g.start + g.duration {
                 for (fi, gi) in f.iter_mut().zip(g.force) {
                     *fi += gi;
                 }
@@ -102,6 +110,19 @@ impl Wind {
             }
         }
         f
+    }
+
+    /// The first start or end of a gust in `(t0, t1)` \[s\]: where the force jumps.
+    fn next_change(&self, t0: f64, t1: f64) -> Option<f64> {
+        let mut first: Option<f64> = None;
+        for g in self.gusts.iter().flatten() {
+            for c in [g.start, g.start + g.duration] {
+                if c > t0 && c < t1 && first.is_none_or(|f| c < f) {
+                    first = Some(c);
+                }
+            }
+        }
+        first
     }
 
     /// Validates every gust and the random part.
@@ -139,7 +160,8 @@ pub struct PlantConfig {
     pub damping: bool,
     /// Wind on the load.
     pub wind: Wind,
-    /// RK4 substeps per sample (default 10 per `Ts = 0.01 s`).
+    /// RK4 substeps per sample (default 2 per `Ts = 0.01 s`; mode changes and gusts are located
+    /// within a substep, so this sets only the smooth integration's error).
     pub substeps: u32,
 }
 
@@ -151,7 +173,7 @@ impl Default for PlantConfig {
             friction: true,
             damping: true,
             wind: Wind::default(),
-            substeps: 10,
+            substeps: 2,
         }
     }
 }
@@ -194,6 +216,12 @@ pub const INITIAL_KEYS: [&str; 10] = [
     "initial.omega_x",
     "initial.omega_y",
 ];
+
+/// Accelerations and lock reactions at one state, as [`accelerations`] returns them.
+type Eval = ([f64; 5], [f64; 5]);
+
+/// Most mode changes located within one substep; past it, the substep's end settles the rest.
+const MAX_EVENTS: usize = 8;
 
 /// Largest number of RK4 substeps per sample.
 pub const MAX_SUBSTEPS: u32 = 10_000;
@@ -282,7 +310,12 @@ impl Plant {
 
     /// Voltages, the friction of the modes and the wind at time `t`.
     fn forces(&self, modes: &[AxisMode; 3], volts: [f64; 3], t: f64) -> Forces {
-        Forces { volts, friction: self.friction_forces(modes), wind: self.config.wind.force(t) }
+        self.forces_on(modes, volts, t, t)
+    }
+
+    /// The same, with the gusts that blow at time `gusts`.
+    fn forces_on(&self, modes: &[AxisMode; 3], volts: [f64; 3], t: f64, gusts: f64) -> Forces {
+        Forces { volts, friction: self.friction_forces(modes), wind: self.config.wind.force_on(t, gusts) }
     }
 
     /// `ẋ = f(x, u)` at time `t` in the current modes: `(q̇, q̈)`.
@@ -293,16 +326,25 @@ impl Plant {
         (ps.state.v, a)
     }
 
+    /// Accelerations and lock reactions of `s` at time `t` in `modes`, with the gusts of time
+    /// `gusts`.
+    fn eval(&self, s: &State, modes: &[AxisMode; 3], volts: [f64; 3], t: f64, gusts: f64) -> Eval {
+        let forces = self.forces_on(modes, volts, t, gusts);
+        accelerations(&self.coef, s, &forces, self.config.damping, Self::locks(modes))
+    }
+
     /// Releases stuck axes whose holding force exceeds break-away, and end stops that would have
     /// to pull. A release changes the others' reactions, so this repeats (at most 4 passes).
-    fn update_modes(&self, ps: &mut PlantState, volts: [f64; 3]) {
+    /// `known` is the evaluation of the current state and modes, when already computed; returns
+    /// the evaluation in the final modes.
+    fn update_modes(&self, ps: &mut PlantState, volts: [f64; 3], mut known: Option<Eval>) -> Eval {
         for _ in 0..4 {
+            let e = known.take().unwrap_or_else(|| self.eval(&ps.state, &ps.modes, volts, ps.t, ps.t));
             let locks = Self::locks(&ps.modes);
             if !locks.iter().any(|l| *l) {
-                return;
+                return e;
             }
-            let forces = self.forces(&ps.modes, volts, ps.t);
-            let (_, reaction) = accelerations(&self.coef, &ps.state, &forces, self.config.damping, locks);
+            let reaction = e.1;
             let mut changed = false;
             for i in 0..3 {
                 let r = reaction[i];
@@ -333,83 +375,215 @@ impl Plant {
                 }
             }
             if !changed {
-                return;
+                return e;
             }
         }
+        self.eval(&ps.state, &ps.modes, volts, ps.t, ps.t)
     }
 
-    fn rk4(&self, ps: &PlantState, volts: [f64; 3], h: f64) -> State {
-        // Modes, hence friction and locks, are fixed over the substep; only the wind depends on t.
-        let base = self.forces(&ps.modes, volts, ps.t);
-        let forces_at = |t: f64| Forces { wind: self.config.wind.force(t), ..base };
+    /// How far each axis is from leaving its mode, positive while it stays: a sliding axis's
+    /// speed in its direction (friction on) and its distance to the nearer end stop; a stuck
+    /// axis's holding force inside the break-away range `[−α1, α2]`; an end stop's push.
+    /// `reaction` are the lock reactions of `s` (used for locked axes only).
+    fn margins(&self, s: &State, modes: &[AxisMode; 3], reaction: &[f64; 5]) -> [f64; 3] {
+        core::array::from_fn(|i| match modes[i] {
+            AxisMode::Sliding(d) => {
+                let r = self.config.workspace.axis(Axis::ALL[i]);
+                let stop = (r.max - s.q[i]).min(s.q[i] - r.min);
+                if self.config.friction && d != 0.0 {
+                    stop.min(d * s.v[i])
+                } else {
+                    stop
+                }
+            }
+            AxisMode::Stuck => {
+                (reaction[i] + self.coef.coulomb_pos[i]).min(self.coef.coulomb_neg[i] - reaction[i])
+            }
+            AxisMode::AtEndStop(upper) => {
+                if upper {
+                    -reaction[i]
+                } else {
+                    reaction[i]
+                }
+            }
+        })
+    }
+
+    /// One RK4 step of length `h` from `ps` in its modes, with the gusts of time `gusts`; `k1` is
+    /// the acceleration at its start.
+    fn rk4(&self, ps: &PlantState, volts: [f64; 3], h: f64, gusts: f64, k1: &[f64; 5]) -> State {
+        // Modes, hence friction and locks, are fixed over the step; only the wind depends on t.
         let locks = Self::locks(&ps.modes);
         let damping = self.config.damping;
-        let eval = |s: &State, t: f64| -> ([f64; 5], [f64; 5]) {
-            let (a, _) = accelerations(&self.coef, s, &forces_at(t), damping, locks);
-            (s.v, a)
-        };
-        let add = |s: &State, k: &([f64; 5], [f64; 5]), c: f64| -> State {
+        let mid = self.forces_on(&ps.modes, volts, ps.t + 0.5 * h, gusts);
+        let end = Forces { wind: self.config.wind.force_on(ps.t + h, gusts), ..mid };
+        let acc = |s: &State, f: &Forces| accelerations(&self.coef, s, f, damping, locks).0;
+        let add = |v: &[f64; 5], a: &[f64; 5], c: f64| -> State {
             State {
-                q: core::array::from_fn(|i| s.q[i] + c * k.0[i]),
-                v: core::array::from_fn(|i| s.v[i] + c * k.1[i]),
+                q: core::array::from_fn(|i| ps.state.q[i] + c * v[i]),
+                v: core::array::from_fn(|i| ps.state.v[i] + c * a[i]),
             }
         };
         let s0 = ps.state;
-        let t = ps.t;
-        let k1 = eval(&s0, t);
-        let k2 = eval(&add(&s0, &k1, 0.5 * h), t + 0.5 * h);
-        let k3 = eval(&add(&s0, &k2, 0.5 * h), t + 0.5 * h);
-        let k4 = eval(&add(&s0, &k3, h), t + h);
+        let s2 = add(&s0.v, k1, 0.5 * h);
+        let k2 = acc(&s2, &mid);
+        let s3 = add(&s2.v, &k2, 0.5 * h);
+        let k3 = acc(&s3, &mid);
+        let s4 = add(&s3.v, &k3, h);
+        let k4 = acc(&s4, &end);
         State {
             q: core::array::from_fn(|i| {
-                s0.q[i] + h / 6.0 * (k1.0[i] + 2.0 * k2.0[i] + 2.0 * k3.0[i] + k4.0[i])
+                s0.q[i] + h / 6.0 * (s0.v[i] + 2.0 * s2.v[i] + 2.0 * s3.v[i] + s4.v[i])
             }),
-            v: core::array::from_fn(|i| {
-                s0.v[i] + h / 6.0 * (k1.1[i] + 2.0 * k2.1[i] + 2.0 * k3.1[i] + k4.1[i])
-            }),
+            v: core::array::from_fn(|i| s0.v[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])),
         }
     }
 
+    /// The mode changes at the end of a step to `next`: a sliding axis whose speed reached zero
+    /// sticks, a locked axis keeps zero speed, an axis past an end stop is put on it (an
+    /// inelastic hit, reported). True when a mode changed.
+    fn settle(&self, modes: &mut [AxisMode; 3], next: &mut State, report: &mut StepReport) -> bool {
+        let mut changed = false;
+        for i in 0..3 {
+            match modes[i] {
+                AxisMode::Sliding(d) => {
+                    if self.config.friction && d != 0.0 && d * next.v[i] <= 0.0 {
+                        next.v[i] = 0.0;
+                        modes[i] = AxisMode::Stuck;
+                        changed = true;
+                    }
+                }
+                AxisMode::Stuck | AxisMode::AtEndStop(_) => {
+                    next.v[i] = 0.0;
+                }
+            }
+            let r = self.config.workspace.axis(Axis::ALL[i]);
+            let hit = if next.q[i] > r.max {
+                Some((true, r.max))
+            } else if next.q[i] < r.min {
+                Some((false, r.min))
+            } else {
+                None
+            };
+            if let Some((upper, bound)) = hit {
+                report.end_stop[i] = Some((upper, next.v[i]));
+                next.q[i] = bound;
+                next.v[i] = 0.0;
+                modes[i] = AxisMode::AtEndStop(upper);
+                changed = true;
+            }
+        }
+        changed
+    }
+
     /// Advances the plant by `dt` \[s\] with the voltages held constant (zero-order hold), in
-    /// `substeps` RK4 steps. Mode changes and end-stop hits happen between substeps.
+    /// `substeps` RK4 steps. A mode change inside a substep (an axis sticking, breaking away,
+    /// reaching or leaving an end stop) is located to within `1e-6` of the substep by regula falsi
+    /// (Illinois) on the axes' margins, each trial a fresh RK4 step from the substep's start; the
+    /// substep goes on from there in the new modes. A gust's start or end splits the substep too.
+    /// So the substep length sets only the smooth integration's error, not when friction or a
+    /// gust switches.
     pub fn step(&self, ps: &mut PlantState, volts: [f64; 3], dt: f64) -> StepReport {
         let mut report = StepReport::default();
         let n = self.config.substeps;
-        let h = dt / n as f64;
         let t0 = ps.t;
+        let tol = 1e-6 * dt / n as f64;
+        let mut known = None;
         for k in 0..n {
-            self.update_modes(ps, volts);
-            let mut next = self.rk4(ps, volts, h);
-            for i in 0..3 {
-                match ps.modes[i] {
-                    AxisMode::Sliding(d) => {
-                        if self.config.friction && d != 0.0 && d * next.v[i] <= 0.0 {
-                            next.v[i] = 0.0;
-                            ps.modes[i] = AxisMode::Stuck;
-                        }
+            let t_end = t0 + dt * (k + 1) as f64 / n as f64;
+            let last = k + 1 == n;
+            let mut events = 0;
+            loop {
+                let start = self.update_modes(ps, volts, known.take());
+                // A gust's start or end splits the substep: the wind is smooth within each part.
+                let gust = self.config.wind.next_change(ps.t, t_end);
+                let t_seg = gust.unwrap_or(t_end);
+                let h = t_seg - ps.t;
+                let gusts = ps.t + 0.5 * h;
+                let mut next = self.rk4(ps, volts, h, gusts, &start.0);
+                let any_locked = Self::locks(&ps.modes).iter().any(|l| *l);
+                // The end's evaluation: the reactions for the margins, and the next substep's k1.
+                let reuse = !last && gust.is_none();
+                let end = (any_locked || reuse).then(|| self.eval(&next, &ps.modes, volts, t_seg, gusts));
+                let g0 = self.margins(&ps.state, &ps.modes, &start.1);
+                let g1 = self.margins(&next, &ps.modes, &end.map_or([0.0; 5], |e| e.1));
+                let candidate: [bool; 3] = core::array::from_fn(|i| g0[i] > 0.0 && g1[i] <= 0.0);
+                if events < MAX_EVENTS && candidate.iter().any(|c| *c) {
+                    events += 1;
+                    let (tau, mut s, e) =
+                        self.locate(ps, volts, &start.0, h, gusts, candidate, &g0, &g1, next, end, tol);
+                    let changed = self.settle(&mut ps.modes, &mut s, &mut report);
+                    ps.state = s;
+                    known = if changed || (tau >= h && !reuse) { None } else { e };
+                    if tau < h {
+                        ps.t += tau;
+                        continue;
                     }
-                    AxisMode::Stuck | AxisMode::AtEndStop(_) => {
-                        next.v[i] = 0.0;
-                    }
-                }
-                let r = self.config.workspace.axis(Axis::ALL[i]);
-                let hit = if next.q[i] > r.max {
-                    Some((true, r.max))
-                } else if next.q[i] < r.min {
-                    Some((false, r.min))
                 } else {
-                    None
-                };
-                if let Some((upper, bound)) = hit {
-                    report.end_stop[i] = Some((upper, next.v[i]));
-                    next.q[i] = bound;
-                    next.v[i] = 0.0;
-                    ps.modes[i] = AxisMode::AtEndStop(upper);
+                    let changed = self.settle(&mut ps.modes, &mut next, &mut report);
+                    ps.state = next;
+                    known = if changed || !reuse { None } else { end };
                 }
+                if gust.is_some() {
+                    ps.t = t_seg;
+                    continue;
+                }
+                ps.t = t_end;
+                break;
             }
-            ps.state = next;
-            ps.t = t0 + dt * (k + 1) as f64 / n as f64;
         }
         report
+    }
+
+    /// The earliest time in `(0, h]` where a candidate axis's margin reaches zero, to within `tol`,
+    /// and the state there (on the far side: its mode change is due) with its evaluation when
+    /// computed.
+    #[allow(clippy::too_many_arguments)]
+    fn locate(
+        &self,
+        ps: &PlantState,
+        volts: [f64; 3],
+        k1: &[f64; 5],
+        h: f64,
+        gusts: f64,
+        candidate: [bool; 3],
+        g0: &[f64; 3],
+        g1: &[f64; 3],
+        next: State,
+        end: Option<Eval>,
+        tol: f64,
+    ) -> (f64, State, Option<Eval>) {
+        let worst =
+            |g: &[f64; 3]| (0..3).filter(|i| candidate[*i]).map(|i| g[i]).fold(f64::INFINITY, f64::min);
+        let needs_reaction = (0..3).any(|i| candidate[i] && !matches!(ps.modes[i], AxisMode::Sliding(_)));
+        let (mut a, mut ga) = (0.0, worst(g0));
+        let (mut b, mut gb, mut sb, mut eb) = (h, worst(g1), next, end);
+        let mut side = 0;
+        for _ in 0..60 {
+            if b - a <= tol {
+                break;
+            }
+            let mut c = (a * gb - b * ga) / (gb - ga);
+            if !(c > a && c < b) {
+                c = 0.5 * (a + b);
+            }
+            let s = self.rk4(ps, volts, c, gusts, k1);
+            let e = needs_reaction.then(|| self.eval(&s, &ps.modes, volts, ps.t + c, gusts));
+            let gc = worst(&self.margins(&s, &ps.modes, &e.map_or([0.0; 5], |e| e.1)));
+            if gc <= 0.0 {
+                (b, gb, sb, eb) = (c, gc, s, e);
+                if side == -1 {
+                    ga *= 0.5;
+                }
+                side = -1;
+            } else {
+                (a, ga) = (c, gc);
+                if side == 1 {
+                    gb *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        (b, sb, eb)
     }
 }

@@ -1,9 +1,10 @@
 //! Speed of the real-time parts and of the simulator (issue 7 targets in brackets):
 //! one controller step [≤ 500 ns] (the paper's, and `zvd-damped`'s), `zvd-damped`'s whole supervised
-//! stack (what the firmware runs, docs/firmware.md), the worst-case re-plan [≤ 10 µs], one plant sample of 10 RK4
-//! substeps [≤ 5 µs], one `mpc` step [within the 10 ms sample], one `zvd-mpc` plan at its longest
-//! horizon (the arrival 2.5 s away: 70 blocks; two a planning step) [within the 10 ms sample], a
-//! whole closed-loop run of the fast experiment [≥ 2000× real time].
+//! stack (what the firmware runs, docs/firmware.md), the worst-case re-plan [≤ 10 µs], one plant sample in the
+//! default substeps with its mode changes located [≤ 1.5 µs, issue 26], one `mpc` step [within the 10 ms
+//! sample], one `zvd-mpc` plan at its longest horizon (the arrival 2.5 s away: 70 blocks; two a planning
+//! step) [within the 10 ms sample], a whole closed-loop run of the fast experiment [≥ 5000× real time,
+//! issue 26].
 //!
 //! `cargo bench -p crane-sim --bench realtime`
 
@@ -109,7 +110,7 @@ fn plant_sample(c: &mut Criterion) {
     let plant = Plant::new(PlantConfig::default()).unwrap();
     let s0 = State { q: [0.3, 0.3, 0.3, 0.05, -0.03], v: [0.1, -0.1, 0.01, 0.2, 0.1] };
     let mut ps = plant.initial_state(s0).unwrap();
-    c.bench_function("plant_sample_10_rk4_substeps", |b| {
+    c.bench_function("plant_sample", |b| {
         b.iter(|| {
             if ps.t > 1.0 {
                 ps = plant.initial_state(s0).unwrap();
