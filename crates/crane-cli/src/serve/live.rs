@@ -568,7 +568,8 @@ mod tests {
     #[test]
     fn the_gantry_is_served_too() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../experiments/gantry.toml");
-        let Ok(loaded) = crane_sim::experiment::load(std::path::Path::new(path), crane_sim::experiment::Purpose::Run)
+        let Ok(loaded) =
+            crane_sim::experiment::load(std::path::Path::new(path), crane_sim::experiment::Purpose::Run)
         else {
             panic!("{path} does not load")
         };
