@@ -83,6 +83,14 @@ impl Server {
         (ws, hello)
     }
 
+    /// A page that drives: connected, the token presented, the seat taken.
+    fn driver(&self) -> (WebSocket<TcpStream>, Value) {
+        let (mut ws, hello) = self.page();
+        send(&mut ws, json!({"type": "drive", "token": self.token}));
+        assert_eq!(next_of(&mut ws, "role")["role"], "drive");
+        (ws, hello)
+    }
+
     /// `GET path` with `host` as the Host header: the status and the body.
     fn get(&self, path: &str, host: Option<&str>) -> (u16, String, String) {
         let mut s = TcpStream::connect(&self.addr).expect("connects");
@@ -219,9 +227,7 @@ fn only_the_token_drives_and_one_page_at_a_time() {
 #[test]
 fn a_bad_message_closes_its_own_connection_and_nothing_else() {
     let s = Server::start(&[]);
-    let (mut good, _) = s.page();
-    send(&mut good, json!({"type": "drive", "token": s.token}));
-    assert_eq!(next_of(&mut good, "role")["role"], "drive");
+    let (mut good, _) = s.driver();
     for (what, msg, code) in [
         ("not JSON", Message::Text("{\"type\":".into()), CloseCode::Policy),
         ("an unknown type", Message::Text(r#"{"type":"fly"}"#.into()), CloseCode::Policy),
@@ -281,9 +287,7 @@ fn pages_of_other_origins_and_hosts_are_refused_and_the_page_has_a_strict_policy
 #[test]
 fn a_target_moves_the_crane_there_and_the_stick_takes_over() {
     let s = Server::start(&[]);
-    let (mut a, hello) = s.page();
-    send(&mut a, json!({"type": "drive", "token": s.token}));
-    assert_eq!(next_of(&mut a, "role")["role"], "drive");
+    let (mut a, hello) = s.driver();
     let room = &hello["room_m"];
     let outside = room["x"][1].as_f64().unwrap_or(0.0) + 0.05;
     send(&mut a, json!({"type": "target", "to": [outside, 0.2]}));

@@ -390,18 +390,32 @@ fn clamp_into(room: &Workspace, p: [f64; 3]) -> [f64; 3] {
 mod tests {
     use super::*;
 
+    /// `experiments/NAME` as `crane serve` loads it.
+    fn experiment(name: &str) -> Experiment {
+        let path = format!("{}/../../experiments/{name}", env!("CARGO_MANIFEST_DIR"));
+        match crane_sim::experiment::load(std::path::Path::new(&path), crane_sim::experiment::Purpose::Run) {
+            Ok(loaded) => loaded.experiment,
+            Err(e) => panic!("{path} does not load: {e}"),
+        }
+    }
+
     fn live(method: Option<&str>) -> Live {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../experiments/operator.toml");
-        let Ok(loaded) =
-            crane_sim::experiment::load(std::path::Path::new(path), crane_sim::experiment::Purpose::Run)
-        else {
-            panic!("{path} does not load")
-        };
-        let mut exp = loaded.experiment;
+        let mut exp = experiment("operator.toml");
         if let Some(m) = method {
             exp = exp.with_method(m).unwrap_or_else(|e| panic!("{e}"));
         }
         Live::new(exp).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Steps `every` seconds at a time until the automatic move hands back to the stick, at most
+    /// `limit` seconds.
+    fn until_manual(l: &mut Live, every: f64, limit: f64) {
+        let mut t = 0.0;
+        while l.mode() != Mode::Manual {
+            run(l, every, None);
+            t += every;
+            assert!(t < limit, "the automatic move did not end in {limit} s");
+        }
     }
 
     /// Steps for `s` seconds, the stick resent every 0.1 s as the page does while it is held.
@@ -493,12 +507,7 @@ mod tests {
         // The stick is refused while the move runs; a second target too.
         assert!(l.request(Request::Stick([1.0, 0.0, 0.0])).is_err());
         assert!(l.request(Request::Target([0.3, 0.1])).is_err());
-        let mut t = 0.0;
-        while l.mode() != Mode::Manual {
-            run(&mut l, 0.1, None);
-            t += 0.1;
-            assert!(t < 20.0, "the automatic move did not end");
-        }
+        until_manual(&mut l, 0.1, 20.0);
         let s = l.truth();
         assert!((s.q[0] - to[0]).abs() < 2e-3 && (s.q[1] - to[1]).abs() < 2e-3, "ended at {:?}", &s.q[..2]);
         assert!(swing(&s) < 0.5f64.to_radians(), "swing {:.2} deg at the hand-over", swing(&s).to_degrees());
@@ -570,13 +579,7 @@ mod tests {
     /// release stops it, a target is reached.
     #[test]
     fn the_gantry_is_served_too() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../experiments/gantry.toml");
-        let Ok(loaded) =
-            crane_sim::experiment::load(std::path::Path::new(path), crane_sim::experiment::Purpose::Run)
-        else {
-            panic!("{path} does not load")
-        };
-        let mut l = Live::new(loaded.experiment).unwrap_or_else(|e| panic!("{e}"));
+        let mut l = Live::new(experiment("gantry.toml")).unwrap_or_else(|e| panic!("{e}"));
         let v = l.experiment().description.limits.v_max;
         let x0 = l.truth().q[0];
         run(&mut l, 5.0, Some([1.0, 0.0, 0.0]));
@@ -588,12 +591,7 @@ mod tests {
         let to = [end.q[0] - 2.0, end.q[1] + 1.0];
         let r = l.request(Request::Target(to));
         assert!(r.is_ok(), "{r:?}");
-        let mut t = 0.0;
-        while l.mode() != Mode::Manual {
-            run(&mut l, 0.5, None);
-            t += 0.5;
-            assert!(t < 60.0, "the automatic move did not end");
-        }
+        until_manual(&mut l, 0.5, 60.0);
         let s = l.truth();
         let off = (s.q[0] - to[0]).abs().max((s.q[1] - to[1]).abs());
         assert!(off < 0.01, "ended {off:.4} m off the target");
@@ -602,13 +600,7 @@ mod tests {
 
     #[test]
     fn a_method_without_a_manual_mode_is_refused_with_its_reason() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../experiments/operator.toml");
-        let Ok(loaded) =
-            crane_sim::experiment::load(std::path::Path::new(path), crane_sim::experiment::Purpose::Run)
-        else {
-            panic!()
-        };
-        let Ok(exp) = loaded.experiment.with_method("mpc") else { panic!() };
+        let Ok(exp) = experiment("operator.toml").with_method("mpc") else { panic!() };
         match Live::new(exp) {
             Err(m) => assert!(m.contains("no manual mode"), "{m}"),
             Ok(_) => panic!("mpc served"),

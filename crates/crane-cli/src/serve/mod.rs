@@ -282,15 +282,9 @@ fn crane_loop(
     }
 }
 
+/// Every route behind one host check ([`host_refused`]).
 fn router(shared: Arc<Shared>) -> Router {
-    let file = |body: &'static str, kind: &'static str| {
-        move |State(sh): State<Arc<Shared>>, headers: HeaderMap| async move {
-            if let Some(refused) = host_refused(&sh, &headers) {
-                return refused;
-            }
-            page_response(body, kind)
-        }
-    };
+    let file = |body: &'static str, kind: &'static str| move || async move { page_response(body, kind) };
     Router::new()
         .route("/", get(file(HTML, "text/html; charset=utf-8")))
         .route("/serve.js", get(file(JS, "text/javascript; charset=utf-8")))
@@ -300,7 +294,19 @@ fn router(shared: Arc<Shared>) -> Router {
         .route("/three.js", get(three))
         .route("/state", get(state_json))
         .route("/ws", get(ws_upgrade))
+        .route_layer(axum::middleware::from_fn_with_state(shared.clone(), check_host))
         .with_state(shared)
+}
+
+async fn check_host(
+    State(sh): State<Arc<Shared>>,
+    request: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> Response {
+    match host_refused(&sh, request.headers()) {
+        Some(refused) => refused,
+        None => next.run(request).await,
+    }
 }
 
 fn page_response(body: impl Into<axum::body::Body>, kind: &'static str) -> Response {
@@ -315,27 +321,18 @@ fn page_response(body: impl Into<axum::body::Body>, kind: &'static str) -> Respo
 }
 
 /// three.js as one classic script, with its licence.
-async fn three(State(sh): State<Arc<Shared>>, headers: HeaderMap) -> Response {
-    if let Some(refused) = host_refused(&sh, &headers) {
-        return refused;
-    }
+async fn three() -> Response {
     match crate::view::three_script() {
         Ok(s) => page_response(s, "text/javascript; charset=utf-8"),
         Err(_) => (StatusCode::INTERNAL_SERVER_ERROR, "three.js is not in this build").into_response(),
     }
 }
 
-async fn uplot(State(sh): State<Arc<Shared>>, headers: HeaderMap) -> Response {
-    if let Some(refused) = host_refused(&sh, &headers) {
-        return refused;
-    }
+async fn uplot() -> Response {
     page_response(crate::view::uplot_script(), "text/javascript; charset=utf-8")
 }
 
-async fn state_json(State(sh): State<Arc<Shared>>, headers: HeaderMap) -> Response {
-    if let Some(refused) = host_refused(&sh, &headers) {
-        return refused;
-    }
+async fn state_json(State(sh): State<Arc<Shared>>) -> Response {
     let s = sh.state.borrow().clone();
     page_response(s.as_str().to_owned(), "application/json")
 }
@@ -359,9 +356,6 @@ fn host_refused(sh: &Shared, headers: &HeaderMap) -> Option<Response> {
 
 /// The WebSocket, for a page of this server's own origin (or a client that names none).
 async fn ws_upgrade(ws: WebSocketUpgrade, State(sh): State<Arc<Shared>>, headers: HeaderMap) -> Response {
-    if let Some(refused) = host_refused(&sh, &headers) {
-        return refused;
-    }
     if let Some(origin) = headers.get(header::ORIGIN) {
         let host = headers.get(header::HOST).and_then(|h| h.to_str().ok()).unwrap_or("");
         let own = format!("http://{host}");
