@@ -5,7 +5,9 @@ Runs the `crane` binary on the lab rig's fast round trip and on experiments/gant
 injected fault at a time (frozen encoders in motion and at rest, dead motors, a disconnected or
 frozen angle encoder) under every method, and on the corners of the crane ranges the supervisor
 must accept (Coulomb friction x0.5-2.5 on every axis at once, damping x0.7-1.5, load x0.25-2.5 of
-the believed) with no fault injected. Prints, per fault, how many runs found it, and the median and
+the believed; on the gantry x0.25-1.5, the heaviest its hoist lifts) with no fault injected. A method
+that `crane run` refuses for the crane before it runs (exit 2, Scenario I on the gantry) is listed
+with its reason and not counted. Prints, per fault, how many runs found it, and the median and
 worst delay from the injection to the detection; per crane, the runs that stopped on a fault
 nobody injected.
 
@@ -38,6 +40,7 @@ LAB = {
     },
     # accelerating, cruising, at rest in the dwell, just before the move back
     "times": {"accelerating": 1.0, "cruising": 2.5, "at rest": 6.0, "before a move": 8.9},
+    "loads": [0.25, 2.5],
 }
 GANTRY = {
     "text": None,  # experiments/gantry.toml
@@ -48,6 +51,9 @@ GANTRY = {
         "l": dict(damping=3000.0, coulomb_pos=1000.0, coulomb_neg=1000.0),
     },
     "times": {"accelerating": 3.0, "cruising": 15.0, "at rest": 42.0, "before a move": 47.0},
+    # x2.5 (12.5 t) is beyond the 80 kN hoist (8.2 t with its friction; the plan's lift needs more
+    # than 80 kN from 8 t): the heaviest corner is x1.5, 7.5 t. The file's load cell weighs each.
+    "loads": [0.25, 1.5],
 }
 
 
@@ -99,7 +105,9 @@ def run(binary, text, method, work, name):
     try:
         return json.loads(r.stdout)
     except json.JSONDecodeError:
-        return {"error": r.stderr.strip()}
+        # Exit 2 before the run: the method cannot run on this crane (it says why), whatever the
+        # plant; anything else is an error.
+        return {"refused" if r.returncode == 2 else "error": r.stderr.strip()}
 
 
 def main():
@@ -112,10 +120,10 @@ def main():
     ap.add_argument("--no-injected", action="store_true", help="only the false-fault corners")
     a = ap.parse_args()
     methods = a.methods.split(",")
-    corners = [(1.0, 1.0, 1.0)] + list(itertools.product([0.5, 2.5], [0.7, 1.5], [0.25, 2.5]))
     jobs = []
     for crane in a.cranes.split(","):
         text, c = base(crane)
+        corners = [(1.0, 1.0, 1.0)] + list(itertools.product([0.5, 2.5], [0.7, 1.5], c["loads"]))
         for m in methods:
             for f, d, l in corners:
                 jobs.append((crane, m, "none", text + plant(c, f, d, l), None, None, f"friction x{f}, damping x{d}, load x{l}"))
@@ -136,6 +144,7 @@ def main():
                     "fault": name,
                     "plant": plant_name,
                     "error": r.get("error"),
+                    "refused": r.get("refused"),
                     "detected": fault and {"kind": fault["kind"], "channel": fault["channel"], "at_s": fault["detected_at_s"]},
                     "delay_s": (fault["detected_at_s"] - t) if fault and t is not None else None,
                     "outcome": r.get("outcome"),
@@ -145,9 +154,14 @@ def main():
     print("False faults (no fault injected; stops on a fault per crane and plant corner):")
     for crane in a.cranes.split(","):
         rows = [r for r in results if r["crane"] == crane and r["fault"] == "none"]
+        refused = sorted({r["method"] for r in rows if r["refused"]})
+        rows = [r for r in rows if not r["refused"]]
         false = [r for r in rows if r["detected"] or r["error"]]
         bad += len(false)
         print(f"  {crane}: {len(false)} of {len(rows)} runs")
+        for m in refused:
+            reason = next(r["refused"] for r in results if r["crane"] == crane and r["method"] == m and r["refused"])
+            print(f"    {m:>10} refused before it runs: {reason}")
         for r in false:
             d = r["detected"]
             what = f"{d['kind']} on {d['channel']} at {d['at_s']:.2f} s" if d else r["error"]
@@ -157,7 +171,7 @@ def main():
         for crane in a.cranes.split(","):
             names = [n for n, *_ in faults(base(crane)[1])]
             for n in names:
-                rows = [r for r in results if r["crane"] == crane and r["fault"] == n]
+                rows = [r for r in results if r["crane"] == crane and r["fault"] == n and not r["refused"]]
                 delays = [r["delay_s"] for r in rows if r["delay_s"] is not None and r["delay_s"] >= -1e-9]
                 missed = [r["method"] for r in rows if r["delay_s"] is None or r["delay_s"] < -1e-9]
                 bad += len(missed)

@@ -282,6 +282,13 @@ pub(crate) fn control(a: ControlArgs) -> Result<(), Failure> {
             exp.name
         )));
     }
+    if exp.sensors.load_cell.is_some() {
+        return Err(Failure::BadInput(format!(
+            "{}: `sensors.load_cell` weighs the simulated crane's load; over a link the crane is real: \
+             give its load cell's reading as [crane] load_mass and leave load_cell out",
+            exp.name
+        )));
+    }
     let (mut control, mut samples) =
         crane_sim::run::control_of(&exp).map_err(|e| Failure::BadInput(e.to_string()))?;
     if let Some(d) = a.duration {

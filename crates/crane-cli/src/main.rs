@@ -521,17 +521,34 @@ fn compare(
             exp.name
         )));
     }
-    let chosen: Vec<&MethodSpec> = if chosen.is_empty() {
-        crane_methods::METHODS.iter().filter(|m| m.compared).collect()
+    // The default set leaves out, with its reason, a method this crane cannot run (Scenario I on a
+    // hoist that only the feedforward holds); a method asked for by name is refused instead.
+    let mut left_out = Vec::new();
+    let (chosen, exps): (Vec<&MethodSpec>, Vec<Experiment>) = if chosen.is_empty() {
+        let mut kept = (Vec::new(), Vec::new());
+        for spec in crane_methods::METHODS.iter().filter(|m| m.compared) {
+            match with_method(exp.clone(), Some(spec)) {
+                Ok(e) => {
+                    kept.0.push(spec);
+                    kept.1.push(e);
+                }
+                Err(Failure::BadInput(m)) => left_out.push(m),
+                Err(other) => return Err(other),
+            }
+        }
+        kept
     } else {
-        chosen.to_vec()
+        let exps =
+            chosen.iter().map(|spec| with_method(exp.clone(), Some(spec))).collect::<Result<_, _>>()?;
+        (chosen.to_vec(), exps)
     };
+    for l in &left_out {
+        errln!("warning: left out of the comparison: {l}");
+    }
     let target = out.unwrap_or_else(|| PathBuf::from("out").join(&exp.name));
     let set = outdir::OutputSet::begin(&target)?;
     let dir = set.path().to_path_buf();
     // The methods run side by side, one thread each (each run is independent and deterministic).
-    let exps: Vec<Experiment> =
-        chosen.iter().map(|spec| with_method(exp.clone(), Some(spec))).collect::<Result<_, _>>()?;
     let bar = progress::Progress::start("compare", "methods", progress, exps.len() as u64);
     let results: Vec<Result<(RunResult, Metrics), Failure>> = std::thread::scope(|scope| {
         let bar = &bar;
@@ -574,7 +591,10 @@ fn compare(
     let p = dir.join("compare.json");
     write_atomic(&p, json_text.as_bytes()).map_err(|e| Failure::Other(format!("{}: {e}", p.display())))?;
     let metrics: Vec<&Metrics> = runs.iter().map(|(_, _, m)| m).collect();
-    let table = report::comparison(exp, &metrics);
+    let mut table = report::comparison(exp, &metrics);
+    for l in &left_out {
+        table.push_str(&format!("left out: {l}\n"));
+    }
     let p = dir.join("comparison.txt");
     write_atomic(&p, table.as_bytes()).map_err(|e| Failure::Other(format!("{}: {e}", p.display())))?;
     let mut figs = figs;

@@ -496,3 +496,20 @@ fn the_fast_experiment_over_the_link_under_the_recommended_method() {
         assert_eq!(m["final_error_mm"], off["final_error_mm"]);
     }
 }
+
+/// A load cell weighs the simulated crane's load: over a link there is none to weigh, so `crane
+/// control` refuses the key with the way out (the crane's weighed load as `[crane] load_mass`)
+/// before it connects, and writes nothing.
+#[test]
+fn a_load_cell_is_refused_over_a_link() {
+    let dir = scratch("link", "load_cell");
+    let file = short(&dir);
+    let weighed = dir.join("weighed.toml");
+    std::fs::write(&weighed, std::fs::read_to_string(&file).unwrap() + "\n[sensors]\nload_cell = 0.01\n")
+        .unwrap();
+    let addr: SocketAddr = "127.0.0.1:9".parse().unwrap();
+    let out = control(&dir, &weighed, addr, &["--connect-timeout", "2"]).wait(Duration::from_secs(20));
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    assert!(text(&out).contains("load_cell") && text(&out).contains("[crane] load_mass"), "{}", text(&out));
+    assert!(!dir.join("ctl").exists(), "nothing written");
+}

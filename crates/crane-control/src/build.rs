@@ -69,7 +69,28 @@ pub fn paper(
 ) -> Result<Controller, ControllerError> {
     let cfg = desc.controller().with_switches(feedforward, swing_control);
     check_swing_gain(&cfg, plan.max_hoist_speed())?;
+    if !feedforward {
+        check_held_without_feedforward(desc)?;
+    }
     Controller::new(cfg, plan.start())
+}
+
+/// Scenario I holds the load's weight by the hoist's position feedback alone, `k1` per metre of
+/// error: the load hangs `|u_hold|/k1` below its reference at rest. Refused where that is beyond
+/// the supervisor's follow bound, which would stop the crane on `not_following` as it starts
+/// (0.18 m against 0.13 m on `experiments/gantry.toml`; 0.3 mm on the lab rig).
+fn check_held_without_feedforward(desc: &Description) -> Result<(), ControllerError> {
+    let sup = desc.supervisor();
+    let k1 = desc.gains.axes[2].feedback[0];
+    let deflection = libm::fabs(sup.hold_command[2]) / k1;
+    if k1 > 0.0 && deflection > sup.follow_error[2] {
+        return Err(ControllerError::Unheld {
+            load: desc.crane.load_mass,
+            deflection,
+            bound: sup.follow_error[2],
+        });
+    }
+    Ok(())
 }
 
 /// `damped`: Scenario III with swing damping in the dwells, at rest and in the decelerating zone

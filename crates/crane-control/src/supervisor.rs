@@ -104,8 +104,9 @@ struct LeastMotion {
     gain: f64,
     /// The largest damping \[N·s/m\].
     damping: f64,
-    /// The heaviest moving mass \[kg\].
-    mass: f64,
+    /// The lightest and the heaviest moving mass \[kg\]: the heaviest gains speed the slowest,
+    /// the lightest loses it the fastest.
+    mass: [f64; 2],
     /// The largest Coulomb friction, opposing the motion also while the axis coasts \[N\].
     friction: f64,
 }
@@ -115,9 +116,15 @@ impl LeastMotion {
     /// static force `load` \[N\] on the axis: first-order dynamics with the largest friction
     /// against the motion also while it coasts, so that the model never moves farther than a
     /// healthy axis of the spread (an axis that stops sooner than modelled would look frozen).
-    /// Stuck while the net force is below the friction.
+    /// Stuck while the net force is below the friction. Of the lightest and the heaviest mass,
+    /// the one that leaves the smaller speed: the heaviest while the axis gains speed, the
+    /// lightest while it loses it (the heaviest alone coasted on: on the gantry with 2.5 times
+    /// its friction, braking at the end of a move, it kept the model tens of mm/s faster than a
+    /// trolley that crept at 6 mm/s, and its 10 counts passed between two of the trolley's).
+    /// The update is increasing in `v` for either mass, so the model's speed stays below every
+    /// crane's of the spread from sample to sample.
     fn next_speed(&self, v: f64, command: f64, load: f64, ts: f64) -> f64 {
-        if self.damping <= 0.0 || self.mass <= 0.0 {
+        if self.damping <= 0.0 || self.mass[0] <= 0.0 {
             return 0.0;
         }
         let f = self.gain * command + load;
@@ -126,8 +133,10 @@ impl LeastMotion {
         }
         // Semi-implicit in the viscous term (stable for any ts), friction against the motion.
         let direction = if v != 0.0 { libm::copysign(1.0, v) } else { libm::copysign(1.0, f) };
-        let next =
-            (v + ts / self.mass * (f - direction * self.friction)) / (1.0 + ts * self.damping / self.mass);
+        let step =
+            |mass: f64| (v + ts / mass * (f - direction * self.friction)) / (1.0 + ts * self.damping / mass);
+        let [light, heavy] = [step(self.mass[0]), step(self.mass[1])];
+        let next = if (light - heavy) * direction < 0.0 { light } else { heavy };
         // Friction stops the axis; it does not reverse it.
         if next * direction < 0.0 {
             0.0
@@ -135,6 +144,13 @@ impl LeastMotion {
             next
         }
     }
+}
+
+/// The hoist command that holds the load of `p` at rest, `u_l = −r_g·R_p·m·g / K_e` (from (9)
+/// and (14) at rest).
+fn hoist_hold(p: &CraneParams) -> f64 {
+    let l = &p.l;
+    -l.gear_ratio * l.pulley_radius * p.load_mass * p.gravity / l.voltage_gain
 }
 
 /// Thresholds of the checks. Every one has a unit and a default.
@@ -273,9 +289,7 @@ impl SupervisorConfig {
     /// `u_l = −r_g·R_p·m·g / K_e` (from (9) and (14) at rest), the trolleys are off; and the
     /// drives as believed, which the frozen check widens by [`SupervisorConfig::spread`].
     pub fn with_crane(mut self, p: &CraneParams) -> Self {
-        let l = &p.l;
-        self.hold_command =
-            [0.0, 0.0, -l.gear_ratio * l.pulley_radius * p.load_mass * p.gravity / l.voltage_gain];
+        self.hold_command = [0.0, 0.0, hoist_hold(p)];
         self.gravity = p.gravity;
         self.load_mass = p.load_mass;
         for (i, a) in [&p.x, &p.y, &p.l].into_iter().enumerate() {
@@ -291,6 +305,15 @@ impl SupervisorConfig {
             };
         }
         self
+    }
+
+    /// The same thresholds for the load of `p` (a load cell's reading) instead of the believed
+    /// one: the hoist's fallback holds its weight, within `command_limit`; every other
+    /// threshold, the file's included, is kept, and the spread stays about the new load.
+    pub fn with_load(mut self, p: &CraneParams, command_limit: [f64; 3]) -> Self {
+        self.hold_command[2] = hoist_hold(p);
+        self.load_mass = p.load_mass;
+        self.with_command_limit(command_limit)
     }
 
     /// Checks every threshold against its one set of bounds; errors name the
@@ -593,16 +616,30 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
             Some(m) => [m / WEIGHED_SPREAD, m * WEIGHED_SPREAD],
             None => [sp.load[0] * c.load_mass, sp.load[1] * c.load_mass],
         };
-        let angle = if i < 2 && self.trusted(3 + i) { self.state.previous[3 + i] } else { 0.0 };
-        let per_kg = c.gravity * (d.weight_share + d.swing_share * libm::tan(angle));
-        let (a, b) = (load[0] * per_kg, load[1] * per_kg);
+        // The swing angle is somewhere within the count its encoder reads, `[θm, θm + count)`:
+        // the static force's bounds are over both ends and both loads (one count of angle under 5 t
+        // is 75 N, against the gantry trolley's 1 kN of friction at 2.5 times its own).
+        let angle = if i < 2 && self.trusted(3 + i) {
+            let a = self.state.previous[3 + i];
+            [a, a + c.resolution[3 + i]]
+        } else {
+            [0.0; 2]
+        };
+        let per_kg = angle.map(|a| c.gravity * (d.weight_share + d.swing_share * libm::tan(a)));
+        let forces = [load[0] * per_kg[0], load[0] * per_kg[1], load[1] * per_kg[0], load[1] * per_kg[1]];
+        let a = forces.iter().fold(f64::INFINITY, |m, f| m.min(*f));
+        let b = forces.iter().fold(f64::NEG_INFINITY, |m, f| m.max(*f));
         let model = LeastMotion {
             gain: d.force_per_volt,
             damping: d.damping * sp.damping,
-            mass: d.mass + load[1],
+            // The lightest: on a trolley the trolley alone, whose load acts through the rope's
+            // pull, counted above from the angle (a trolley braking at the end of a move under
+            // 7.5 t lost its speed as a 12 t bridge, not as the 18 t of bridge and load); on the
+            // hoist the drum and the lightest load, which move with the rope.
+            mass: [d.mass + d.weight_share * load[0], d.mass + load[1]],
             friction: d.coulomb * sp.friction[1],
         };
-        (model, [a.min(b), a.max(b)])
+        (model, [a, b])
     }
 
     fn check_frozen(&mut self, m: &Measurement, reference: &Reference, ts: f64) {

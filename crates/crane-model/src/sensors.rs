@@ -27,6 +27,13 @@ pub struct SensorConfig {
     /// (for a crane whose positions come from absolute encoders or lasers, or whose drives take a
     /// force or speed and have no pulley in the model).
     pub position_resolution: Option<[f64; 3]>,
+    /// Resolution of a load cell on the hoist \[kg\], if the crane has one: it weighs the load
+    /// hanging at rest before the run starts (the rated capacity limiter that EN 15011 asks of
+    /// a crane of 1 t or more reads the same rope force), and the controller is built for the
+    /// weighed load instead of the believed one. A force-driven hoist needs it: its first
+    /// command holds the weight it is told, and at 100 Hz no loop catches a load far lighter or
+    /// heavier than that (README, Reliability).
+    pub load_cell: Option<f64>,
 }
 
 impl Default for SensorConfig {
@@ -38,6 +45,7 @@ impl Default for SensorConfig {
             angle_noise: 0.0,
             seed: 0,
             position_resolution: None,
+            load_cell: None,
         }
     }
 }
@@ -50,6 +58,9 @@ impl SensorConfig {
         require_in("sensors.angle_noise", self.angle_noise, 0.0, 0.1, "in [0, 0.1] rad")?;
         for r in self.position_resolution.into_iter().flatten() {
             require_in("sensors.position_resolution", r, 1e-9, 0.1, "in [1e-9, 0.1] m")?;
+        }
+        if let Some(r) = self.load_cell {
+            require_in("sensors.load_cell", r, 1e-6, 1e3, "in [1e-6, 1000] kg (the load cell's resolution)")?;
         }
         Ok(())
     }
@@ -81,6 +92,12 @@ impl Sensors {
     /// Resolution of each encoder `[x, y, l, θx, θy]` [m or rad per count].
     pub fn resolution(&self) -> [f64; 5] {
         self.resolution
+    }
+
+    /// What the load cell reads of a load of `mass` \[kg\] hanging at rest: the mass to its
+    /// resolution (at least one step), or `None` without a load cell.
+    pub fn weigh(&self, mass: f64) -> Option<f64> {
+        self.config.load_cell.map(|r| (libm::round(mass / r) * r).max(r))
     }
 
     /// Counts an encoder shows for `value` (no noise).
@@ -120,6 +137,24 @@ mod tests {
         assert!((r[0] - 5.7524e-5).abs() < 1e-8);
         assert!((r[2] - 2.0709e-5).abs() < 1e-8);
         assert!((r[3].to_degrees() - 0.087890625).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_load_cell_weighs_to_its_resolution_and_only_when_there_is_one() {
+        let p = CraneParams::default();
+        let none = Sensors::new(SensorConfig::default(), &p).unwrap();
+        assert_eq!(none.weigh(1234.0), None);
+        let cell =
+            Sensors::new(SensorConfig { load_cell: Some(10.0), ..SensorConfig::default() }, &p).unwrap();
+        assert_eq!(cell.weigh(1234.0), Some(1230.0));
+        assert_eq!(cell.weigh(1236.0), Some(1240.0));
+        // Never nothing: a load lighter than a step reads one step.
+        assert_eq!(cell.weigh(2.0), Some(10.0));
+        for bad in [0.0, -1.0, 2e3, f64::NAN] {
+            let e = Sensors::new(SensorConfig { load_cell: Some(bad), ..SensorConfig::default() }, &p)
+                .unwrap_err();
+            assert_eq!(e.key, "sensors.load_cell");
+        }
     }
 
     #[test]

@@ -17,6 +17,8 @@ const OVERRUN: f64 = 600.0;
 /// and what `crane control` runs against a crane over a link (a run that streams,
 /// [`Session::stream`], may set its own budget instead).
 pub fn control_of(exp: &Experiment) -> Result<(BoxedControl, usize), RunError> {
+    // A crane with a load cell weighs its load before it starts.
+    let exp = &*exp.weighed();
     let ts = exp.ts();
     let (control, n): (BoxedControl, usize) = match &exp.drive {
         Drive::OpenLoop(schedule) => {

@@ -215,6 +215,20 @@ fn each_implausible_crane_names_its_key() {
     );
     assert_eq!(e.key.as_deref(), Some("controller.voltage_limit"), "{e}");
     assert!(e.to_string().contains("trolley axis x"), "{e}");
+    // The same, the limit written as its alias `command_limit`: named as written.
+    let e = error_of(
+        "[controller]
+command_limit = [24.0, 24.0, 24.0]
+[limits]
+v_max = 0.34
+a_max = 0.2
+         [trajectory]
+start = [0.05, 0.05, 0.2]
+[[trajectory.moves]]
+to = [0.65, 0.05]
+",
+    );
+    assert_eq!(e.key.as_deref(), Some("controller.command_limit"), "{e}");
     // A simulated crane heavier than the hoist: a warning, the mismatch study still runs.
     let exp = parse(&format!("[plant]\nload_mass = 30\n{fast}"), "p.toml", "p").unwrap();
     assert!(exp.warnings.iter().any(|w| w.contains("plant.load_mass")), "{:?}", exp.warnings);

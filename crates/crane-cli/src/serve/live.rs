@@ -84,6 +84,9 @@ impl Live {
     /// The live crane of `exp`, at its start. Refused, with the reason, for an `[open_loop]`
     /// file and for a method without a manual mode.
     pub(crate) fn new(exp: Experiment) -> Result<Self, String> {
+        // A crane with a load cell weighs its load before it starts: every stack built from here
+        // on (the stick's, an automatic move's, a reset's) is for the weighed load.
+        let exp = exp.weighed().into_owned();
         let Drive::ClosedLoop(plan) = &exp.drive else {
             return Err(format!("{}: an [open_loop] experiment has no controller to drive", exp.name));
         };

@@ -185,6 +185,17 @@ pub enum ControllerError {
         /// What was designed: `"lqr x"`, `"lqr y"`, `"lqr l"`, …
         what: &'static str,
     },
+    /// Without the feedforward (27), the hoist's feedback alone holds the load's weight only
+    /// `deflection` below its reference, beyond the supervisor's follow bound: the method
+    /// cannot hold this load on this crane (Scenario I on a gantry of tonnes).
+    Unheld {
+        /// The load \[kg\].
+        load: f64,
+        /// `|u_hold| / k1` of the hoist: how far below its reference the load hangs \[m\].
+        deflection: f64,
+        /// The supervisor's follow bound on the hoist \[m\].
+        bound: f64,
+    },
 }
 
 impl From<ParamError> for ControllerError {
@@ -207,6 +218,12 @@ impl fmt::Display for ControllerError {
                 "axis {axis}: swing gain k_theta = {gain} violates (43): needs >= 1.5*|l'|max = {required:.4} \
                  (short by {:.4})",
                 required - gain
+            ),
+            ControllerError::Unheld { load, deflection, bound } => write!(
+                f,
+                "axis l: without the feedforward (27) the hoist's feedback alone holds the {load} kg load \
+                 {deflection:.3} m below its reference, beyond the supervisor's follow bound {bound:.3} m: \
+                 use a method with the feedforward (II, III or any beyond the paper)"
             ),
             ControllerError::Design { what } => {
                 write!(f, "{what}: the Riccati equation has no stabilising solution for this crane and these weights")

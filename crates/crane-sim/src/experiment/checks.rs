@@ -16,14 +16,26 @@ pub(crate) fn plausibility(ctx: &Ctx, exp: &Experiment) -> Result<Vec<String>, F
     let d = &exp.description;
     let limit = d.command_limit;
     let mut warnings = Vec::new();
+    // The limit's key as the file spelt it: `command_limit` is `voltage_limit`'s alias.
+    let spelt = |f: plausible::Finding| {
+        if locate_key(ctx.src, "controller.command_limit").is_some() {
+            let key = f.key.replace("controller.voltage_limit", "controller.command_limit");
+            plausible::Finding {
+                key,
+                message: f.message.replace("controller.voltage_limit", "controller.command_limit"),
+            }
+        } else {
+            f
+        }
+    };
     let say = |f: &plausible::Finding| format!("{}: `{}`: {}", ctx.file, f.key, f.message);
     if plan.is_some() {
-        if let Some(e) = plausible::check(&d.crane, plan, limit, "crane").first() {
+        if let Some(e) = plausible::check(&d.crane, plan, limit, "crane").into_iter().next().map(spelt) {
             return Err(ctx.error(&e.key, e.message.clone()));
         }
     }
     if plan.is_none() || exp.plant.params != d.crane {
-        for f in plausible::check(&exp.plant.params, plan, limit, "plant") {
+        for f in plausible::check(&exp.plant.params, plan, limit, "plant").into_iter().map(spelt) {
             warnings.push(format!("{} (the simulated crane)", say(&f)));
         }
     }
@@ -67,6 +79,7 @@ pub(crate) fn controller_error(ctx: &Ctx, e: ControllerError) -> FileError {
             let key = if locate_key(ctx.src, "crane").is_some() { "crane" } else { "controller.method" };
             ctx.error(key, e.to_string())
         }
+        ControllerError::Unheld { .. } => ctx.error("controller.method", e.to_string()),
         ControllerError::SwingGain { .. } => {
             let mut err = ctx.error("controller.swing_gain", e.to_string());
             if err.line.is_none() {

@@ -36,6 +36,7 @@ mod prior;
 mod sweep_section;
 mod world;
 
+use std::borrow::Cow;
 use std::path::Path;
 
 use crane_control::jog::StickScript;
@@ -143,6 +144,24 @@ impl Experiment {
                 .map_err(|x| format!("method {name}: {x}"))?;
         }
         Ok(e)
+    }
+
+    /// The experiment as its controller is built: with a load cell (`[sensors] load_cell`), the
+    /// believed load replaced by what the cell reads of the simulated crane's load hanging at
+    /// rest before the run starts, in the description every method is built from and in the
+    /// supervisor's thresholds; without one, the experiment itself. Every run of a simulated
+    /// crane builds its stack from this (`crane run`, `sweep`, `serve`, the Python package).
+    pub fn weighed(&self) -> Cow<'_, Experiment> {
+        let Some(m) = crane_model::Sensors::new(self.sensors, &self.plant.params)
+            .ok()
+            .and_then(|s| s.weigh(self.plant.params.load_mass))
+        else {
+            return Cow::Borrowed(self);
+        };
+        let mut e = self.clone();
+        e.description.crane.load_mass = m;
+        e.supervisor = e.supervisor.with_load(&e.description.crane, e.description.command_limit);
+        Cow::Owned(e)
     }
 
     /// The sampling time `Ts` \[s\].
