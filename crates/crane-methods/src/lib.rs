@@ -317,8 +317,15 @@ pub fn manual(
     if ![room.x, room.y, room.l].iter().zip(start).all(|(r, p)| r.contains(p)) {
         return Err(format!("start {start:?} is outside the operator's room {room:?} (manual_room)"));
     }
-    // Built in the room, so that a method's own bounds (damping at rest) keep inside it too.
-    let plan = Plan::envelope(start, desc.limits, &room, desc.ts).map_err(|e| e.to_string())?;
+    // Built in a room one margin wider than the jog's on x and y, so that a method's own bounds
+    // (damping at rest) keep inside the supervisor's band and can still move the trolley outward
+    // when the jog holds it at the room's edge: built in the jog's room, they could only push
+    // inward there, and a load swinging at the edge went undamped.
+    let w = desc.usable_workspace();
+    let m = desc.margin;
+    let widen = |r: crane_model::params::Range| crane_model::params::Range::new(r.min + m, r.max - m);
+    let envelope = crane_model::Workspace { x: widen(w.x), y: widen(w.y), l: room.l };
+    let plan = Plan::envelope(start, desc.limits, &envelope, desc.ts).map_err(|e| e.to_string())?;
     let m = (method.build)(desc, &plan).map_err(|e| format!("method {}: {e}", method.name))?;
     let shaper = shaping.map(crane_control::shaper::Shaper::of);
     let mut jog = crane_control::jog::Jog::new(start, room, desc.limits, desc.ts, desc.crane.gravity, shaper)

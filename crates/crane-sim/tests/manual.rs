@@ -85,6 +85,26 @@ fn a_release_at_full_speed_is_still_after_the_shaped_brake_with_suppression_and_
     );
 }
 
+/// A stick held into the room's edge for good: the jog holds the trolley there, and the
+/// recommended method's damping at rest still drains the swing its braking left. (Built in the
+/// jog's room, the method's bounds could only push the trolley inward at the edge, and the load
+/// swung at about 1° for as long as the stick was held.)
+#[test]
+fn a_stick_held_into_the_rooms_edge_leaves_the_load_still() {
+    let script = entry(0.0, [0.0; 3], true) + &entry(0.5, [1.0, 0.0, 0.0], true);
+    let exp = parse(&operator("zvd-damped", 16.0, &script), "edge.toml", "edge").unwrap();
+    let room = crane_methods::manual_room(&exp.description);
+    let r = run(&exp).unwrap();
+    assert!(r.fault.is_none(), "{:?}", r.fault);
+    let (t, x) = (r.log.real("t").unwrap(), r.log.real("x").unwrap());
+    let (tx, ty) = (r.log.real("theta_x").unwrap(), r.log.real("theta_y").unwrap());
+    let k = t.iter().position(|&t| t >= 8.0).unwrap();
+    // At the edge: within 5 mm of the room's end, and not past the supervisor's band.
+    assert!(x[k..].iter().all(|x| (x - room.x.max).abs() < 5e-3), "x {} against the edge {}", x[k], room.x.max);
+    let swing = (k..t.len()).map(|i| tx[i].hypot(ty[i]).to_degrees()).fold(0.0, f64::max);
+    assert!(swing < 0.3, "swing {swing}° from 8 s on, the stick held into the edge");
+}
+
 #[test]
 fn any_operator_keeps_every_manual_method_inside_the_workspace_without_a_fault() {
     let ws = crane_model::Workspace::default();
