@@ -97,8 +97,13 @@ pub struct Sample {
 impl Sample {
     /// Trusted, finite, and sliding the reference's way: `|v_rm| ≥ min_speed` and `v̂` the same
     /// way at half of it at least.
+    #[inline(always)]
     fn sliding(&self, min_speed: f64) -> bool {
-        let finite = [self.x, self.u, self.load, self.v_ref, self.v_est].iter().all(|v| v.is_finite());
+        let finite = self.x.is_finite()
+            && self.u.is_finite()
+            && self.load.is_finite()
+            && self.v_ref.is_finite()
+            && self.v_est.is_finite();
         self.valid
             && finite
             && libm::fabs(self.v_ref) >= min_speed
@@ -120,8 +125,11 @@ pub struct AxisFriction {
     weight: f64,
     /// Samples counted (before forgetting; it stops at `u32::MAX`, the sums do not).
     count: u32,
-    /// The samples `k − 2` and `k − 1`; `None` until seen.
-    last: [Option<Sample>; 2],
+    /// The samples `k − 2` and `k − 1` (zero until seen).
+    last: [Sample; 2],
+    /// Whether each of `last` was seen and [`Sample::sliding`]: decided once, as it is taken,
+    /// rather than at each of the two steps that look back at it.
+    slid: [bool; 2],
 }
 
 impl AxisFriction {
@@ -168,6 +176,8 @@ impl AxisFriction {
     }
 
     /// Takes sample `k`; counts sample `k − 2` if the axis slid one way throughout (then true).
+    /// `cfg` is the same at every call (whether a sample slides is decided as it is taken).
+    #[inline(always)]
     fn push(
         &mut self,
         cfg: &FrictionEstimate,
@@ -177,15 +187,15 @@ impl AxisFriction {
         now: Sample,
     ) -> bool {
         let mut counted = false;
-        if let [Some(s0), Some(s1)] = self.last {
+        let [s0, s1] = self.last;
+        // Chosen by smooth speeds, the reference's and the observer's, not by the measured
+        // differences: a threshold on those would keep the samples whose quantisation happens
+        // to add speed (2.5 % low on the rig's encoder), and on a coarse encoder (1 mm on
+        // experiments/gantry.toml, a count every other sample at 5 cm/s) it would cut the slides
+        // into pieces whose ends no longer telescope.
+        if self.slid[0] && self.slid[1] && now.valid {
             let (v0, v1) = ((s1.x - s0.x) / m.ts, (now.x - s1.x) / m.ts);
-            // Chosen by smooth speeds, the reference's and the observer's, not by the measured
-            // differences: a threshold on those would keep the samples whose quantisation
-            // happens to add speed (2.5 % low on the rig's encoder), and on a coarse encoder
-            // (1 mm on experiments/gantry.toml, a count every other sample at 5 cm/s) it would
-            // cut the slides into pieces whose ends no longer telescope.
-            let sliding = s0.sliding(cfg.min_speed) && s1.sliding(cfg.min_speed) && now.valid;
-            if sliding && s0.v_ref * s1.v_ref > 0.0 {
+            if s0.v_ref * s1.v_ref > 0.0 {
                 let f = (m.a1 * v0 + m.b1 * s0.u - v1) / m.bd1 - s0.load;
                 let v = s0.v_ref;
                 let fc = coulomb(c, axis, v);
@@ -203,7 +213,8 @@ impl AxisFriction {
                 }
             }
         }
-        self.last = [self.last[1], Some(now)];
+        self.last = [s1, now];
+        self.slid = [self.slid[1], now.sliding(cfg.min_speed)];
         counted
     }
 }
@@ -233,8 +244,8 @@ impl FrictionState {
         c: &Coefficients,
         now: [Sample; 2],
     ) {
-        for (i, s) in now.into_iter().enumerate() {
-            if self.axes[i].push(cfg, &models[i], c, i, s) {
+        for i in 0..2 {
+            if self.axes[i].push(cfg, &models[i], c, i, now[i]) {
                 self.scale[i] = self.axes[i].fit(cfg, c.damping[i])[0];
             }
         }

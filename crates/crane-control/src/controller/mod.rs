@@ -72,7 +72,7 @@ pub use telemetry::Telemetry;
 pub(crate) use tracking::sanitize;
 
 use integral::IntegralInput;
-use regulator::RegulatorInput;
+use regulator::{RegulatorInput, RopeTerms};
 use rest_damping::RestInput;
 use tracking::LoopInput;
 
@@ -343,6 +343,8 @@ pub struct Controller<P = OwnLaw> {
     // parameters
     config: ControllerConfig,
     models: [AxisModel; 3],
+    /// `[Φ_ff, Γ_ff, Λ_ff]` of the feedforward (28) per axis.
+    feedforward_gains: [[f64; 3]; 3],
     /// `k1·ω_I·Ts` of [`IntegralAction`] per axis (0 without it).
     integral_gain: [f64; 3],
     coef: Coefficients,
@@ -350,6 +352,9 @@ pub struct Controller<P = OwnLaw> {
     state: ControllerState,
     last: Telemetry,
     planner: P,
+    /// [`SwingRegulator`]'s terms for the last step's rope (a cache: the same values as worked
+    /// out afresh).
+    rope_terms: RopeTerms,
 }
 
 /// The crane's parameters and the sampling time of `config`, as every law built on it needs them.
@@ -408,21 +413,44 @@ impl Controller {
     /// Builds a controller from a validated configuration, at rest at `start = [x, y, l]` \[m\].
     pub fn new(config: ControllerConfig, start: [f64; 3]) -> Result<Self, ControllerError> {
         validate(&config, start)?;
+        let models = axis_models(&config);
         Ok(Controller {
             coef: Coefficients::from_params(&config.params),
             integral_gain: config.integral.map_or([0.0; 3], |ia| ia.gains(&config)),
-            models: axis_models(&config),
+            feedforward_gains: tracking::feedforward_gains(&models),
+            models,
             state: ControllerState::at_rest(start, config.ts),
             last: Telemetry { drives: config.params.drives(), ..Telemetry::default() },
             config,
             planner: OwnLaw,
+            rope_terms: RopeTerms::UNSET,
         })
     }
 
     /// This controller with `planner` planning its [`SwingRegulator`]'s correction (`zvd-mpc`).
     pub fn with_planner<P: CorrectionPlanner>(self, planner: P) -> Controller<P> {
-        let Controller { config, models, integral_gain, coef, state, last, .. } = self;
-        Controller { config, models, integral_gain, coef, state, last, planner }
+        let Controller {
+            config,
+            models,
+            feedforward_gains,
+            integral_gain,
+            coef,
+            state,
+            last,
+            rope_terms,
+            ..
+        } = self;
+        Controller {
+            config,
+            models,
+            feedforward_gains,
+            integral_gain,
+            coef,
+            state,
+            last,
+            planner,
+            rope_terms,
+        }
     }
 }
 
@@ -499,7 +527,7 @@ impl<P: CorrectionPlanner> Controller<P> {
         let xrm = self.state.reference.state();
         let (load, fd) = self.disturbance(&y, &trig, uc, xrm, command.zone);
         let u = tracking::command(&LoopInput {
-            models: &self.models,
+            feedforward_gains: &self.feedforward_gains,
             gains: &self.config.gains,
             limit: &self.config.command_limit,
             feedforward: self.config.feedforward,
@@ -604,6 +632,7 @@ impl<P: CorrectionPlanner> Controller<P> {
             _ => self.state.anchor = None,
         }
         if let Some(reg) = cfg.regulator {
+            self.rope_terms.update(&reg, y[2], self.coef.gravity);
             let input = RegulatorInput {
                 stopping: command.zone == Zone::Stopping,
                 travelling: matches!(command.zone, Zone::Accelerating | Zone::ConstantVelocity),
@@ -615,6 +644,7 @@ impl<P: CorrectionPlanner> Controller<P> {
                 planned,
                 gravity: self.coef.gravity,
                 ts: cfg.ts,
+                terms: &self.rope_terms,
             };
             let r = self.state.reference.state();
             accel_corr = reg.step(&mut self.state.regulator, &r, &mut self.state.path, &input);
@@ -689,14 +719,15 @@ impl<P: CorrectionPlanner> Controller<P> {
     ) {
         let cfg = &self.config;
         if let Some(fe) = cfg.friction_estimate {
-            let now = [0, 1].map(|i| crate::friction::Sample {
+            let sample = |i: usize| crate::friction::Sample {
                 x: y[i],
                 u: u[i],
                 load: load[i],
                 v_ref: xrm[i][1],
                 v_est: self.state.estimate[i][1],
                 valid: rejected & (1 << i) == 0 && zone != Zone::Stopping,
-            });
+            };
+            let now = [sample(0), sample(1)];
             self.state.friction.step(&fe, &self.models, &self.coef, now);
         }
         self.state.mass.record(u[2], uc[2], xrm[2][1]);

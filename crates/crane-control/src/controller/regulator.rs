@@ -206,6 +206,48 @@ pub(crate) struct RegulatorInput<'a> {
     pub gravity: f64,
     /// `Ts` \[s\].
     pub ts: f64,
+    /// What follows from the rope and `g` alone, for this step's rope ([`RopeTerms::update`]).
+    pub terms: &'a RopeTerms,
+}
+
+/// The terms of [`SwingRegulator`]'s law that depend on the rope length and `g` alone: `ω₀`,
+/// the gains, the swing observer's gain. The rope changes only while the hoist moves (and the
+/// encoder's count with it), so they are worked out again only when the rope or `g` differs
+/// from the last step's; the values are those of the same formulas at every step.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RopeTerms {
+    /// The rope \[m\] and `g` [m/s²] they are for (NaN before the first step).
+    key: [f64; 2],
+    /// `ω₀ = √(g/l)` [rad/s].
+    w0: f64,
+    /// `[k1, k2, k3, k4]` ([`SwingRegulator::gains`]).
+    gains: [f64; 4],
+    /// The regulator's swing observer's gain ([`SwingRegulator::observer_ratio`]).
+    observer: [f64; 2],
+}
+
+impl RopeTerms {
+    /// None worked out yet.
+    pub(crate) const UNSET: RopeTerms =
+        RopeTerms { key: [f64::NAN; 2], w0: f64::NAN, gains: [f64::NAN; 4], observer: [f64::NAN; 2] };
+
+    /// The terms of `reg` for the rope `rope` (at least [`MIN_ROPE`]) under gravity `g`, worked
+    /// out again where either differs (bit for bit) from the last.
+    #[inline(always)]
+    pub(crate) fn update(&mut self, reg: &SwingRegulator, rope: f64, g: f64) {
+        let rope = rope.max(MIN_ROPE);
+        if rope.to_bits() == self.key[0].to_bits() && g.to_bits() == self.key[1].to_bits() {
+            return;
+        }
+        let w0 = libm::sqrt(g / rope);
+        let wo = reg.observer_ratio * w0;
+        *self = RopeTerms {
+            key: [rope, g],
+            w0,
+            gains: reg.gains_at(rope, g, w0),
+            observer: [2.0 * 0.7 * wo, wo * wo - g / rope],
+        };
+    }
 }
 
 impl SwingRegulator {
@@ -259,12 +301,12 @@ impl SwingRegulator {
         let rope = s.rope.max(MIN_ROPE);
         let g = s.gravity;
         let hoisting = reference[2][1];
-        let w0 = libm::sqrt(g / rope);
+        let w0 = s.terms.w0;
         let mut accel_corr = [0.0; 2];
         if s.stopping {
             path.reset(*reference);
         } else {
-            let k = self.gains_at(rope, g, w0);
+            let k = s.terms.gains;
             let db = if s.travelling { self.travel_deadband } else { self.deadband };
             for (i, mut z) in st.offsets(reference, &path.state()).into_iter().enumerate() {
                 let amplitude = swing_amplitude(z[2], z[3], w0);
@@ -284,8 +326,7 @@ impl SwingRegulator {
         }
         let pendulum = Pendulum { rope, hoisting, gravity: g, ts: s.ts };
         // The regulator's swing observer on the command u_c = a_ref + a (semi-implicit Euler).
-        let wo = self.observer_ratio * w0;
-        let gain = [2.0 * 0.7 * wo, wo * wo - g / rope];
+        let gain = s.terms.observer;
         for i in 0..2 {
             let x = st.swing_model[i];
             let nu =

@@ -48,10 +48,16 @@ pub(crate) struct Command {
     pub unsaturated: [f64; 3],
 }
 
+/// `[Φ_ff, Γ_ff, Λ_ff]` of (28) per axis, `[(1 − a1)/b1, Ts/b1, bd1/b1]`: constant for a
+/// controller, so worked out once when it is built rather than at every sample.
+pub(crate) fn feedforward_gains(models: &[AxisModel; 3]) -> [[f64; 3]; 3] {
+    models.map(|m| [(1.0 - m.a1) / m.b1, m.ts / m.b1, m.bd1 / m.b1])
+}
+
 /// What the loop's command is made from at one sample.
 pub(crate) struct LoopInput<'a> {
-    /// The axes' discrete models (19).
-    pub models: &'a [AxisModel; 3],
+    /// `[Φ_ff, Γ_ff, Λ_ff]` of (28) per axis ([`feedforward_gains`]).
+    pub feedforward_gains: &'a [[f64; 3]; 3],
     /// Their gains (Table 3).
     pub gains: &'a [AxisGains; 3],
     /// The command limit per drive.
@@ -76,14 +82,13 @@ pub(crate) struct LoopInput<'a> {
 pub(crate) fn command(s: &LoopInput) -> Command {
     let mut out = Command::default();
     for i in 0..3 {
-        let m = &s.models[i];
         let k = s.gains[i].feedback;
         let (xrm, xh) = (s.reference[i], s.estimate[i]);
         out.feedback[i] = k[0] * (xrm[0] - xh[0]) + k[1] * (xrm[1] - xh[1]) + s.integral[i];
         if s.feedforward {
             // (27)–(28): Φ_ff·x_rm + Γ_ff·u_c + Λ_ff·f̂_d.
-            out.feedforward[i] =
-                (1.0 - m.a1) / m.b1 * xrm[1] + m.ts / m.b1 * s.uc[i] + m.bd1 / m.b1 * s.fd[i];
+            let [phi, gamma, lambda] = s.feedforward_gains[i];
+            out.feedforward[i] = phi * xrm[1] + gamma * s.uc[i] + lambda * s.fd[i];
         }
         out.unsaturated[i] = out.feedback[i] + out.feedforward[i];
         let lim = s.limit[i];
