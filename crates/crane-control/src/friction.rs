@@ -99,13 +99,8 @@ impl Sample {
     /// way at half of it at least.
     #[inline(always)]
     fn sliding(&self, min_speed: f64) -> bool {
-        let finite = self.x.is_finite()
-            && self.u.is_finite()
-            && self.load.is_finite()
-            && self.v_ref.is_finite()
-            && self.v_est.is_finite();
         self.valid
-            && finite
+            && crate::all_finite([self.x, self.u, self.load, self.v_ref, self.v_est])
             && libm::fabs(self.v_ref) >= min_speed
             && self.v_est * self.v_ref > 0.0
             && libm::fabs(self.v_est) >= 0.5 * min_speed
@@ -125,11 +120,22 @@ pub struct AxisFriction {
     weight: f64,
     /// Samples counted (before forgetting; it stops at `u32::MAX`, the sums do not).
     count: u32,
-    /// The samples `k − 2` and `k − 1` (zero until seen).
-    last: [Sample; 2],
-    /// Whether each of `last` was seen and [`Sample::sliding`]: decided once, as it is taken,
-    /// rather than at each of the two steps that look back at it.
-    slid: [bool; 2],
+    /// The samples `k − 2` and `k − 1`, `last[older]` the older (not sliding until seen): a
+    /// ring, so that a new sample takes the older's place instead of both moving.
+    last: [Kept; 2],
+    /// Which of `last` is the sample `k − 2` (`true`: `last[1]`).
+    older: bool,
+}
+
+/// What the two steps after a [`Sample`] need of it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Kept {
+    x: f64,
+    u: f64,
+    load: f64,
+    v_ref: f64,
+    /// [`Sample::sliding`], decided once as the sample is taken rather than at both steps.
+    slid: bool,
 }
 
 impl AxisFriction {
@@ -147,13 +153,15 @@ impl AxisFriction {
     /// prior; on a coarse one, whose scatter dwarfs the friction, the estimate stays near the
     /// believed friction unless many samples insist.
     pub fn fit(&self, cfg: &FrictionEstimate, damping: f64) -> [f64; 2] {
+        self.fit_with(cfg, prior(cfg, damping))
+    }
+
+    /// [`AxisFriction::fit`] with the prior's precisions `[p_s, p_b]` given ([`prior`]).
+    #[inline(always)]
+    fn fit_with(&self, cfg: &FrictionEstimate, [p_s, p_b]: [f64; 2]) -> [f64; 2] {
         if self.weight < 3.0 {
             return [1.0, 0.0];
         }
-        // No prior on β for an axis believed undamped (a force drive may be given 0).
-        let sd_b = cfg.damping_sd * damping;
-        let p_b = if sd_b > 0.0 { 1.0 / (sd_b * sd_b) } else { 0.0 };
-        let p_s = 1.0 / (cfg.scale_sd * cfg.scale_sd);
         let [g11, g12, g22] = self.gram;
         let [m1, m2] = self.moment;
         // Σ(F − φᵀθ)²/n, at least 1e-12 of the mean F_c² (exact data).
@@ -168,39 +176,41 @@ impl AxisFriction {
             [(b1 * a22 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det]
         };
         let [s, beta] = solve(variance(solve(variance([1.0, 0.0]))));
-        if s.is_finite() && beta.is_finite() {
+        if crate::all_finite([s, beta]) {
             [s.clamp(cfg.range[0], cfg.range[1]), beta]
         } else {
             [1.0, 0.0]
         }
     }
 
-    /// Takes sample `k`; counts sample `k − 2` if the axis slid one way throughout (then true).
-    /// `cfg` is the same at every call (whether a sample slides is decided as it is taken).
+    /// Takes sample `k`; counts sample `k − 2` if the axis slid one way throughout (then true),
+    /// the sums forgotten by `keep`. `cfg` is the same at every call (whether a sample slides is
+    /// decided as it is taken).
     #[inline(always)]
     fn push(
         &mut self,
         cfg: &FrictionEstimate,
+        keep: f64,
         m: &AxisModel,
         c: &Coefficients,
         axis: usize,
         now: Sample,
     ) -> bool {
         let mut counted = false;
-        let [s0, s1] = self.last;
+        let (older, newer) = (usize::from(self.older), usize::from(!self.older));
+        let (s0, s1) = (self.last[older], self.last[newer]);
         // Chosen by smooth speeds, the reference's and the observer's, not by the measured
         // differences: a threshold on those would keep the samples whose quantisation happens
         // to add speed (2.5 % low on the rig's encoder), and on a coarse encoder (1 mm on
         // experiments/gantry.toml, a count every other sample at 5 cm/s) it would cut the slides
         // into pieces whose ends no longer telescope.
-        if self.slid[0] && self.slid[1] && now.valid {
+        if s0.slid && s1.slid && now.valid {
             let (v0, v1) = ((s1.x - s0.x) / m.ts, (now.x - s1.x) / m.ts);
             if s0.v_ref * s1.v_ref > 0.0 {
                 let f = (m.a1 * v0 + m.b1 * s0.u - v1) / m.bd1 - s0.load;
                 let v = s0.v_ref;
                 let fc = coulomb(c, axis, v);
-                if f.is_finite() && fc.is_finite() {
-                    let keep = 1.0 - 1.0 / cfg.memory;
+                if crate::all_finite([f, fc]) {
                     let g = [fc * fc, fc * v, v * v];
                     for (a, b) in self.gram.iter_mut().zip(g) {
                         *a = *a * keep + b;
@@ -213,9 +223,37 @@ impl AxisFriction {
                 }
             }
         }
-        self.last = [s1, now];
-        self.slid = [self.slid[1], now.sliding(cfg.min_speed)];
+        let slid = now.sliding(cfg.min_speed);
+        self.last[older] = Kept { x: now.x, u: now.u, load: now.load, v_ref: now.v_ref, slid };
+        self.older = !self.older;
         counted
+    }
+}
+
+/// The prior's precisions `[1/scale_sd², 1/(damping_sd·B)²]` of [`AxisFriction::fit`] on an
+/// axis of believed damping `damping` \[N·s/m\]; no prior on β for an axis believed undamped (a
+/// force drive may be given 0).
+fn prior(cfg: &FrictionEstimate, damping: f64) -> [f64; 2] {
+    let sd_b = cfg.damping_sd * damping;
+    let p_b = if sd_b > 0.0 { 1.0 / (sd_b * sd_b) } else { 0.0 };
+    let p_s = 1.0 / (cfg.scale_sd * cfg.scale_sd);
+    [p_s, p_b]
+}
+
+/// What [`FrictionState::step`] takes of its configuration and the believed coefficients at
+/// every sample: constant for a controller, which works it out once when it is built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct FrictionConstants {
+    /// `1 − 1/memory`, the sums' forgetting a sample.
+    keep: f64,
+    /// [`prior`] of x and y.
+    prior: [[f64; 2]; 2],
+}
+
+impl FrictionConstants {
+    /// Of the configuration `cfg` on the believed coefficients `c`.
+    pub(crate) fn of(cfg: &FrictionEstimate, c: &Coefficients) -> Self {
+        FrictionConstants { keep: 1.0 - 1.0 / cfg.memory, prior: [0, 1].map(|i| prior(cfg, c.damping[i])) }
     }
 }
 
@@ -244,9 +282,22 @@ impl FrictionState {
         c: &Coefficients,
         now: [Sample; 2],
     ) {
+        self.step_with(cfg, &FrictionConstants::of(cfg, c), models, c, now);
+    }
+
+    /// [`FrictionState::step`] with the constants of `cfg` and `c` given.
+    #[inline(always)]
+    pub(crate) fn step_with(
+        &mut self,
+        cfg: &FrictionEstimate,
+        k: &FrictionConstants,
+        models: &[AxisModel; 3],
+        c: &Coefficients,
+        now: [Sample; 2],
+    ) {
         for i in 0..2 {
-            if self.axes[i].push(cfg, &models[i], c, i, now[i]) {
-                self.scale[i] = self.axes[i].fit(cfg, c.damping[i])[0];
+            if self.axes[i].push(cfg, k.keep, &models[i], c, i, now[i]) {
+                self.scale[i] = self.axes[i].fit_with(cfg, k.prior[i])[0];
             }
         }
     }

@@ -65,3 +65,17 @@ pub const TS_MIN: f64 = 1e-4;
 pub const TS_MAX: f64 = 0.1;
 /// The bounds on the sampling time, in words.
 pub const TS_ALLOWED: &str = "in [0.0001, 0.1] s";
+
+/// Whether every value is finite: `v − v` is 0 for a finite `v` and NaN for an infinite or NaN
+/// one, so the sum of the differences is 0 exactly when all are finite. The same answer as
+/// `is_finite` on each, in fewer instructions and without a branch per value.
+#[inline(always)]
+#[allow(clippy::eq_op)] // `x - x` is the point: NaN for a value that is not finite.
+pub(crate) fn all_finite<const N: usize>(v: [f64; N]) -> bool {
+    let Some((first, rest)) = v.split_first() else { return true };
+    let mut sum = first - first;
+    for x in rest {
+        sum += x - x;
+    }
+    sum == 0.0
+}

@@ -56,6 +56,7 @@ impl AxisModel {
     }
 
     /// One step of (20): `x[k+1] = A·x + B·u + W_d·f_d`.
+    #[inline]
     pub fn step(&self, x: [f64; 2], u: f64, fd: f64) -> [f64; 2] {
         [x[0] + self.ts * x[1], self.a1 * x[1] + self.b1 * u - self.bd1 * fd]
     }

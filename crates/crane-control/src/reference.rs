@@ -138,6 +138,7 @@ impl ReferenceModel {
     }
 
     /// `x_rm[k]`.
+    #[inline]
     pub fn state(&self) -> Reference {
         self.state
     }
@@ -156,11 +157,13 @@ impl ReferenceModel {
     }
 
     /// `x_rm[k+1] = A_m·x_rm[k] + B_m·u_c[k]` (24)–(25) for one axis.
+    #[inline]
     pub fn law(r: [f64; 2], uc: f64, ts: f64) -> [f64; 2] {
         [r[0] + ts * r[1], r[1] + ts * uc]
     }
 
     /// One sample with command `u_c` \[m/s²\]; an axis whose next state is not finite holds.
+    #[inline]
     pub fn step(&mut self, uc: [f64; 3]) {
         for i in 0..3 {
             let next = Self::law(self.state[i], uc[i], self.ts);

@@ -31,6 +31,38 @@ impl SwingTrig {
     }
 }
 
+/// [`SwingTrig`] of the last sample's angles, kept so that an angle the same (bit for bit) as
+/// the last sample's, as a quantised encoder gives it at rest or an axis that does not swing,
+/// does not have its sine and cosine worked out again.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TrigCache {
+    /// The angles `trig` is of (NaN before the first sample).
+    angles: [f64; 2],
+    trig: SwingTrig,
+}
+
+impl TrigCache {
+    /// Nothing worked out yet.
+    pub(crate) const UNSET: TrigCache = TrigCache {
+        angles: [f64::NAN; 2],
+        trig: SwingTrig { x: (f64::NAN, f64::NAN), y: (f64::NAN, f64::NAN) },
+    };
+
+    /// [`SwingTrig::of`] `theta`, each angle's from the last sample's where it is the same.
+    #[inline(always)]
+    pub(crate) fn of(&mut self, theta: [f64; 2]) -> SwingTrig {
+        if theta[0].to_bits() != self.angles[0].to_bits() {
+            self.trig.x = libm::sincos(theta[0]);
+            self.angles[0] = theta[0];
+        }
+        if theta[1].to_bits() != self.angles[1].to_bits() {
+            self.trig.y = libm::sincos(theta[1]);
+            self.angles[1] = theta[1];
+        }
+        self.trig
+    }
+}
+
 /// `H_θ⁻¹` of (40); defined for `|θx|, |θy| < π/2`.
 pub fn h_theta_inv(theta: [f64; 2]) -> [[f64; 2]; 2] {
     h_theta_inv_of(&SwingTrig::of(theta))

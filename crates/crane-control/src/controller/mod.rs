@@ -56,7 +56,7 @@ use crane_model::{CraneParams, ParamError};
 
 use crate::design::{swing_observer_radius, AxisCheck};
 use crate::disturbance::{load_terms_of, with_friction, DisturbanceInput};
-use crate::friction::{FrictionEstimate, FrictionState};
+use crate::friction::{FrictionConstants, FrictionEstimate, FrictionState};
 use crate::measurement::Measurement;
 use crate::method::ControlMethod;
 use crate::model::AxisModel;
@@ -345,6 +345,8 @@ pub struct Controller<P = OwnLaw> {
     models: [AxisModel; 3],
     /// `[Φ_ff, Γ_ff, Λ_ff]` of the feedforward (28) per axis.
     feedforward_gains: [[f64; 3]; 3],
+    /// What the friction estimate works out of its configuration (the default's without it).
+    friction_constants: FrictionConstants,
     /// `k1·ω_I·Ts` of [`IntegralAction`] per axis (0 without it).
     integral_gain: [f64; 3],
     coef: Coefficients,
@@ -355,6 +357,8 @@ pub struct Controller<P = OwnLaw> {
     /// [`SwingRegulator`]'s terms for the last step's rope (a cache: the same values as worked
     /// out afresh).
     rope_terms: RopeTerms,
+    /// The sines and cosines of the last step's angles (a cache, as `rope_terms`).
+    trig: swing::TrigCache,
 }
 
 /// The crane's parameters and the sampling time of `config`, as every law built on it needs them.
@@ -414,16 +418,19 @@ impl Controller {
     pub fn new(config: ControllerConfig, start: [f64; 3]) -> Result<Self, ControllerError> {
         validate(&config, start)?;
         let models = axis_models(&config);
+        let coef = Coefficients::from_params(&config.params);
         Ok(Controller {
-            coef: Coefficients::from_params(&config.params),
+            coef,
             integral_gain: config.integral.map_or([0.0; 3], |ia| ia.gains(&config)),
             feedforward_gains: tracking::feedforward_gains(&models),
+            friction_constants: FrictionConstants::of(&config.friction_estimate.unwrap_or_default(), &coef),
             models,
             state: ControllerState::at_rest(start, config.ts),
             last: Telemetry { drives: config.params.drives(), ..Telemetry::default() },
             config,
             planner: OwnLaw,
             rope_terms: RopeTerms::UNSET,
+            trig: swing::TrigCache::UNSET,
         })
     }
 
@@ -433,23 +440,27 @@ impl Controller {
             config,
             models,
             feedforward_gains,
+            friction_constants,
             integral_gain,
             coef,
             state,
             last,
             rope_terms,
+            trig,
             ..
         } = self;
         Controller {
             config,
             models,
             feedforward_gains,
+            friction_constants,
             integral_gain,
             coef,
             state,
             last,
             planner,
             rope_terms,
+            trig,
         }
     }
 }
@@ -521,7 +532,7 @@ impl<P: CorrectionPlanner> Controller<P> {
         }
         self.apply_reset(command);
         let accel_ref = command.accel.map(|a| if a.is_finite() { a } else { 0.0 });
-        let trig = swing::SwingTrig::of([y[3], y[4]]);
+        let trig = self.trig.of([y[3], y[4]]);
         let accel_corr = self.swing_correction(&y, &trig, rejected, command, accel_ref, planned);
         let uc = [accel_ref[0] + accel_corr[0], accel_ref[1] + accel_corr[1], accel_ref[2]];
         let xrm = self.state.reference.state();
@@ -728,7 +739,7 @@ impl<P: CorrectionPlanner> Controller<P> {
                 valid: rejected & (1 << i) == 0 && zone != Zone::Stopping,
             };
             let now = [sample(0), sample(1)];
-            self.state.friction.step(&fe, &self.models, &self.coef, now);
+            self.state.friction.step_with(&fe, &self.friction_constants, &self.models, &self.coef, now);
         }
         self.state.mass.record(u[2], uc[2], xrm[2][1]);
         if let Some(ia) = cfg.integral {

@@ -309,13 +309,24 @@ impl SwingRegulator {
             let k = s.terms.gains;
             let db = if s.travelling { self.travel_deadband } else { self.deadband };
             for (i, mut z) in st.offsets(reference, &path.state()).into_iter().enumerate() {
-                let amplitude = swing_amplitude(z[2], z[3], w0);
-                if amplitude.is_nan() || amplitude <= db {
-                    (z[2], z[3]) = (0.0, 0.0);
+                if db == 0.0 {
+                    // No deadband (on the way): the swing terms are left out only where the
+                    // amplitude is 0 or NaN, and the excess is exactly 1; so the same values
+                    // without the root and the division, from the amplitude's square.
+                    let rate = z[3] / w0;
+                    let square = z[2] * z[2] + rate * rate;
+                    if square.is_nan() || square <= 0.0 {
+                        (z[2], z[3]) = (0.0, 0.0);
+                    }
                 } else {
-                    // The excess over the deadband.
-                    let excess = 1.0 - db / amplitude;
-                    (z[2], z[3]) = (z[2] * excess, z[3] * excess);
+                    let amplitude = swing_amplitude(z[2], z[3], w0);
+                    if amplitude.is_nan() || amplitude <= db {
+                        (z[2], z[3]) = (0.0, 0.0);
+                    } else {
+                        // The excess over the deadband.
+                        let excess = 1.0 - db / amplitude;
+                        (z[2], z[3]) = (z[2] * excess, z[3] * excess);
+                    }
                 }
                 let a = match s.planned {
                     Some(e) => e[i],
