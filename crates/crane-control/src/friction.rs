@@ -285,8 +285,9 @@ impl FrictionState {
         self.step_with(cfg, &FrictionConstants::of(cfg, c), models, c, now);
     }
 
-    /// [`FrictionState::step`] with the constants of `cfg` and `c` given.
-    #[inline(always)]
+    /// [`FrictionState::step`] with the constants of `cfg` and `c` given. Kept out of line: in
+    /// the controller's step, which is one function, it would crowd the registers the rest needs.
+    #[inline(never)]
     pub(crate) fn step_with(
         &mut self,
         cfg: &FrictionEstimate,

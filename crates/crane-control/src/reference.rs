@@ -167,7 +167,7 @@ impl ReferenceModel {
     pub fn step(&mut self, uc: [f64; 3]) {
         for i in 0..3 {
             let next = Self::law(self.state[i], uc[i], self.ts);
-            if next[0].is_finite() && next[1].is_finite() {
+            if crate::all_finite(next) {
                 self.state[i] = next;
             }
         }

@@ -772,8 +772,7 @@ impl<P: CorrectionPlanner> Controller<P> {
                 self.config.swing_observer,
                 self.config.ts,
             );
-            self.state.swing[j] =
-                if next[0].is_finite() && next[1].is_finite() { next } else { [y[3 + j], 0.0] };
+            self.state.swing[j] = if crate::all_finite(next) { next } else { [y[3 + j], 0.0] };
         }
     }
 }

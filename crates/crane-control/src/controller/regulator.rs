@@ -343,8 +343,7 @@ impl SwingRegulator {
             let nu =
                 if s.rejected & (1 << (3 + i)) == 0 { s.theta[i] - st.angle_bias[i] - x[0] } else { 0.0 };
             let next = pendulum.step(x, s.accel_ref[i] + accel_corr[i], [gain[0] * nu, gain[1] * nu]);
-            st.swing_model[i] =
-                if next[0].is_finite() && next[1].is_finite() { next } else { [s.theta[i], 0.0] };
+            st.swing_model[i] = if crate::all_finite(next) { next } else { [s.theta[i], 0.0] };
         }
         // The nominal pendulum on the path: l·θ̈ + 2·l̇·θ̇ + g·θ = −a_ref (semi-implicit Euler);
         // at rest on the path, where the shaper has left it still, none.
@@ -359,7 +358,7 @@ impl SwingRegulator {
                 continue;
             }
             let next = pendulum.step(st.nominal_swing[i], s.accel_ref[i], [0.0; 2]);
-            st.nominal_swing[i] = if next[0].is_finite() && next[1].is_finite() { next } else { [0.0; 2] };
+            st.nominal_swing[i] = if crate::all_finite(next) { next } else { [0.0; 2] };
         }
         accel_corr
     }

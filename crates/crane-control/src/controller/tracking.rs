@@ -118,6 +118,6 @@ pub(crate) fn observe(
         let innovation = if rejected & (1 << i) == 0 { y[i] - xh[0] } else { 0.0 };
         let next = m.step(xh, u[i], fd[i]);
         let next = [next[0] + l[0] * innovation, next[1] + l[1] * innovation];
-        estimate[i] = if next[0].is_finite() && next[1].is_finite() { next } else { [y[i], 0.0] };
+        estimate[i] = if crate::all_finite(next) { next } else { [y[i], 0.0] };
     }
 }
