@@ -274,7 +274,8 @@ impl Default for FrictionState {
 
 impl FrictionState {
     /// One sample of both trolley axes; `c` the believed coefficients (the fit's regressor is
-    /// their friction).
+    /// their friction). `cfg` is the same at every call: whether a sample slides is decided
+    /// once, as it is taken.
     pub fn step(
         &mut self,
         cfg: &FrictionEstimate,
