@@ -56,7 +56,7 @@ use crane_model::{CraneParams, ParamError};
 
 use crate::design::{swing_observer_radius, AxisCheck};
 use crate::disturbance::{load_terms_of, with_friction, DisturbanceInput};
-use crate::friction::{FrictionEstimate, FrictionState};
+use crate::friction::{FrictionConstants, FrictionEstimate, FrictionState};
 use crate::measurement::Measurement;
 use crate::method::ControlMethod;
 use crate::model::AxisModel;
@@ -72,7 +72,7 @@ pub use telemetry::Telemetry;
 pub(crate) use tracking::sanitize;
 
 use integral::IntegralInput;
-use regulator::RegulatorInput;
+use regulator::{RegulatorInput, RopeTerms};
 use rest_damping::RestInput;
 use tracking::LoopInput;
 
@@ -360,6 +360,10 @@ pub struct Controller<P = OwnLaw> {
     // parameters
     config: ControllerConfig,
     models: [AxisModel; 3],
+    /// `[Φ_ff, Γ_ff, Λ_ff]` of the feedforward (28) per axis.
+    feedforward_gains: [[f64; 3]; 3],
+    /// What the friction estimate works out of its configuration (the default's without it).
+    friction_constants: FrictionConstants,
     /// `k1·ω_I·Ts` of [`IntegralAction`] per axis (0 without it).
     integral_gain: [f64; 3],
     coef: Coefficients,
@@ -367,6 +371,11 @@ pub struct Controller<P = OwnLaw> {
     state: ControllerState,
     last: Telemetry,
     planner: P,
+    /// [`SwingRegulator`]'s terms for the last step's rope (a cache: the same values as worked
+    /// out afresh).
+    rope_terms: RopeTerms,
+    /// The sines and cosines of the last step's angles (a cache, as `rope_terms`).
+    trig: swing::TrigCache,
 }
 
 /// The crane's parameters and the sampling time of `config`, as every law built on it needs them.
@@ -425,21 +434,51 @@ impl Controller {
     /// Builds a controller from a validated configuration, at rest at `start = [x, y, l]` \[m\].
     pub fn new(config: ControllerConfig, start: [f64; 3]) -> Result<Self, ControllerError> {
         validate(&config, start)?;
+        let models = axis_models(&config);
+        let coef = Coefficients::from_params(&config.params);
         Ok(Controller {
-            coef: Coefficients::from_params(&config.params),
+            coef,
             integral_gain: config.integral.map_or([0.0; 3], |ia| ia.gains(&config)),
-            models: axis_models(&config),
+            feedforward_gains: tracking::feedforward_gains(&models),
+            friction_constants: FrictionConstants::of(&config.friction_estimate.unwrap_or_default(), &coef),
+            models,
             state: ControllerState::at_rest(start, config.ts),
             last: Telemetry { drives: config.params.drives(), ..Telemetry::default() },
             config,
             planner: OwnLaw,
+            rope_terms: RopeTerms::UNSET,
+            trig: swing::TrigCache::UNSET,
         })
     }
 
     /// This controller with `planner` planning its [`SwingRegulator`]'s correction (`zvd-mpc`).
     pub fn with_planner<P: CorrectionPlanner>(self, planner: P) -> Controller<P> {
-        let Controller { config, models, integral_gain, coef, state, last, .. } = self;
-        Controller { config, models, integral_gain, coef, state, last, planner }
+        let Controller {
+            config,
+            models,
+            feedforward_gains,
+            friction_constants,
+            integral_gain,
+            coef,
+            state,
+            last,
+            rope_terms,
+            trig,
+            ..
+        } = self;
+        Controller {
+            config,
+            models,
+            feedforward_gains,
+            friction_constants,
+            integral_gain,
+            coef,
+            state,
+            last,
+            planner,
+            rope_terms,
+            trig,
+        }
     }
 }
 
@@ -510,13 +549,13 @@ impl<P: CorrectionPlanner> Controller<P> {
         }
         self.apply_reset(command);
         let accel_ref = command.accel.map(|a| if a.is_finite() { a } else { 0.0 });
-        let trig = swing::SwingTrig::of([y[3], y[4]]);
+        let trig = self.trig.of([y[3], y[4]]);
         let accel_corr = self.swing_correction(&y, &trig, rejected, command, accel_ref, planned);
         let uc = [accel_ref[0] + accel_corr[0], accel_ref[1] + accel_corr[1], accel_ref[2]];
         let xrm = self.state.reference.state();
         let (load, fd) = self.disturbance(&y, &trig, uc, xrm, command.zone);
         let u = tracking::command(&LoopInput {
-            models: &self.models,
+            feedforward_gains: &self.feedforward_gains,
             gains: &self.config.gains,
             limit: &self.config.command_limit,
             feedforward: self.config.feedforward,
@@ -621,6 +660,7 @@ impl<P: CorrectionPlanner> Controller<P> {
             _ => self.state.anchor = None,
         }
         if let Some(reg) = cfg.regulator {
+            self.rope_terms.update(&reg, y[2], self.coef.gravity);
             let input = RegulatorInput {
                 stopping: command.zone == Zone::Stopping,
                 travelling: matches!(command.zone, Zone::Accelerating | Zone::ConstantVelocity),
@@ -632,6 +672,7 @@ impl<P: CorrectionPlanner> Controller<P> {
                 planned,
                 gravity: self.coef.gravity,
                 ts: cfg.ts,
+                terms: &self.rope_terms,
             };
             let r = self.state.reference.state();
             accel_corr = reg.step(&mut self.state.regulator, &r, &mut self.state.path, &input);
@@ -706,15 +747,16 @@ impl<P: CorrectionPlanner> Controller<P> {
     ) {
         let cfg = &self.config;
         if let Some(fe) = cfg.friction_estimate {
-            let now = [0, 1].map(|i| crate::friction::Sample {
+            let sample = |i: usize| crate::friction::Sample {
                 x: y[i],
                 u: u[i],
                 load: load[i],
                 v_ref: xrm[i][1],
                 v_est: self.state.estimate[i][1],
                 valid: rejected & (1 << i) == 0 && zone != Zone::Stopping,
-            });
-            self.state.friction.step(&fe, &self.models, &self.coef, now);
+            };
+            let now = [sample(0), sample(1)];
+            self.state.friction.step_with(&fe, &self.friction_constants, &self.models, &self.coef, now);
         }
         self.state.mass.record(u[2], uc[2], xrm[2][1]);
         if let Some(ia) = cfg.integral {
@@ -747,8 +789,7 @@ impl<P: CorrectionPlanner> Controller<P> {
                 self.config.swing_observer,
                 self.config.ts,
             );
-            self.state.swing[j] =
-                if next[0].is_finite() && next[1].is_finite() { next } else { [y[3 + j], 0.0] };
+            self.state.swing[j] = if crate::all_finite(next) { next } else { [y[3 + j], 0.0] };
         }
     }
 }
