@@ -385,6 +385,10 @@ struct State {
     /// [m/s] and the travel it predicts since the reading last changed [m].
     model_speed: [[f64; 2]; 3],
     expected_travel: [[f64; 2]; 3],
+    /// Per angle: the reading the tangents below are of (NaN before one), and
+    /// `[tan θm, tan(θm + count)]`: a count changes far less often than a sample.
+    tan_of: [f64; 2],
+    tangents: [[f64; 2]; 2],
     /// Samples all closed-loop axes and all references have been at rest.
     at_rest: u32,
     /// Per axis: the command about which the stop holds it once complete ([`Supervisor::hold`]).
@@ -451,6 +455,8 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
                 last_command: [0.0; 3],
                 model_speed: [[0.0; 2]; 3],
                 expected_travel: [[0.0; 2]; 3],
+                tan_of: [f64::NAN; 2],
+                tangents: [[0.0; 2]; 2],
                 at_rest: 0,
                 held: [0.0; 3],
                 last_step: [0.0; 3],
@@ -619,13 +625,8 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         // The swing angle is somewhere within the count its encoder reads, `[θm, θm + count)`:
         // the static force's bounds are over both ends and both loads (one count of angle under 5 t
         // is 75 N, against the gantry trolley's 1 kN of friction at 2.5 times its own).
-        let angle = if i < 2 && self.trusted(3 + i) {
-            let a = self.state.previous[3 + i];
-            [a, a + c.resolution[3 + i]]
-        } else {
-            [0.0; 2]
-        };
-        let per_kg = angle.map(|a| c.gravity * (d.weight_share + d.swing_share * libm::tan(a)));
+        let tan = if i < 2 && self.trusted(3 + i) { self.state.tangents[i] } else { [0.0; 2] };
+        let per_kg = tan.map(|t| c.gravity * (d.weight_share + d.swing_share * t));
         let forces = [load[0] * per_kg[0], load[0] * per_kg[1], load[1] * per_kg[0], load[1] * per_kg[1]];
         let a = forces.iter().fold(f64::INFINITY, |m, f| m.min(*f));
         let b = forces.iter().fold(f64::NEG_INFINITY, |m, f| m.max(*f));
@@ -652,6 +653,13 @@ impl<M: ControlMethod, R: ReferenceSource> Supervisor<M, R> {
         // once with the largest (backward?), and compare with the encoder's resolution. The motion
         // grows with the static force, so a crane of the spread between the two could have held
         // still only if neither bound has moved on.
+        for j in 0..2 {
+            let a = self.state.previous[3 + j];
+            if a.to_bits() != self.state.tan_of[j].to_bits() {
+                self.state.tan_of[j] = a;
+                self.state.tangents[j] = [libm::tan(a), libm::tan(a + c.resolution[3 + j])];
+            }
+        }
         for i in 0..3 {
             if c.drive[i].force_per_volt <= 0.0 || !self.trusted(i) || m.stale & (1 << i) != 0 {
                 continue;

@@ -100,7 +100,12 @@ fn a_stick_held_into_the_rooms_edge_leaves_the_load_still() {
     let (tx, ty) = (r.log.real("theta_x").unwrap(), r.log.real("theta_y").unwrap());
     let k = t.iter().position(|&t| t >= 8.0).unwrap();
     // At the edge: within 5 mm of the room's end, and not past the supervisor's band.
-    assert!(x[k..].iter().all(|x| (x - room.x.max).abs() < 5e-3), "x {} against the edge {}", x[k], room.x.max);
+    assert!(
+        x[k..].iter().all(|x| (x - room.x.max).abs() < 5e-3),
+        "x {} against the edge {}",
+        x[k],
+        room.x.max
+    );
     let swing = (k..t.len()).map(|i| tx[i].hypot(ty[i]).to_degrees()).fold(0.0, f64::max);
     assert!(swing < 0.3, "swing {swing}° from 8 s on, the stick held into the edge");
 }
