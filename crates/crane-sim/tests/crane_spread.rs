@@ -27,17 +27,42 @@ fn corner_text([f, d, m]: [f64; 3]) -> String {
     s
 }
 
-/// The nominal crane and the eight corners.
-fn corners() -> Vec<[f64; 3]> {
+/// The nominal crane and the eight corners, the load's at `loads` times the believed.
+fn corners_with(loads: [f64; 2]) -> Vec<[f64; 3]> {
     let mut c = vec![[1.0, 1.0, 1.0]];
     for f in [0.5, 2.5] {
         for d in [0.7, 1.5] {
-            for m in [0.25, 2.5] {
+            for m in loads {
                 c.push([f, d, m]);
             }
         }
     }
     c
+}
+
+/// The lab rig's spread: the load ×0.25 and ×2.5.
+fn corners() -> Vec<[f64; 3]> {
+    corners_with([0.25, 2.5])
+}
+
+/// `check` on every job, on two workers sharing one queue (the MPCs solve programs every
+/// sample): what it found, in words.
+fn on_two_workers(jobs: &[(&str, [f64; 3])], check: fn(&str, [f64; 3]) -> Option<String>) -> Vec<String> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let work = || {
+        let mut found = Vec::new();
+        loop {
+            let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let Some(&(m, c)) = jobs.get(k) else { return found };
+            found.extend(check(m, c));
+        }
+    };
+    std::thread::scope(|s| {
+        let h = s.spawn(work);
+        let mut v = work();
+        v.extend(h.join().unwrap());
+        v
+    })
 }
 
 /// One method on one corner: `None` when it ran without a fault and completed both moves, else
@@ -64,22 +89,7 @@ fn no_method_faults_on_any_corner_of_the_crane_spread() {
     assert!(methods.len() >= 11, "{methods:?}");
     let jobs: Vec<(&str, [f64; 3])> =
         methods.iter().flat_map(|m| corners().into_iter().map(move |c| (*m, c))).collect();
-    // Two workers on one queue: the MPCs solve programs every sample.
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let work = || {
-        let mut found = Vec::new();
-        loop {
-            let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            let Some(&(m, c)) = jobs.get(k) else { return found };
-            found.extend(failure(m, c));
-        }
-    };
-    let found: Vec<String> = std::thread::scope(|s| {
-        let h = s.spawn(work);
-        let mut v = work();
-        v.extend(h.join().unwrap());
-        v
-    });
+    let found = on_two_workers(&jobs, failure);
     assert!(found.is_empty(), "false faults:\n{}", found.join("\n"));
 }
 
@@ -112,15 +122,7 @@ fn gantry_corner_text([f, d, m]: [f64; 3]) -> String {
 /// of the believed 5 t (×2.5, 12.5 t, is beyond its 80 kN hoist, which holds 8.2 t with its
 /// friction; the plan's lift needs more than 80 kN from 8 t on).
 fn gantry_corners() -> Vec<[f64; 3]> {
-    let mut c = vec![[1.0, 1.0, 1.0]];
-    for f in [0.5, 2.5] {
-        for d in [0.7, 1.5] {
-            for m in [0.25, 1.5] {
-                c.push([f, d, m]);
-            }
-        }
-    }
-    c
+    corners_with([0.25, 1.5])
 }
 
 /// One method on one gantry corner: `None` when it ran without a fault and completed both moves.
@@ -153,21 +155,7 @@ fn no_method_faults_on_any_corner_of_the_gantry_spread() {
         .collect();
     let jobs: Vec<(&str, [f64; 3])> =
         methods.iter().flat_map(|m| gantry_corners().into_iter().map(move |c| (*m, c))).collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let work = || {
-        let mut found = Vec::new();
-        loop {
-            let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            let Some(&(m, c)) = jobs.get(k) else { return found };
-            found.extend(gantry_failure(m, c));
-        }
-    };
-    let found: Vec<String> = std::thread::scope(|s| {
-        let h = s.spawn(work);
-        let mut v = work();
-        v.extend(h.join().unwrap());
-        v
-    });
+    let found = on_two_workers(&jobs, gantry_failure);
     assert!(found.is_empty(), "faults on the gantry's spread:\n{}", found.join("\n"));
 }
 
