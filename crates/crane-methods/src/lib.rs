@@ -321,10 +321,7 @@ pub fn manual(
     // (damping at rest) keep inside the supervisor's band and can still move the trolley outward
     // when the jog holds it at the room's edge: built in the jog's room, they could only push
     // inward there, and a load swinging at the edge went undamped.
-    let w = desc.usable_workspace();
-    let m = desc.margin;
-    let widen = |r: crane_model::params::Range| crane_model::params::Range::new(r.min + m, r.max - m);
-    let envelope = crane_model::Workspace { x: widen(w.x), y: widen(w.y), l: room.l };
+    let envelope = inset(desc, [1.0, 1.0, 1.0]);
     let plan = Plan::envelope(start, desc.limits, &envelope, desc.ts).map_err(|e| e.to_string())?;
     let m = (method.build)(desc, &plan).map_err(|e| format!("method {}: {e}", method.name))?;
     let shaper = shaping.map(crane_control::shaper::Shaper::of);
@@ -345,9 +342,14 @@ pub fn manual(
 /// `crates/crane-sim/tests/manual.rs`) and still stay out of the supervisor's band — and less the
 /// margin once more on the hoist, whose reference the band checks too.
 pub fn manual_room(desc: &Description) -> crane_model::Workspace {
+    inset(desc, [2.0, 2.0, 1.0])
+}
+
+/// The usable workspace less `k` times the supervisor's margin more on each axis `[x, y, l]`.
+fn inset(desc: &Description, k: [f64; 3]) -> crane_model::Workspace {
     let w = desc.usable_workspace();
     let m = desc.margin;
     let shrink =
         |r: crane_model::params::Range, k: f64| crane_model::params::Range::new(r.min + k * m, r.max - k * m);
-    crane_model::Workspace { x: shrink(w.x, 2.0), y: shrink(w.y, 2.0), l: shrink(w.l, 1.0) }
+    crane_model::Workspace { x: shrink(w.x, k[0]), y: shrink(w.y, k[1]), l: shrink(w.l, k[2]) }
 }

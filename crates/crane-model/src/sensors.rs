@@ -64,6 +64,12 @@ impl SensorConfig {
         }
         Ok(())
     }
+
+    /// What the load cell reads of a load of `mass` \[kg\] hanging at rest: the mass to its
+    /// resolution (at least one step), or `None` without a load cell.
+    pub fn weigh(&self, mass: f64) -> Option<f64> {
+        self.load_cell.map(|r| (libm::round(mass / r) * r).max(r))
+    }
 }
 
 /// The five encoders. Holds the noise generator's state.
@@ -92,12 +98,6 @@ impl Sensors {
     /// Resolution of each encoder `[x, y, l, θx, θy]` [m or rad per count].
     pub fn resolution(&self) -> [f64; 5] {
         self.resolution
-    }
-
-    /// What the load cell reads of a load of `mass` \[kg\] hanging at rest: the mass to its
-    /// resolution (at least one step), or `None` without a load cell.
-    pub fn weigh(&self, mass: f64) -> Option<f64> {
-        self.config.load_cell.map(|r| (libm::round(mass / r) * r).max(r))
     }
 
     /// Counts an encoder shows for `value` (no noise).
@@ -142,10 +142,9 @@ mod tests {
     #[test]
     fn a_load_cell_weighs_to_its_resolution_and_only_when_there_is_one() {
         let p = CraneParams::default();
-        let none = Sensors::new(SensorConfig::default(), &p).unwrap();
-        assert_eq!(none.weigh(1234.0), None);
-        let cell =
-            Sensors::new(SensorConfig { load_cell: Some(10.0), ..SensorConfig::default() }, &p).unwrap();
+        assert_eq!(SensorConfig::default().weigh(1234.0), None);
+        let cell = SensorConfig { load_cell: Some(10.0), ..SensorConfig::default() };
+        assert!(Sensors::new(cell, &p).is_ok());
         assert_eq!(cell.weigh(1234.0), Some(1230.0));
         assert_eq!(cell.weigh(1236.0), Some(1240.0));
         // Never nothing: a load lighter than a step reads one step.

@@ -67,8 +67,15 @@ pub fn command(params: &CraneParams, axis: Axis, v: f64, a: f64) -> f64 {
 /// What the drives of `params` cannot do under the plan (`plan = None`: an open-loop run, only
 /// the hoist's lift), with a command limit per axis `limit` in the drives' units (`V`, `N`, `m/s`):
 /// a load the hoist cannot lift, a plan beyond a limit. `section` is the file's section for the
-/// crane's keys (`crane` or `plant`).
-pub fn check(params: &CraneParams, plan: Option<&Plan>, limit: [f64; 3], section: &str) -> Vec<Finding> {
+/// crane's keys (`crane` or `plant`), `limit_key` the limit's key as the file spells it
+/// (`controller.voltage_limit` or its alias `controller.command_limit`).
+pub fn check(
+    params: &CraneParams,
+    plan: Option<&Plan>,
+    limit: [f64; 3],
+    section: &str,
+    limit_key: &str,
+) -> Vec<Finding> {
     let units = params.command_units();
     let mut errors = Vec::new();
     let l = &params.l;
@@ -82,7 +89,7 @@ pub fn check(params: &CraneParams, plan: Option<&Plan>, limit: [f64; 3], section
             key: format!("{section}.load_mass"),
             message: format!(
                 "{} kg is more than the hoist can lift: its weight m·g = {} N and the hoist's friction \
-                 {} N need {} {unit}, the drive gives at most {} {unit} (`controller.voltage_limit`); \
+                 {} N need {} {unit}, the drive gives at most {} {unit} (`{limit_key}`); \
                  holding alone needs {} {unit}",
                 Num(params.load_mass),
                 sig(weight),
@@ -114,7 +121,7 @@ pub fn check(params: &CraneParams, plan: Option<&Plan>, limit: [f64; 3], section
         };
         if u.abs() > limit[i] {
             errors.push(Finding {
-                key: "controller.voltage_limit".into(),
+                key: limit_key.into(),
                 message: format!(
                     "{}: lower `limits` (v_max, a_max, v_hoist_max, a_hoist_max) or lengthen the moves",
                     text("more than all")
@@ -145,14 +152,14 @@ mod tests {
         let p = CraneParams::default();
         let u = command(&p, Axis::L, 0.0, 0.0);
         assert!((u + 0.8 * 9.81 / 7.977).abs() < 1e-3, "{u}");
-        let e = check(&p, None, [24.0; 3], "crane");
+        let e = check(&p, None, [24.0; 3], "crane", "controller.voltage_limit");
         assert!(e.is_empty(), "{e:?}");
     }
 
     #[test]
     fn grams_typed_as_kilograms_name_the_load() {
         let p = CraneParams { load_mass: 2000.0, ..Default::default() };
-        let e = check(&p, None, [24.0; 3], "crane");
+        let e = check(&p, None, [24.0; 3], "crane", "controller.voltage_limit");
         assert_eq!(e.len(), 1);
         assert_eq!(e[0].key, "crane.load_mass");
         assert!(e[0].message.contains("2000 kg"), "{}", e[0].message);

@@ -9,22 +9,28 @@
 use crane_model::CraneParams;
 use crane_sim::{parse, run};
 
-/// The fast round trip on the plant `[friction, damping, load]` times Table 1's.
-fn corner_text([f, d, m]: [f64; 3]) -> String {
-    let p = CraneParams::default();
-    let mut s = String::from(
-        "[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n[sensors]\nideal = false\n[plant]\n",
-    );
-    s += &format!("load_mass = {}\n", p.load_mass * m);
-    for (name, a) in [("x", p.x), ("y", p.y), ("l", p.l)] {
+/// A `[plant]` section: the load `load` \[kg\] times `m`, and per axis `(name, damping,
+/// coulomb_pos, coulomb_neg)` with the damping times `d` and the friction times `f`.
+fn plant_section(load: f64, axes: [(&str, f64, f64, f64); 3], [f, d, m]: [f64; 3]) -> String {
+    let mut s = format!("[plant]\nload_mass = {}\n", load * m);
+    for (name, damping, pos, neg) in axes {
         s += &format!(
             "[plant.{name}]\ndamping = {}\ncoulomb_pos = {}\ncoulomb_neg = {}\n",
-            a.damping * d,
-            a.coulomb_pos * f,
-            a.coulomb_neg * f
+            damping * d,
+            pos * f,
+            neg * f
         );
     }
     s
+}
+
+/// The fast round trip on the plant `[friction, damping, load]` times Table 1's.
+fn corner_text(corner: [f64; 3]) -> String {
+    let p = CraneParams::default();
+    let axes =
+        [("x", p.x), ("y", p.y), ("l", p.l)].map(|(n, a)| (n, a.damping, a.coulomb_pos, a.coulomb_neg));
+    String::from("[trajectory]\npreset = \"fast\"\nrepetitions = 1\ndwell = 4.0\n[sensors]\nideal = false\n")
+        + &plant_section(p.load_mass, axes, corner)
 }
 
 /// The nominal crane and the eight corners, the load's at `loads` times the believed.
@@ -104,18 +110,11 @@ fn a_crane_beyond_the_spread_is_stopped() {
 
 /// `experiments/gantry.toml` (force drives, 1 mm encoders, a 10 kg load cell) on the plant
 /// `[friction, damping, load]` times the file's crane.
-fn gantry_corner_text([f, d, m]: [f64; 3]) -> String {
-    let mut s = String::from(include_str!("../../../experiments/gantry.toml"));
-    s += &format!("\n[plant]\nload_mass = {}\n", 5000.0 * m);
-    for (name, damping, coulomb) in [("x", 2000.0, 1200.0), ("y", 600.0, 400.0), ("l", 3000.0, 1000.0)] {
-        s += &format!(
-            "[plant.{name}]\ndamping = {}\ncoulomb_pos = {}\ncoulomb_neg = {}\n",
-            damping * d,
-            coulomb * f,
-            coulomb * f
-        );
-    }
-    s
+fn gantry_corner_text(corner: [f64; 3]) -> String {
+    let axes = [("x", 2000.0, 1200.0, 1200.0), ("y", 600.0, 400.0, 400.0), ("l", 3000.0, 1000.0, 1000.0)];
+    String::from(include_str!("../../../experiments/gantry.toml"))
+        + "\n"
+        + &plant_section(5000.0, axes, corner)
 }
 
 /// The gantry's spread: friction ×0.5 and ×2.5, damping ×0.7 and ×1.5, the load ×0.25 and ×1.5

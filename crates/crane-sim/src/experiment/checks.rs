@@ -16,26 +16,20 @@ pub(crate) fn plausibility(ctx: &Ctx, exp: &Experiment) -> Result<Vec<String>, F
     let d = &exp.description;
     let limit = d.command_limit;
     let mut warnings = Vec::new();
-    // The limit's key as the file spelt it: `command_limit` is `voltage_limit`'s alias.
-    let spelt = |f: plausible::Finding| {
-        if locate_key(ctx.src, "controller.command_limit").is_some() {
-            let key = f.key.replace("controller.voltage_limit", "controller.command_limit");
-            plausible::Finding {
-                key,
-                message: f.message.replace("controller.voltage_limit", "controller.command_limit"),
-            }
-        } else {
-            f
-        }
+    // The limit's key as the file spells it: `command_limit` is `voltage_limit`'s alias.
+    let limit_key = if locate_key(ctx.src, "controller.command_limit").is_some() {
+        "controller.command_limit"
+    } else {
+        "controller.voltage_limit"
     };
     let say = |f: &plausible::Finding| format!("{}: `{}`: {}", ctx.file, f.key, f.message);
     if plan.is_some() {
-        if let Some(e) = plausible::check(&d.crane, plan, limit, "crane").into_iter().next().map(spelt) {
+        if let Some(e) = plausible::check(&d.crane, plan, limit, "crane", limit_key).first() {
             return Err(ctx.error(&e.key, e.message.clone()));
         }
     }
     if plan.is_none() || exp.plant.params != d.crane {
-        for f in plausible::check(&exp.plant.params, plan, limit, "plant").into_iter().map(spelt) {
+        for f in plausible::check(&exp.plant.params, plan, limit, "plant", limit_key) {
             warnings.push(format!("{} (the simulated crane)", say(&f)));
         }
     }

@@ -152,10 +152,7 @@ impl Experiment {
     /// supervisor's thresholds; without one, the experiment itself. Every run of a simulated
     /// crane builds its stack from this (`crane run`, `sweep`, `serve`, the Python package).
     pub fn weighed(&self) -> Cow<'_, Experiment> {
-        let Some(m) = crane_model::Sensors::new(self.sensors, &self.plant.params)
-            .ok()
-            .and_then(|s| s.weigh(self.plant.params.load_mass))
-        else {
+        let Some(m) = self.sensors.weigh(self.plant.params.load_mass) else {
             return Cow::Borrowed(self);
         };
         let mut e = self.clone();
